@@ -1,0 +1,1 @@
+//! The layered synthetic optical-flow data set (supplementary Algorithm 1).

@@ -1,0 +1,1 @@
+//! Frame interpolation of rendered quintuplets, and image metrics.
