@@ -1,1 +1,3 @@
 //! Frame interpolation of rendered quintuplets, and image metrics.
+
+pub mod cli;
