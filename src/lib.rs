@@ -1,1 +1,8 @@
-//! quintet
+//! quintet: synthetic training data for frame interpolation of rendered content.
+//!
+//! Tungsten scenes are loaded into a renderer-neutral [`scene::Scene`], rendered by a backend
+//! (Mitsuba 3 through a long-lived Python worker), and written as EXR buffers per the data
+//! contract in `docs/dataset-format.md`.
+
+pub mod inspect;
+pub mod scene;

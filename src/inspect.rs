@@ -1,0 +1,119 @@
+//! `quintet inspect`: a summary of a loaded scene — what it contains and what is approximated.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use crate::scene::{Bsdf, Environment, Lens, PrimitiveKind, Scene, Shape};
+
+/// A readable, multi-line summary of `scene`.
+pub fn summary(scene: &Scene) -> String {
+    let mut primitives: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut emitters: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut triangles = 0usize;
+    let mut curve_count = 0usize;
+    for primitive in &scene.primitives {
+        let (kind, emits) = match &primitive.kind {
+            PrimitiveKind::Surface(surface) => {
+                let kind = match &surface.shape {
+                    Shape::Mesh { mesh, .. } => {
+                        triangles += mesh.triangles.len();
+                        "mesh"
+                    }
+                    Shape::Quad => "quad",
+                    Shape::Cube => "cube",
+                    Shape::Sphere => "sphere",
+                    Shape::Disk => "disk",
+                    Shape::Curves(curves) => {
+                        curve_count += curves.curve_ends.len();
+                        "curves"
+                    }
+                };
+                (kind, surface.emission.is_some().then_some("area"))
+            }
+            PrimitiveKind::Environment(env) => {
+                let kind = match env {
+                    Environment::Map { .. } => "infinite_sphere",
+                    Environment::Cap { .. } => "infinite_sphere_cap",
+                    Environment::Sky { .. } => "skydome",
+                };
+                (kind, Some(kind))
+            }
+            PrimitiveKind::PointLight { .. } => ("point", Some("point")),
+        };
+        *primitives.entry(kind).or_default() += 1;
+        if let Some(emitter) = emits {
+            *emitters.entry(emitter).or_default() += 1;
+        }
+    }
+    let mut bsdfs: BTreeMap<&str, usize> = BTreeMap::new();
+    for material in &scene.materials {
+        *bsdfs.entry(bsdf_type(&material.bsdf)).or_default() += 1;
+    }
+
+    let mut out = String::new();
+    let c = &scene.camera;
+    let _ = writeln!(out, "scene       {} ({})", scene.name, scene.file.display());
+    let _ = writeln!(out, "primitives  {} total: {}", scene.primitives.len(), counts(&primitives));
+    let _ = writeln!(out, "triangles   {triangles}");
+    if curve_count > 0 {
+        let _ = writeln!(out, "curves      {curve_count}");
+    }
+    let _ = writeln!(out, "bsdfs       {} total: {}", scene.materials.len(), counts(&bsdfs));
+    let _ = writeln!(out, "emitters    {} total: {}", emitters.values().sum::<usize>(), counts(&emitters));
+    if !scene.media.is_empty() {
+        let _ = writeln!(out, "media       {} homogeneous", scene.media.len());
+    }
+    let lens = match c.lens {
+        Lens::Pinhole => "pinhole".to_string(),
+        Lens::ThinLens { focus_distance, aperture_radius } => {
+            format!("thinlens (focus {focus_distance}, aperture radius {aperture_radius})")
+        }
+    };
+    let _ = writeln!(
+        out,
+        "camera      {lens}, {}×{}, fov_x {}°, position {:?}, look_at {:?}, up {:?}",
+        c.resolution.0,
+        c.resolution.1,
+        c.fov_x_deg,
+        c.position.to_array(),
+        c.look_at.to_array(),
+        c.up.to_array()
+    );
+    let max_bounces = scene.render.max_bounces.map_or("unlimited".to_string(), |b| b.to_string());
+    let _ = writeln!(out, "render      {} spp, max_bounces {max_bounces}", scene.render.spp);
+    let _ = writeln!(out, "approximations {}", scene.approximations.len());
+    for a in &scene.approximations {
+        let _ = writeln!(out, "  - {}: {}", a.object, a.message);
+    }
+    out
+}
+
+fn counts(map: &BTreeMap<&str, usize>) -> String {
+    if map.is_empty() {
+        return "none".into();
+    }
+    map.iter().map(|(k, v)| format!("{v} {k}")).collect::<Vec<_>>().join(", ")
+}
+
+/// Tungsten's name for a BSDF's type.
+pub fn bsdf_type(bsdf: &Bsdf) -> &'static str {
+    match bsdf {
+        Bsdf::Lambert { .. } => "lambert",
+        Bsdf::OrenNayar { .. } => "oren_nayar",
+        Bsdf::Plastic { .. } => "plastic",
+        Bsdf::RoughPlastic { .. } => "rough_plastic",
+        Bsdf::Conductor { .. } => "conductor",
+        Bsdf::RoughConductor { .. } => "rough_conductor",
+        Bsdf::Dielectric { .. } => "dielectric",
+        Bsdf::RoughDielectric { .. } => "rough_dielectric",
+        Bsdf::Mirror { .. } => "mirror",
+        Bsdf::Null => "null",
+        Bsdf::Absorber => "absorber (unknown name)",
+        Bsdf::Transparency { .. } => "transparency",
+        Bsdf::Mixed { .. } => "mixed",
+        Bsdf::ThinSheet { .. } => "thinsheet",
+        Bsdf::SmoothCoat { .. } => "smooth_coat",
+        Bsdf::RoughCoat { .. } => "rough_coat",
+        Bsdf::Phong { .. } => "phong",
+    }
+}

@@ -1,0 +1,13 @@
+//! Scenes: Tungsten files in, a renderer-neutral [`Scene`] out.
+
+pub mod fiber;
+pub mod json;
+pub mod mesh;
+pub mod metals;
+pub mod model;
+pub mod node;
+pub mod transform;
+pub mod tungsten;
+
+pub use model::*;
+pub use tungsten::load;

@@ -1,0 +1,247 @@
+//! The renderer-neutral scene: what a Tungsten file describes, resolved (meshes loaded, names
+//! bound, units converted) and independent of any renderer. Backends translate it; variants
+//! modify it; nothing here knows about either.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::{DMat4, DVec3};
+
+use super::mesh::Mesh;
+
+/// A loaded scene.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// Short name, from the scene's folder or file stem (e.g. `cornell-box`).
+    pub name: String,
+    /// The scene file it was loaded from.
+    pub file: PathBuf,
+    pub camera: Camera,
+    /// In file order; a primitive's index here is its id in the `id` buffer.
+    pub primitives: Vec<Primitive>,
+    /// Resolved BSDFs, referenced by index from surfaces.
+    pub materials: Vec<Material>,
+    pub render: RenderSettings,
+    /// Everything that the scene asks for and a renderer can only approximate.
+    pub approximations: Vec<Approximation>,
+    /// Participating media that surfaces or the camera refer to (unreferenced ones are dropped).
+    pub media: Vec<Medium>,
+    /// The medium the camera sits in, as an index into `media`.
+    pub camera_medium: Option<usize>,
+}
+
+/// A homogeneous participating medium (Tungsten's `homogeneous`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Medium {
+    pub name: String,
+    /// Absorption and scattering coefficients per unit length, density already applied.
+    pub sigma_a: DVec3,
+    pub sigma_s: DVec3,
+    /// Henyey–Greenstein asymmetry; 0 is isotropic.
+    pub phase_g: f64,
+}
+
+/// Something converted to its closest equivalent rather than exactly, said once per object.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Approximation {
+    /// The object it concerns: a JSON path plus a readable name.
+    pub object: String,
+    pub message: String,
+}
+
+/// Settings the scene file carries for rendering it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSettings {
+    pub spp: u32,
+    /// Longest light path, in bounces; `None` means unlimited.
+    pub max_bounces: Option<u32>,
+}
+
+/// A pinhole or thin-lens camera, aimed by position, look-at point and up vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    pub position: DVec3,
+    pub look_at: DVec3,
+    /// A unit up vector, guaranteed not parallel to the view direction.
+    pub up: DVec3,
+    /// Horizontal field of view in degrees, in (0, 180).
+    pub fov_x_deg: f64,
+    /// Width and height in pixels, each at least 1.
+    pub resolution: (u32, u32),
+    pub lens: Lens,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Lens {
+    Pinhole,
+    /// `aperture_radius` in scene units; `focus_distance` along the view direction.
+    ThinLens { focus_distance: f64, aperture_radius: f64 },
+}
+
+/// One entry of the file's `primitives` list.
+#[derive(Debug, Clone)]
+pub struct Primitive {
+    /// A readable name: the file's `name` when it has one, else type and index.
+    pub name: String,
+    /// Object to world.
+    pub to_world: DMat4,
+    pub kind: PrimitiveKind,
+}
+
+#[derive(Debug, Clone)]
+pub enum PrimitiveKind {
+    /// Geometry that rays hit.
+    Surface(Surface),
+    /// Light from infinitely far away.
+    Environment(Environment),
+    /// An isotropic point light at the origin of `to_world`; intensity in W/sr.
+    PointLight { intensity: DVec3 },
+}
+
+#[derive(Debug, Clone)]
+pub struct Surface {
+    pub shape: Shape,
+    pub material: MaterialSlot,
+    /// Emitted radiance on the front side, if the surface is a light.
+    pub emission: Option<Texture>,
+    /// Media inside and outside the surface, as indices into `Scene::media`.
+    pub interior: Option<usize>,
+    pub exterior: Option<usize>,
+}
+
+/// Local geometry, in Tungsten's own object space.
+#[derive(Debug, Clone)]
+pub enum Shape {
+    /// Triangles. `smooth` interpolates vertex normals; otherwise face normals.
+    Mesh { mesh: Arc<Mesh>, smooth: bool },
+    /// The unit square [−½, ½]² in XZ, normal +Y.
+    Quad,
+    /// The cube [−½, ½]³.
+    Cube,
+    /// The unit sphere about the origin.
+    Sphere,
+    /// The unit disk in XZ, normal +Y.
+    Disk,
+    /// Hair or fur fibres.
+    Curves(Arc<Curves>),
+}
+
+/// Which material a surface uses.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MaterialSlot {
+    One(usize),
+    /// A mesh whose triangles carry a material index into this list (`.wo3` meshes with a
+    /// `bsdf` array); an index past the end uses the last entry, as Tungsten does.
+    PerTriangle(Vec<usize>),
+}
+
+/// Fibres as control points with a radius each; consecutive runs form one curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curves {
+    pub source: PathBuf,
+    /// Control points with their radius: x, y, z, r.
+    pub points: Vec<[f32; 4]>,
+    /// One past the last point of each curve.
+    pub curve_ends: Vec<u32>,
+}
+
+/// Light from infinity.
+#[derive(Debug, Clone)]
+pub enum Environment {
+    /// Tungsten's `infinite_sphere`: radiance from a constant or a lat-long map.
+    Map { radiance: Texture },
+    /// Tungsten's `infinite_sphere_cap`: a uniform cone of directions about the local +Y axis.
+    Cap { radiance: DVec3, cap_angle_deg: f64 },
+    /// Tungsten's `skydome`: an analytic sky (Hosek–Wilkie).
+    Sky { turbidity: f64, intensity: f64, temperature: f64, gamma_scale: f64 },
+}
+
+/// A named BSDF with an optional bump map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Material {
+    pub name: String,
+    pub bsdf: Bsdf,
+    /// A height texture and its strength.
+    pub bump: Option<(Texture, f64)>,
+}
+
+/// Microfacet distributions Tungsten knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Distribution {
+    Ggx,
+    Beckmann,
+    Phong,
+}
+
+/// Tungsten's BSDFs with their parameters, defaults already applied.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Bsdf {
+    Lambert { albedo: Texture },
+    OrenNayar { albedo: Texture, roughness: Texture },
+    Plastic { albedo: Texture, ior: f64, thickness: f64, sigma_a: DVec3 },
+    RoughPlastic { albedo: Texture, ior: f64, distribution: Distribution, roughness: Texture, thickness: f64, sigma_a: DVec3 },
+    Conductor { albedo: Texture, metal: Metal },
+    RoughConductor { albedo: Texture, metal: Metal, distribution: Distribution, roughness: Texture },
+    Dielectric { albedo: Texture, ior: f64, enable_refraction: bool },
+    RoughDielectric { albedo: Texture, ior: f64, distribution: Distribution, roughness: Texture, enable_refraction: bool },
+    Mirror { albedo: Texture },
+    /// Lets light pass unchanged (Tungsten's `null`).
+    Null,
+    /// Stops every path: what Tungsten does where a primitive names no known BSDF.
+    Absorber,
+    /// `base` where `alpha` is 1, nothing where it is 0.
+    Transparency { base: Box<Material>, alpha: Texture },
+    /// `bsdf0` with weight `ratio`, `bsdf1` with 1 − `ratio`.
+    Mixed { bsdf0: Box<Material>, bsdf1: Box<Material>, ratio: Texture },
+    ThinSheet { albedo: Texture, ior: f64, thickness: f64, sigma_a: DVec3, enable_interference: bool },
+    SmoothCoat { substrate: Box<Material>, ior: f64, thickness: f64, sigma_a: DVec3 },
+    RoughCoat { substrate: Box<Material>, ior: f64, thickness: f64, sigma_a: DVec3, distribution: Distribution, roughness: Texture },
+    Phong { albedo: Texture, exponent: f64, diffuse_ratio: f64 },
+}
+
+/// A conductor's complex index of refraction: a named metal or explicit values.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Metal {
+    Named(String),
+    Explicit { eta: DVec3, k: DVec3 },
+}
+
+/// A colour or scalar that may vary over the surface.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Texture {
+    Constant(DVec3),
+    Bitmap(Bitmap),
+    /// `on` where ⌊u·res_u⌋ + ⌊v·res_v⌋ is even … as Tungsten defines it (see `scene::tungsten`).
+    Checker { on: DVec3, off: DVec3, res_u: f64, res_v: f64 },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bitmap {
+    pub file: PathBuf,
+    /// Clamp to the edge (true) or repeat (false) outside [0, 1].
+    pub clamp: bool,
+    /// Whether 8-bit values are sRGB-encoded and decoded to linear (HDR/EXR are linear anyway).
+    pub gamma_correct: bool,
+    /// Bilinear (true) or nearest lookups.
+    pub interpolate: bool,
+}
+
+impl Texture {
+    /// The value when constant.
+    pub fn constant(&self) -> Option<DVec3> {
+        match self {
+            Texture::Constant(c) => Some(*c),
+            _ => None,
+        }
+    }
+}
+
+impl Scene {
+    /// The surfaces with their primitive index.
+    pub fn surfaces(&self) -> impl Iterator<Item = (usize, &Primitive, &Surface)> {
+        self.primitives.iter().enumerate().filter_map(|(i, p)| match &p.kind {
+            PrimitiveKind::Surface(s) => Some((i, p, s)),
+            _ => None,
+        })
+    }
+}
