@@ -2,6 +2,11 @@
 
 use std::path::PathBuf;
 
+use anyhow::Result;
+
+use crate::display::load_display_image;
+use crate::metrics::Metrics;
+
 /// Options of `quintet metrics`.
 #[derive(Debug, clap::Args)]
 pub struct MetricsArgs {
@@ -14,7 +19,17 @@ pub struct MetricsArgs {
     pub json: bool,
 }
 
-/// Runs `quintet metrics`.
-pub fn run_metrics(_args: &MetricsArgs) -> anyhow::Result<()> {
-    anyhow::bail!("quintet metrics is not implemented yet")
+/// Runs `quintet metrics`: every metric between two images, EXRs tonemapped first.
+pub fn run_metrics(args: &MetricsArgs) -> Result<()> {
+    let reference = load_display_image(&args.reference)?;
+    let test = load_display_image(&args.test)?;
+    let metrics = Metrics::compute(&reference, &test).map_err(|error| {
+        error.context(format!("cannot compare {} with {}", args.reference.display(), args.test.display()))
+    })?;
+    if args.json {
+        println!("{}", serde_json::to_string(&metrics)?);
+    } else {
+        println!("{}", metrics.to_lines());
+    }
+    Ok(())
 }

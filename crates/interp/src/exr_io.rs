@@ -1,0 +1,193 @@
+//! Reading and writing single-part scanline EXR files whose channels are looked up by name.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use exr::prelude::{
+    read, AnyChannel, AnyChannels, Blocks, Compression, Encoding, FlatSamples, Image as ExrImage, Layer,
+    LayerAttributes, LineOrder, ReadChannels, ReadLayers, WritableImage,
+};
+use half::f16;
+
+use crate::image::Image;
+
+/// The samples of one channel, widened for computation.
+#[derive(Debug, Clone)]
+enum Samples {
+    Float(Vec<f32>),
+    Uint(Vec<u32>),
+}
+
+/// All channels of the first layer of an EXR file, by name.
+#[derive(Debug)]
+pub struct ExrChannels {
+    path: PathBuf,
+    width: usize,
+    height: usize,
+    channels: BTreeMap<String, Samples>,
+}
+
+impl ExrChannels {
+    /// Reads every channel of the first valid layer of `path`.
+    pub fn read(path: &Path) -> Result<Self> {
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_file(path)
+            .with_context(|| format!("cannot read EXR file {}", path.display()))?;
+        let layer = image.layer_data;
+        let size = layer.size;
+        let channels = layer
+            .channel_data
+            .list
+            .into_iter()
+            .map(|channel| {
+                let samples = match channel.sample_data {
+                    FlatSamples::F16(v) => Samples::Float(v.into_iter().map(f16::to_f32).collect()),
+                    FlatSamples::F32(v) => Samples::Float(v),
+                    FlatSamples::U32(v) => Samples::Uint(v),
+                };
+                (channel.name.to_string(), samples)
+            })
+            .collect();
+        Ok(Self { path: path.to_path_buf(), width: size.width(), height: size.height(), channels })
+    }
+
+    /// Width of the data window.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height of the data window.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// True when the file has a channel of this name.
+    pub fn has(&self, name: &str) -> bool {
+        self.channels.contains_key(name)
+    }
+
+    /// A half or float channel as `f32`.
+    pub fn float(&self, name: &str) -> Result<&[f32]> {
+        match self.channel(name)? {
+            Samples::Float(v) => Ok(v),
+            Samples::Uint(_) => bail!("{}: channel `{name}` is uint, expected half or float", self.path.display()),
+        }
+    }
+
+    /// A uint channel.
+    pub fn uint(&self, name: &str) -> Result<&[u32]> {
+        match self.channel(name)? {
+            Samples::Uint(v) => Ok(v),
+            Samples::Float(_) => bail!("{}: channel `{name}` is half/float, expected uint", self.path.display()),
+        }
+    }
+
+    /// Several half or float channels interleaved into one image, in the given order.
+    pub fn image(&self, names: &[&str]) -> Result<Image> {
+        let planes = names.iter().map(|name| self.float(name)).collect::<Result<Vec<_>>>()?;
+        Image::from_planes(self.width, self.height, &planes)
+    }
+
+    fn channel(&self, name: &str) -> Result<&Samples> {
+        self.channels.get(name).with_context(|| {
+            let present: Vec<&str> = self.channels.keys().map(String::as_str).collect();
+            format!(
+                "{}: missing channel `{name}` (the file has: {}); \
+                 see the frame data contract for the expected channels",
+                self.path.display(),
+                present.join(", ")
+            )
+        })
+    }
+}
+
+/// Collects named channels and writes them as one ZIP-compressed scanline EXR.
+#[derive(Default)]
+pub struct ExrWriter {
+    width: usize,
+    height: usize,
+    channels: Vec<AnyChannel<FlatSamples>>,
+}
+
+impl ExrWriter {
+    /// A writer for a `width` × `height` file.
+    pub fn new(width: usize, height: usize) -> Self {
+        Self { width, height, channels: Vec::new() }
+    }
+
+    /// Adds a channel stored as half floats.
+    pub fn half(mut self, name: &str, values: &[f32]) -> Self {
+        let samples = values.iter().copied().map(f16::from_f32).collect();
+        self.channels.push(AnyChannel::new(name, FlatSamples::F16(samples)));
+        self
+    }
+
+    /// Adds a channel stored as 32-bit floats.
+    pub fn float(mut self, name: &str, values: &[f32]) -> Self {
+        self.channels.push(AnyChannel::new(name, FlatSamples::F32(values.to_vec())));
+        self
+    }
+
+    /// Adds a channel stored as 32-bit unsigned integers.
+    pub fn uint(mut self, name: &str, values: &[u32]) -> Self {
+        self.channels.push(AnyChannel::new(name, FlatSamples::U32(values.to_vec())));
+        self
+    }
+
+    /// Adds every channel of `image` as half floats, named by `names` in channel order.
+    pub fn half_image(self, names: &[&str], image: &Image) -> Self {
+        names.iter().enumerate().fold(self, |writer, (c, name)| writer.half(name, &image.plane(c)))
+    }
+
+    /// Writes the file.
+    pub fn write(self, path: &Path) -> Result<()> {
+        let encoding =
+            Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+        let layer = Layer::new(
+            (self.width, self.height),
+            LayerAttributes::default(),
+            encoding,
+            AnyChannels::sort(self.channels.into()),
+        );
+        ExrImage::from_layer(layer)
+            .write()
+            .to_file(path)
+            .with_context(|| format!("cannot write EXR file {}", path.display()))
+    }
+}
+
+/// Writes a linear-light colour image as half `R`, `G`, `B`.
+pub fn write_color(path: &Path, color: &Image) -> Result<()> {
+    ExrWriter::new(color.width(), color.height()).half_image(&["R", "G", "B"], color).write(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_channels_and_names_missing_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.exr");
+        ExrWriter::new(2, 1)
+            .half("R", &[0.5, 1.0])
+            .float("Z", &[1.0, f32::INFINITY])
+            .uint("id", &[7, u32::MAX])
+            .write(&path)
+            .unwrap();
+        let file = ExrChannels::read(&path).unwrap();
+        assert_eq!((file.width(), file.height()), (2, 1));
+        assert_eq!(file.float("R").unwrap(), &[0.5, 1.0]);
+        assert_eq!(file.float("Z").unwrap(), &[1.0, f32::INFINITY]);
+        assert_eq!(file.uint("id").unwrap(), &[7, u32::MAX]);
+        let error = file.float("G").unwrap_err().to_string();
+        assert!(error.contains("missing channel `G`") && error.contains("R, Z, id"), "{error}");
+        assert!(file.uint("R").is_err());
+    }
+}

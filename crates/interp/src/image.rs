@@ -1,0 +1,164 @@
+//! `Image`: a width × height grid of interleaved `f32` channels, row 0 at the top.
+//!
+//! One type serves colour (3 channels), auxiliary buffers, flow fields (2) and masks (1),
+//! so sampling, warping and filtering are written once for all of them.
+
+use anyhow::{ensure, Result};
+use rayon::prelude::*;
+
+/// A row-major image of `channels` interleaved `f32` values per pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    width: usize,
+    height: usize,
+    channels: usize,
+    data: Vec<f32>,
+}
+
+impl Image {
+    /// An image of zeros.
+    pub fn new(width: usize, height: usize, channels: usize) -> Self {
+        Self { width, height, channels, data: vec![0.0; width * height * channels] }
+    }
+
+    /// Wraps interleaved samples; fails if their count is not `width * height * channels`.
+    pub fn from_vec(width: usize, height: usize, channels: usize, data: Vec<f32>) -> Result<Self> {
+        ensure!(
+            data.len() == width * height * channels,
+            "image of {width}x{height} with {channels} channels needs {} samples, got {}",
+            width * height * channels,
+            data.len()
+        );
+        Ok(Self { width, height, channels, data })
+    }
+
+    /// Builds an image by evaluating `f(x, y, pixel)` for every pixel, rows in parallel.
+    pub fn from_fn(width: usize, height: usize, channels: usize, f: impl Fn(usize, usize, &mut [f32]) + Sync) -> Self {
+        let mut image = Self::new(width, height, channels);
+        image.par_rows_mut().for_each(|(y, row)| {
+            for (x, pixel) in row.chunks_exact_mut(channels.max(1)).enumerate() {
+                f(x, y, pixel);
+            }
+        });
+        image
+    }
+
+    /// Interleaves equally long planes, one per channel.
+    pub fn from_planes(width: usize, height: usize, planes: &[&[f32]]) -> Result<Self> {
+        let count = width * height;
+        for (c, plane) in planes.iter().enumerate() {
+            ensure!(
+                plane.len() == count,
+                "plane {c} has {} samples, a {width}x{height} image needs {count}",
+                plane.len()
+            );
+        }
+        Ok(Self::from_fn(width, height, planes.len(), |x, y, pixel| {
+            for (value, plane) in pixel.iter_mut().zip(planes) {
+                *value = plane[y * width + x];
+            }
+        }))
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Channels per pixel.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Number of pixels.
+    pub fn pixel_count(&self) -> usize {
+        self.width * self.height
+    }
+
+    /// All samples, interleaved, row-major.
+    pub fn data(&self) -> &[f32] {
+        &self.data
+    }
+
+    /// All samples, mutable.
+    pub fn data_mut(&mut self) -> &mut [f32] {
+        &mut self.data
+    }
+
+    /// The channels of pixel (x, y).
+    pub fn pixel(&self, x: usize, y: usize) -> &[f32] {
+        let start = (y * self.width + x) * self.channels;
+        &self.data[start..start + self.channels]
+    }
+
+    /// Channel `c` as its own plane (e.g. to write it to a file).
+    pub fn plane(&self, c: usize) -> Vec<f32> {
+        self.data.chunks_exact(self.channels).map(|pixel| pixel[c]).collect()
+    }
+
+    /// Rows with their index, in parallel, for writing.
+    pub fn par_rows_mut(&mut self) -> impl IndexedParallelIterator<Item = (usize, &mut [f32])> {
+        let stride = (self.width * self.channels).max(1);
+        self.data.par_chunks_mut(stride).enumerate()
+    }
+
+    /// True when both images have the same width, height and channel count.
+    pub fn same_shape(&self, other: &Image) -> bool {
+        (self.width, self.height, self.channels) == (other.width, other.height, other.channels)
+    }
+
+    /// Bilinear sample at continuous pixel-index coordinates (pixel (x, y) has its centre at
+    /// (x, y) here), clamped to the edge; a non-finite coordinate reads pixel 0 of that axis.
+    pub fn sample_bilinear(&self, x: f32, y: f32, out: &mut [f32]) {
+        let (x0, x1, fx) = axis_taps(x, self.width);
+        let (y0, y1, fy) = axis_taps(y, self.height);
+        let c = self.channels;
+        let row0 = y0 * self.width;
+        let row1 = y1 * self.width;
+        let (a, b) = (row0 + x0, row0 + x1);
+        let (d, e) = (row1 + x0, row1 + x1);
+        for (i, value) in out.iter_mut().enumerate().take(c) {
+            let top = self.data[a * c + i] * (1.0 - fx) + self.data[b * c + i] * fx;
+            let bottom = self.data[d * c + i] * (1.0 - fx) + self.data[e * c + i] * fx;
+            *value = top * (1.0 - fy) + bottom * fy;
+        }
+    }
+}
+
+/// The two neighbouring indices and the weight of the second for sampling at `t` on an axis of
+/// `size` samples, clamped to [0, size - 1].
+fn axis_taps(t: f32, size: usize) -> (usize, usize, f32) {
+    let last = size.saturating_sub(1) as f32;
+    let t = if t.is_finite() { t.clamp(0.0, last) } else { 0.0 };
+    let i0 = t.floor();
+    let i1 = (i0 + 1.0).min(last);
+    (i0 as usize, i1 as usize, t - i0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_interpolates_and_clamps() {
+        let image = Image::from_vec(2, 1, 1, vec![0.0, 1.0]).unwrap();
+        let mut out = [0.0];
+        image.sample_bilinear(0.25, 0.0, &mut out);
+        assert!((out[0] - 0.25).abs() < 1e-6);
+        image.sample_bilinear(9.0, -3.0, &mut out);
+        assert_eq!(out[0], 1.0);
+        image.sample_bilinear(f32::NAN, f32::INFINITY, &mut out);
+        assert_eq!(out[0], 0.0);
+    }
+
+    #[test]
+    fn from_vec_rejects_wrong_length() {
+        let error = Image::from_vec(2, 2, 3, vec![0.0; 5]).unwrap_err();
+        assert!(error.to_string().contains("needs 12 samples, got 5"));
+    }
+}
