@@ -1,19 +1,229 @@
 //! `quintet flowgen`: the command-line surface of the flow-set generator.
 
-use std::path::PathBuf;
+use crate::card::Card;
+use crate::channels::{channels, layout};
+use crate::coco::Coco;
+use crate::exr_write;
+use crate::files::{sample_path, write_atomic};
+use crate::generator::{Generator, Outlines, StepTimes, Textures};
+use crate::grid::Size;
+use crate::recipe::Recipe;
+use crate::source::Dataset;
+use crate::stream;
+use anyhow::{bail, Context};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
-/// Options of `quintet flowgen`.
+/// Options of `quintet flowgen`: generate the layered synthetic optical-flow data set
+/// (supplementary Algorithm 1) as EXR files, or stream it to stdout for live training.
 #[derive(Debug, clap::Args)]
 pub struct FlowgenArgs {
-    /// Output directory (gets `flowset.json` and `samples/<n>.exr`).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Number of samples to generate.
+    /// Output directory: gets `flowset.json` and `samples/<index, 6 digits>.exr`. Rerunning with
+    /// the same options resumes (complete samples are skipped). Not used with --stream.
+    #[arg(long, required_unless_present = "stream", conflicts_with = "stream")]
+    pub out: Option<PathBuf>,
+    /// Number of samples (indices --start .. --start + count).
     #[arg(long)]
     pub count: u64,
+    /// First sample index; any index range can be generated anywhere and merged later.
+    #[arg(long, default_value_t = 0)]
+    pub start: u64,
+    /// Data set seed; a sample is a pure function of (recipe, seed, index).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Static images from a data set written by `quintet generate`
+    /// (DIR/samples/<id>/frame_K.exr); procedural textures when absent.
+    #[arg(long, value_name = "DATASET")]
+    pub source: Option<PathBuf>,
+    /// Object outlines from an MS-COCO instances JSON (e.g. annotations/instances_train2017.json);
+    /// procedural star and blob outlines when absent.
+    #[arg(long, value_name = "FILE")]
+    pub coco: Option<PathBuf>,
+    /// Sample resolution, WIDTHxHEIGHT.
+    #[arg(long, default_value = "512x384", value_parser = parse_resolution)]
+    pub resolution: Size,
+    /// Worker threads (default: all cores). Outputs do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Recipe JSON overriding the algorithm's parameters (fields as in flowset.json's "recipe";
+    /// missing ones take the paper's values).
+    #[arg(long, value_name = "FILE")]
+    pub recipe: Option<PathBuf>,
+    /// Write samples to stdout in the stream framing of docs/flowgen.md instead of files.
+    #[arg(long)]
+    pub stream: bool,
+    /// Print where the time went (per step, per sample) to stderr at the end.
+    #[arg(long)]
+    pub timings: bool,
+}
+
+/// Parses `WIDTHxHEIGHT`.
+fn parse_resolution(s: &str) -> Result<Size, String> {
+    let parsed = s.split_once(['x', 'X']).and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
+    match parsed {
+        Some((w, h)) if (1..=65536).contains(&w) && (1..=65536).contains(&h) => Ok(Size { w, h }),
+        _ => Err(format!("`{s}` is not a resolution: write WIDTHxHEIGHT with both in 1..=65536, e.g. 512x384")),
+    }
 }
 
 /// Runs `quintet flowgen`.
-pub fn run(_args: &FlowgenArgs) -> anyhow::Result<()> {
-    anyhow::bail!("quintet flowgen is not implemented yet")
+pub fn run(args: &FlowgenArgs) -> anyhow::Result<()> {
+    let generator = generator(args)?;
+    let end = args.start.checked_add(args.count).context("--start + --count overflows")?;
+    let jobs = match args.jobs {
+        Some(0) => bail!("--jobs 0: give at least 1 worker thread"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
+    let totals = Mutex::new(Totals::default());
+    let clock = Instant::now();
+    pool.install(|| match &args.out {
+        Some(out) => write_files(&generator, out, args.start, end, &totals),
+        None => write_stream(&generator, args.start, end, jobs, &totals),
+    })?;
+    if args.timings {
+        totals.into_inner().expect("no panic while holding the lock").print(clock.elapsed(), jobs);
+    }
+    Ok(())
+}
+
+/// The generator the options describe.
+fn generator(args: &FlowgenArgs) -> anyhow::Result<Generator> {
+    let recipe = match &args.recipe {
+        Some(path) => Recipe::from_file(path)?,
+        None => Recipe::default(),
+    };
+    let textures = match &args.source {
+        Some(dir) => Textures::Dataset(Dataset::open(dir)?),
+        None => Textures::Procedural,
+    };
+    let outlines = match &args.coco {
+        Some(path) => Outlines::Coco { path: path.clone(), coco: Coco::open(path)? },
+        None => Outlines::Procedural,
+    };
+    Ok(Generator { recipe, seed: args.seed, size: args.resolution, textures, outlines })
+}
+
+/// Generates the missing samples of `[start, end)` into `out`, in parallel, each written atomically.
+fn write_files(generator: &Generator, out: &Path, start: u64, end: u64, totals: &Mutex<Totals>) -> anyhow::Result<()> {
+    let samples = out.join("samples");
+    std::fs::create_dir_all(&samples).with_context(|| format!("cannot create {}", samples.display()))?;
+    Card::new(generator, start, end).write_merged(out)?;
+    let pending: Vec<u64> = (start..end).filter(|&i| !sample_path(out, i).exists()).collect();
+    let bar = progress(end - start);
+    bar.inc(end - start - pending.len() as u64);
+    pending.par_iter().try_for_each(|&index| {
+        let sample = generator.sample(index)?;
+        let clock = Instant::now();
+        let bytes = exr_write::encode(generator.size, &channels(&sample.composite));
+        let encode = clock.elapsed();
+        let clock = Instant::now();
+        write_atomic(&sample_path(out, index), &bytes)?;
+        totals.lock().expect("no panic while holding the lock").add(&sample.report.times, encode, clock.elapsed());
+        bar.inc(1);
+        anyhow::Ok(())
+    })?;
+    bar.finish();
+    Ok(())
+}
+
+/// Streams `[start, end)` to stdout in index order, generating `2 × jobs` samples at a time.
+/// A closed pipe (the consumer stopped reading) ends the stream quietly.
+fn write_stream(
+    generator: &Generator,
+    start: u64,
+    end: u64,
+    jobs: usize,
+    totals: &Mutex<Totals>,
+) -> anyhow::Result<()> {
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::stdout().lock());
+    let bar = progress(end - start);
+    let result = (|| -> anyhow::Result<()> {
+        stream::write_header(&mut out, generator.size, &layout(generator.has_normals()))?;
+        let batch = 2 * jobs as u64;
+        let mut first = start;
+        while first < end {
+            let last = end.min(first.saturating_add(batch));
+            let frames: Vec<anyhow::Result<Vec<u8>>> = (first..last)
+                .into_par_iter()
+                .map(|index| {
+                    let sample = generator.sample(index)?;
+                    let clock = Instant::now();
+                    let frame = stream::encode_sample(index, &channels(&sample.composite));
+                    totals.lock().expect("no panic while holding the lock").add(
+                        &sample.report.times,
+                        clock.elapsed(),
+                        Duration::ZERO,
+                    );
+                    Ok(frame)
+                })
+                .collect();
+            for frame in frames {
+                let clock = Instant::now();
+                out.write_all(&frame?)?;
+                totals.lock().expect("no panic while holding the lock").write += clock.elapsed();
+                bar.inc(1);
+            }
+            first = last;
+        }
+        out.flush()?;
+        Ok(())
+    })();
+    bar.finish();
+    match result {
+        Err(e) if e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) => {
+            Ok(())
+        }
+        other => other,
+    }
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal).
+fn progress(len: u64) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} samples  {per_sec}  eta {eta}").expect("valid template"),
+    );
+    bar
+}
+
+/// Where the time of a run went, summed over samples (CPU time of the workers).
+#[derive(Debug, Default)]
+struct Totals {
+    samples: u64,
+    steps: StepTimes,
+    encode: Duration,
+    write: Duration,
+}
+
+impl Totals {
+    fn add(&mut self, steps: &StepTimes, encode: Duration, write: Duration) {
+        self.samples += 1;
+        self.steps.add(steps);
+        self.encode += encode;
+        self.write += write;
+    }
+
+    fn print(&self, wall: Duration, jobs: usize) {
+        let n = self.samples.max(1) as f64;
+        let ms = |d: Duration| d.as_secs_f64() * 1e3 / n;
+        eprintln!(
+            "timings: {} samples in {:.2} s with {jobs} jobs = {:.2} samples/s; per sample (ms of one worker): \
+             textures {:.1}, outlines {:.1}, flows+project {:.1}, warp+merge {:.1}, encode {:.1}, write {:.1}",
+            self.samples,
+            wall.as_secs_f64(),
+            self.samples as f64 / wall.as_secs_f64(),
+            ms(self.steps.textures),
+            ms(self.steps.outlines),
+            ms(self.steps.flows),
+            ms(self.steps.merge),
+            ms(self.encode),
+            ms(self.write),
+        );
+    }
 }

@@ -1,0 +1,147 @@
+//! The layer stack of one sample: GetLayer() and Merge() of Algorithm 1.
+//!
+//! Layers are not materialised as full frames: a layer's frame-0 and frame-1 images are
+//! backward warps of a window of its static image, evaluated only where its mask is non-zero
+//! and merged straight into the composite.
+
+use crate::appearance::{Appearance, DEPTH};
+use crate::dist::{self, SampleRng};
+use crate::flow::{self, FlowDraw};
+use crate::grid::{backwarp_sparse, nonzero_bounds, Flow, Size, Window};
+use crate::project::project;
+use crate::recipe::Recipe;
+
+/// Frame indices of the composite: 0, t, 1.
+pub const FRAME_0: usize = 0;
+pub const FRAME_T: usize = 1;
+pub const FRAME_1: usize = 2;
+
+/// Marks a pixel of [`Composite::top`] where the latest write was a partial (anti-aliased) one.
+pub const MIXED: u16 = u16::MAX;
+
+/// One layer from GetLayer(): its static image window and flows.
+pub struct Layer<'a> {
+    pub draw: FlowDraw,
+    pub image: &'a Appearance,
+    pub window: Window,
+    pub flow_0_to_t: Flow,
+    pub flow_1_to_t: Flow,
+}
+
+/// GetLayer(): `f_{t→1}` from SampleRandomFlow(), `f_{0→t} = ProjectFlow(−f_{t→1})`,
+/// `f_{1→t} = ProjectFlow(f_{t→1})`, and a random `size` window of `image` as `(I_t, A_t)`.
+pub fn get_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &'a Appearance) -> Layer<'a> {
+    let draw = flow::draw(rng, recipe, size);
+    let x0 = dist::int(rng, 0, (image.size.w - size.w) as u32) as usize;
+    let y0 = dist::int(rng, 0, (image.size.h - size.h) as u32) as usize;
+    let f_t_to_1 = draw.render(size);
+    let negated = Flow { x: f_t_to_1.x.iter().map(|v| -v).collect(), y: f_t_to_1.y.iter().map(|v| -v).collect() };
+    let flow_0_to_t = project(&negated, size, &recipe.hole_fill);
+    let flow_1_to_t = project(&f_t_to_1, size, &recipe.hole_fill);
+    Layer { draw, image, window: image.window(x0, y0, size), flow_0_to_t, flow_1_to_t }
+}
+
+impl Layer<'_> {
+    /// The largest depth of the layer's `A_t`.
+    pub fn max_depth(&self) -> f32 {
+        let w = self.window;
+        let plane = &self.image.planes[DEPTH];
+        (0..w.size.h).flat_map(|y| &plane[(w.y0 + y) * w.stride + w.x0..][..w.size.w]).fold(0.0f32, |m, &z| m.max(z))
+    }
+
+    /// The flow of the layer towards t at frame `frame` (none at t itself).
+    pub fn flow_to_t(&self, frame: usize) -> Option<&Flow> {
+        match frame {
+            FRAME_0 => Some(&self.flow_0_to_t),
+            FRAME_1 => Some(&self.flow_1_to_t),
+            _ => None,
+        }
+    }
+}
+
+/// The composite of a sample: frames 0, t, 1 with their buffers, flows towards t, `mask_t` of
+/// the top-most added layer, and (for checks) which layer is wholly on top at each pixel.
+#[derive(Debug, Clone)]
+pub struct Composite {
+    pub size: Size,
+    /// Per frame, the planes of [`crate::appearance::PLANE_NAMES`].
+    pub frames: [Vec<Vec<f32>>; 3],
+    pub flow_0_to_t: Flow,
+    pub flow_1_to_t: Flow,
+    pub mask_t: Vec<f32>,
+    /// Per frame, the id of the layer written with alpha 1 last, or [`MIXED`].
+    pub top: [Vec<u16>; 3],
+}
+
+impl Composite {
+    /// The first layer, unmasked: `I_0 = W_{f_{0→t}}(I_t)`, `I_1 = W_{f_{1→t}}(I_t)`.
+    pub fn new(layer: &Layer, size: Size) -> Composite {
+        let planes = layer.image.planes.len();
+        let mut composite = Composite {
+            size,
+            frames: std::array::from_fn(|_| vec![vec![0.0; size.len()]; planes]),
+            flow_0_to_t: Flow::zeros(size.len()),
+            flow_1_to_t: Flow::zeros(size.len()),
+            mask_t: vec![0.0; size.len()],
+            top: std::array::from_fn(|_| vec![0; size.len()]),
+        };
+        let full = vec![1.0; size.len()];
+        for frame in [FRAME_0, FRAME_T, FRAME_1] {
+            composite.merge(frame, layer, 0, &full);
+        }
+        composite
+    }
+
+    /// Adds a layer on top, given its `mask_t` (coverage at t) and depth offset: the masks at 0
+    /// and 1 are `mask_t` warped by the layer's flows; depth of every frame is first shifted by
+    /// the layer's largest depth plus the offset; then each frame takes the layer by its mask.
+    pub fn add(&mut self, layer: &Layer, id: u16, mask_t: Vec<f32>, depth_offset: f32) {
+        let shift = layer.max_depth() + depth_offset;
+        for frame in &mut self.frames {
+            for z in &mut frame[DEPTH] {
+                *z += shift;
+            }
+        }
+        let full = Window::full(self.size);
+        let bounds = nonzero_bounds(&mask_t, self.size);
+        let mask_0 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_0_to_t, self.size);
+        let mask_1 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_1_to_t, self.size);
+        self.merge(FRAME_0, layer, id, &mask_0);
+        self.merge(FRAME_T, layer, id, &mask_t);
+        self.merge(FRAME_1, layer, id, &mask_1);
+        self.mask_t = mask_t;
+    }
+
+    /// Merge(dest, src, mask) at one frame: `dest = a·src + (1 − a)·dest` for every buffer and
+    /// the flow towards t, with `a` the mask; `src` is the layer's image warped by its flow.
+    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, mask: &[f32]) {
+        let size = self.size;
+        let flow = layer.flow_to_t(frame);
+        let dest = &mut self.frames[frame];
+        let top = &mut self.top[frame];
+        let mut dest_flow = match frame {
+            FRAME_0 => Some(&mut self.flow_0_to_t),
+            FRAME_1 => Some(&mut self.flow_1_to_t),
+            _ => None,
+        };
+        for y in 0..size.h {
+            for x in 0..size.w {
+                let i = y * size.w + x;
+                let a = mask[i];
+                if a <= 0.0 {
+                    continue;
+                }
+                let (fx, fy) = flow.map_or((0.0, 0.0), |f| (f.x[i], f.y[i]));
+                let taps = layer.window.taps(x as f32 + fx, y as f32 + fy);
+                for (d, s) in dest.iter_mut().zip(&layer.image.planes) {
+                    d[i] = a * taps.sample(s) + (1.0 - a) * d[i];
+                }
+                if let (Some(df), Some(f)) = (dest_flow.as_deref_mut(), flow) {
+                    df.x[i] = a * f.x[i] + (1.0 - a) * df.x[i];
+                    df.y[i] = a * f.y[i] + (1.0 - a) * df.y[i];
+                }
+                top[i] = if a >= 1.0 { id } else { MIXED };
+            }
+        }
+    }
+}

@@ -1,0 +1,153 @@
+//! SampleRandomFlow(): the random flow field `f_{t→1}` of one layer.
+//!
+//! A draw is kept as its few parameters ([`FlowDraw`]) and rendered to a field separately, so
+//! the distributions can be checked on the parameters and the field is computed in one pass.
+
+use crate::dist::{self, SampleRng};
+use crate::grid::{Flow, Size};
+use crate::recipe::Recipe;
+
+/// The parameters of one SampleRandomFlow() draw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlowDraw {
+    /// The uniform flow vector (its length is the Gamma-distributed magnitude).
+    pub uniform: [f64; 2],
+    /// Zoom about `centre`: flow `factor · (p − centre)`.
+    pub zoom: Option<Zoom>,
+    /// Rotation about `centre` by `angle_deg` (positive turns x towards y, i.e. clockwise on screen).
+    pub rotation: Option<Rotation>,
+    /// Local deformation: a k×k grid of vectors upscaled bilinearly over the image.
+    pub local: Option<LocalGrid>,
+}
+
+/// A zoom term of a flow draw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Zoom {
+    pub centre: [f64; 2],
+    pub factor: f64,
+}
+
+/// A rotation term of a flow draw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rotation {
+    pub centre: [f64; 2],
+    pub angle_deg: f64,
+}
+
+/// A local deformation term of a flow draw: `k × k` vectors, row-major, node (i, j) sitting at
+/// image position `(i / (k−1) · W, j / (k−1) · H)` (the grid's corners are the image's corners).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalGrid {
+    pub k: usize,
+    pub vectors: Vec<[f64; 2]>,
+}
+
+/// Draws the parameters of a random flow for an image of `size`.
+pub fn draw(rng: &mut SampleRng, recipe: &Recipe, size: Size) -> FlowDraw {
+    let magnitude = dist::gamma(rng, recipe.uniform_magnitude.shape, recipe.uniform_magnitude.scale);
+    let dir = dist::direction(rng);
+    let uniform = [dir[0] * magnitude, dir[1] * magnitude];
+    let centre = |rng: &mut SampleRng| [dist::uniform(rng, 0.0, size.w as f64), dist::uniform(rng, 0.0, size.h as f64)];
+    let zoom = dist::bernoulli(rng, recipe.zoom.probability)
+        .then(|| Zoom { centre: centre(rng), factor: dist::normal(rng) * recipe.zoom.factor_std });
+    let rotation = dist::bernoulli(rng, recipe.rotation.probability)
+        .then(|| Rotation { centre: centre(rng), angle_deg: dist::normal(rng) * recipe.rotation.angle_std_deg });
+    let local = dist::bernoulli(rng, recipe.local.probability).then(|| {
+        let k = dist::int(rng, recipe.local.grid.min, recipe.local.grid.max) as usize;
+        let vectors = (0..k * k)
+            .map(|_| {
+                let m = dist::gamma(rng, recipe.local.magnitude.shape, recipe.local.magnitude.scale);
+                let d = dist::direction(rng);
+                [d[0] * m, d[1] * m]
+            })
+            .collect();
+        LocalGrid { k, vectors }
+    });
+    FlowDraw { uniform, zoom, rotation, local }
+}
+
+impl FlowDraw {
+    /// Renders the field at every pixel centre. The uniform, zoom and rotation terms sum to one
+    /// affine map `b + M·p`; the local grid is added by bilinear interpolation.
+    pub fn render(&self, size: Size) -> Flow {
+        let (m, b) = self.affine();
+        let mut flow = Flow::zeros(size.len());
+        let columns = self.local.as_ref().map(|g| GridAxis::table(g.k, size.w));
+        let rows = self.local.as_ref().map(|g| GridAxis::table(g.k, size.h));
+        for y in 0..size.h {
+            let py = y as f64 + 0.5;
+            let row_x = b[0] + m[0][1] * py;
+            let row_y = b[1] + m[1][1] * py;
+            for x in 0..size.w {
+                let px = x as f64 + 0.5;
+                let mut f = [row_x + m[0][0] * px, row_y + m[1][0] * px];
+                if let (Some(grid), Some(columns), Some(rows)) = (&self.local, &columns, &rows) {
+                    let l = grid.sample(columns[x], rows[y]);
+                    f[0] += l[0];
+                    f[1] += l[1];
+                }
+                let i = y * size.w + x;
+                flow.x[i] = f[0] as f32;
+                flow.y[i] = f[1] as f32;
+            }
+        }
+        flow
+    }
+
+    /// The affine part as `(M, b)` with flow `M·p + b` (M indexed `[out][in]`).
+    fn affine(&self) -> ([[f64; 2]; 2], [f64; 2]) {
+        let mut m = [[0.0; 2]; 2];
+        let mut b = self.uniform;
+        if let Some(z) = self.zoom {
+            // s·(p − c)
+            m[0][0] += z.factor;
+            m[1][1] += z.factor;
+            b[0] -= z.factor * z.centre[0];
+            b[1] -= z.factor * z.centre[1];
+        }
+        if let Some(r) = self.rotation {
+            // (R − I)·(p − c)
+            let (s, c) = r.angle_deg.to_radians().sin_cos();
+            let a = [[c - 1.0, -s], [s, c - 1.0]];
+            for (row, a_row) in m.iter_mut().zip(&a) {
+                row[0] += a_row[0];
+                row[1] += a_row[1];
+            }
+            b[0] -= a[0][0] * r.centre[0] + a[0][1] * r.centre[1];
+            b[1] -= a[1][0] * r.centre[0] + a[1][1] * r.centre[1];
+        }
+        (m, b)
+    }
+}
+
+/// Where one pixel row or column falls on the local grid: lower node and fraction.
+#[derive(Debug, Clone, Copy)]
+struct GridAxis {
+    node: usize,
+    frac: f64,
+}
+
+impl GridAxis {
+    /// The grid position of every pixel centre along an axis of `n` pixels for a `k`-node grid.
+    fn table(k: usize, n: usize) -> Vec<GridAxis> {
+        (0..n)
+            .map(|i| {
+                let g = (i as f64 + 0.5) / n as f64 * (k - 1) as f64;
+                let node = (g.floor() as usize).min(k - 2);
+                GridAxis { node, frac: g - node as f64 }
+            })
+            .collect()
+    }
+}
+
+impl LocalGrid {
+    /// Bilinear interpolation of the grid vectors.
+    fn sample(&self, cx: GridAxis, cy: GridAxis) -> [f64; 2] {
+        let at = |i: usize, j: usize| self.vectors[j * self.k + i];
+        let (v00, v10) = (at(cx.node, cy.node), at(cx.node + 1, cy.node));
+        let (v01, v11) = (at(cx.node, cy.node + 1), at(cx.node + 1, cy.node + 1));
+        let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+        let c = |d: usize| lerp(lerp(v00[d], v10[d], cx.frac), lerp(v01[d], v11[d], cx.frac), cy.frac);
+        [c(0), c(1)]
+    }
+}

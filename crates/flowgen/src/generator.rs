@@ -1,0 +1,159 @@
+//! The generator: a sample as a pure function of (recipe, seed, index), in memory.
+
+use crate::appearance::Appearance;
+use crate::coco::Coco;
+use crate::compose::{get_layer, Composite};
+use crate::dist::{self, sample_rng, SampleRng};
+use crate::flow::FlowDraw;
+use crate::grid::Size;
+use crate::outline::{self, Shape};
+use crate::procedural;
+use crate::recipe::Recipe;
+use crate::source::Dataset;
+use std::time::{Duration, Instant};
+
+/// Where static images come from.
+pub enum Textures {
+    Procedural,
+    Dataset(Dataset),
+}
+
+/// Where outlines come from.
+pub enum Outlines {
+    Procedural,
+    Coco { path: std::path::PathBuf, coco: Coco },
+}
+
+/// Everything a sample depends on besides its index.
+pub struct Generator {
+    pub recipe: Recipe,
+    pub seed: u64,
+    pub size: Size,
+    pub textures: Textures,
+    pub outlines: Outlines,
+}
+
+/// One generated sample with what was drawn for it.
+pub struct Sample {
+    pub index: u64,
+    pub composite: Composite,
+    pub report: Report,
+}
+
+/// The draws behind a sample (for checks and the card) and where its time went.
+#[derive(Debug, Clone, Default)]
+pub struct Report {
+    /// Layers added on top of the first one.
+    pub added_layers: u32,
+    /// SampleRandomFlow() draws, first layer first.
+    pub flows: Vec<FlowDraw>,
+    /// Depth offset of each added layer.
+    pub depth_offsets: Vec<u32>,
+    pub times: StepTimes,
+}
+
+/// Time spent per step of one sample (measured only; never part of the output).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepTimes {
+    /// Drawing or loading the static images.
+    pub textures: Duration,
+    /// Drawing the outlines and placing them.
+    pub outlines: Duration,
+    /// SampleRandomFlow() and the two ProjectFlow() of each layer.
+    pub flows: Duration,
+    /// Mask warps, depth shifts and Merge() at the three frames.
+    pub merge: Duration,
+}
+
+impl StepTimes {
+    /// Component-wise sum.
+    pub fn add(&mut self, other: &StepTimes) {
+        self.textures += other.textures;
+        self.outlines += other.outlines;
+        self.flows += other.flows;
+        self.merge += other.merge;
+    }
+}
+
+impl Generator {
+    /// Whether samples carry normals (only when the source frames do).
+    pub fn has_normals(&self) -> bool {
+        matches!(&self.textures, Textures::Dataset(d) if d.has_normals)
+    }
+
+    /// Sample `index`.
+    pub fn sample(&self, index: u64) -> anyhow::Result<Sample> {
+        self.sample_observed(index, &mut |_| {})
+    }
+
+    /// Sample `index`, showing the composite to `observe` after the first layer and after each
+    /// added layer (used for the progression pictures).
+    pub fn sample_observed(&self, index: u64, observe: &mut dyn FnMut(&Composite)) -> anyhow::Result<Sample> {
+        let recipe = &self.recipe;
+        let size = self.size;
+        let mut rng = sample_rng(self.seed, index);
+        let mut times = StepTimes::default();
+        let clock = Instant::now();
+        let images = self.draw_images(&mut rng)?;
+        times.textures = clock.elapsed();
+        let clock = Instant::now();
+        let shapes = self.draw_shapes(&mut rng)?;
+        times.outlines = clock.elapsed();
+        let added_layers = dist::int(&mut rng, recipe.added_layers.min, recipe.added_layers.max);
+
+        let clock = Instant::now();
+        let pick = dist::index(&mut rng, images.len());
+        let first = get_layer(&mut rng, recipe, size, &images[pick]);
+        times.flows += clock.elapsed();
+        let clock = Instant::now();
+        let mut composite = Composite::new(&first, size);
+        times.merge += clock.elapsed();
+        observe(&composite);
+        let mut flows = vec![first.draw.clone()];
+        let mut depth_offsets = Vec::new();
+        for id in 1..=added_layers {
+            let clock = Instant::now();
+            let pick = dist::index(&mut rng, images.len());
+            let layer = get_layer(&mut rng, recipe, size, &images[pick]);
+            times.flows += clock.elapsed();
+            let clock = Instant::now();
+            let pick = dist::index(&mut rng, shapes.len());
+            let mask_t = shapes[pick].place(&mut rng, recipe, size);
+            times.outlines += clock.elapsed();
+            let offset = dist::int(&mut rng, 0, recipe.depth_offset_max);
+            let clock = Instant::now();
+            composite.add(&layer, id as u16, mask_t, offset as f32);
+            times.merge += clock.elapsed();
+            observe(&composite);
+            flows.push(layer.draw);
+            depth_offsets.push(offset);
+        }
+        Ok(Sample { index, composite, report: Report { added_layers, flows, depth_offsets, times } })
+    }
+
+    /// The sample's pool of static images, each at least a quarter larger than the output in
+    /// both directions (procedural) or the source frame (data set), so layers take random crops.
+    fn draw_images(&self, rng: &mut SampleRng) -> anyhow::Result<Vec<Appearance>> {
+        let n = self.recipe.textures_per_sample as usize;
+        match &self.textures {
+            Textures::Procedural => {
+                let pool = Size { w: self.size.w + self.size.w / 4, h: self.size.h + self.size.h / 4 };
+                Ok((0..n).map(|_| procedural::texture(rng, pool)).collect())
+            }
+            Textures::Dataset(dataset) => (0..n)
+                .map(|_| dataset.load(dist::index(rng, dataset.frames.len()), self.size, self.recipe.environment_depth))
+                .collect(),
+        }
+    }
+
+    /// The sample's pool of outlines.
+    fn draw_shapes(&self, rng: &mut SampleRng) -> anyhow::Result<Vec<Shape>> {
+        let n = self.recipe.outlines_per_sample as usize;
+        match &self.outlines {
+            Outlines::Procedural => Ok((0..n).map(|_| outline::procedural(rng)).collect()),
+            Outlines::Coco { coco, .. } => {
+                (0..n).map(|_| coco.annotations[dist::index(rng, coco.annotations.len())].shape()).collect()
+            }
+        }
+    }
+}

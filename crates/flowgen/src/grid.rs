@@ -1,0 +1,156 @@
+//! Pixel grids: sizes, flow fields and bilinear sampling with edge clamping.
+//!
+//! Pixel (x, y) covers [x, x+1) × [y, y+1) with its centre at (x+0.5, y+0.5), row 0 at the
+//! top. Sampling works in pixel-index coordinates (centres at integers), so `X(p + f(p))` for
+//! pixel (x, y) is the sample at (x + f.x, y + f.y).
+
+/// Width and height of an image in pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Size {
+    pub w: usize,
+    pub h: usize,
+}
+
+impl Size {
+    /// Number of pixels.
+    pub fn len(&self) -> usize {
+        self.w * self.h
+    }
+
+    /// Whether the grid has no pixel.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A flow field in pixels: per-pixel displacement, row-major planes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Flow {
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+}
+
+impl Flow {
+    /// A field of `n` zero vectors.
+    pub fn zeros(n: usize) -> Flow {
+        Flow { x: vec![0.0; n], y: vec![0.0; n] }
+    }
+}
+
+/// A rectangle of a larger row-major plane that is sampled as an image of its own:
+/// positions are clamped to the rectangle's edge pixels.
+#[derive(Debug, Clone, Copy)]
+pub struct Window {
+    pub stride: usize,
+    pub x0: usize,
+    pub y0: usize,
+    pub size: Size,
+}
+
+impl Window {
+    /// The whole of a plane of `size`.
+    pub fn full(size: Size) -> Window {
+        Window { stride: size.w, x0: 0, y0: 0, size }
+    }
+
+    /// The four taps and weights of the bilinear sample at `(u, v)` (window pixel-index coordinates).
+    #[inline]
+    pub fn taps(&self, u: f32, v: f32) -> Taps {
+        let (ix, fx, nx) = axis(u, self.size.w);
+        let (iy, fy, ny) = axis(v, self.size.h);
+        let i00 = (self.y0 + iy) * self.stride + self.x0 + ix;
+        let i01 = i00 + ny * self.stride;
+        Taps { i00, i10: i00 + nx, i01, i11: i01 + nx, fx, fy }
+    }
+}
+
+/// `floor(v)` as an integer, for finite `v` within the `i32` range. Faster than `f32::floor`
+/// on baseline x86-64, where that is a library call.
+#[inline]
+pub fn floor_i32(v: f32) -> i32 {
+    let t = v as i32;
+    t - i32::from((t as f32) > v)
+}
+
+/// Clamps a coordinate into `[0, n-1]` and splits it into cell, fraction and step to the next cell.
+#[inline]
+fn axis(u: f32, n: usize) -> (usize, f32, usize) {
+    let u = u.clamp(0.0, (n - 1) as f32);
+    let i = u as usize;
+    let step = usize::from(i + 1 < n);
+    (i, u - i as f32, step)
+}
+
+/// A bilinear sample position resolved to plane indices and weights.
+#[derive(Debug, Clone, Copy)]
+pub struct Taps {
+    i00: usize,
+    i10: usize,
+    i01: usize,
+    i11: usize,
+    fx: f32,
+    fy: f32,
+}
+
+impl Taps {
+    /// The bilinear interpolation of `plane` at this position.
+    #[inline]
+    pub fn sample(&self, plane: &[f32]) -> f32 {
+        let top = plane[self.i00] * (1.0 - self.fx) + plane[self.i10] * self.fx;
+        let bottom = plane[self.i01] * (1.0 - self.fx) + plane[self.i11] * self.fx;
+        top * (1.0 - self.fy) + bottom * self.fy
+    }
+
+    /// The four plane indices the sample reads.
+    pub fn indices(&self) -> [usize; 4] {
+        [self.i00, self.i10, self.i01, self.i11]
+    }
+}
+
+/// Backward warp `W_f(X)(p) = X(p + f(p))` of one plane, bilinear, clamped at the edges.
+pub fn backwarp(src: &[f32], window: Window, flow: &Flow, size: Size) -> Vec<f32> {
+    let mut out = vec![0.0; size.len()];
+    for y in 0..size.h {
+        for x in 0..size.w {
+            let i = y * size.w + x;
+            out[i] = window.taps(x as f32 + flow.x[i], y as f32 + flow.y[i]).sample(src);
+        }
+    }
+    out
+}
+
+/// [`backwarp`] of a mask that is zero outside the pixel rectangle `bounds`
+/// (`[x0, y0, x1, y1)`, in the window's coordinates): positions that cannot reach a non-zero
+/// pixel read 0 without sampling. Same result as [`backwarp`], faster for small masks.
+pub fn backwarp_sparse(src: &[f32], window: Window, bounds: [usize; 4], flow: &Flow, size: Size) -> Vec<f32> {
+    let mut out = vec![0.0; size.len()];
+    let [x0, y0, x1, y1] = bounds.map(|b| b as f32);
+    if x0 >= x1 || y0 >= y1 {
+        return out;
+    }
+    let (w, h) = (window.size.w as f32, window.size.h as f32);
+    for y in 0..size.h {
+        for x in 0..size.w {
+            let i = y * size.w + x;
+            let (u, v) = (x as f32 + flow.x[i], y as f32 + flow.y[i]);
+            // Clamping maps far positions onto the edge, so compare after clamping.
+            let (cu, cv) = (u.clamp(0.0, w - 1.0), v.clamp(0.0, h - 1.0));
+            if cu > x0 - 1.0 && cu < x1 && cv > y0 - 1.0 && cv < y1 {
+                out[i] = window.taps(u, v).sample(src);
+            }
+        }
+    }
+    out
+}
+
+/// The bounding rectangle `[x0, y0, x1, y1)` of the non-zero pixels of a plane of `size`.
+pub fn nonzero_bounds(plane: &[f32], size: Size) -> [usize; 4] {
+    let mut b = [size.w, size.h, 0, 0];
+    for y in 0..size.h {
+        let row = &plane[y * size.w..][..size.w];
+        if let (Some(first), Some(last)) = (row.iter().position(|&v| v != 0.0), row.iter().rposition(|&v| v != 0.0)) {
+            b = [b[0].min(first), b[1].min(y), b[2].max(last + 1), b[3].max(y + 1)];
+        }
+    }
+    b
+}

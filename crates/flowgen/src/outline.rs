@@ -1,0 +1,165 @@
+//! SampleCOCOOutline()'s shapes: outlines in their own coordinates, their random placement,
+//! and anti-aliased rasterization into a coverage mask in [0, 1].
+
+use crate::dist::{self, SampleRng};
+use crate::grid::{Size, Window};
+use crate::recipe::Recipe;
+
+/// Vertical sub-scanlines per pixel row of the polygon rasterizer (horizontal coverage is exact).
+const SUBROWS: usize = 4;
+
+/// An object outline in its own coordinate frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    /// Closed polygons (even-odd inside each, union across them), as in COCO polygon segmentations.
+    Polygons(Vec<Vec<[f32; 2]>>),
+    /// A coverage bitmap with a zero border, as decoded from COCO run-length segmentations.
+    Bitmap { size: Size, coverage: Vec<f32> },
+}
+
+impl Shape {
+    /// Bounding box `[x_min, y_min, x_max, y_max]` in the shape's coordinates.
+    fn bounds(&self) -> [f32; 4] {
+        match self {
+            Shape::Polygons(rings) => rings
+                .iter()
+                .flatten()
+                .fold([f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY], |b, p| {
+                    [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])]
+                }),
+            Shape::Bitmap { size, .. } => [0.0, 0.0, size.w as f32, size.h as f32],
+        }
+    }
+
+    /// Places the shape at a random scale (its longer side a `recipe.outline_size` fraction of
+    /// the image's shorter side) and position (its centre uniform over the image), and
+    /// rasterizes it into a mask of `size`.
+    pub fn place(&self, rng: &mut SampleRng, recipe: &Recipe, size: Size) -> Vec<f32> {
+        let b = self.bounds();
+        let extent = (b[2] - b[0]).max(b[3] - b[1]).max(1e-6);
+        let [lo, hi] = recipe.outline_size;
+        let scale = (dist::uniform(rng, lo, hi) * size.w.min(size.h) as f64) as f32 / extent;
+        let centre = [dist::uniform(rng, 0.0, size.w as f64) as f32, dist::uniform(rng, 0.0, size.h as f64) as f32];
+        let origin = [(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0];
+        let mut mask = vec![0.0f32; size.len()];
+        match self {
+            Shape::Polygons(rings) => {
+                for ring in rings {
+                    let placed: Vec<[f32; 2]> = ring
+                        .iter()
+                        .map(|p| [(p[0] - origin[0]) * scale + centre[0], (p[1] - origin[1]) * scale + centre[1]])
+                        .collect();
+                    fill_ring(&placed, size, &mut mask);
+                }
+            }
+            Shape::Bitmap { size: bitmap_size, coverage } => {
+                let window = Window::full(*bitmap_size);
+                let half = [(b[2] - b[0]) * scale / 2.0, (b[3] - b[1]) * scale / 2.0];
+                let (x_range, y_range) = (
+                    pixel_span(centre[0] - half[0], centre[0] + half[0], size.w),
+                    pixel_span(centre[1] - half[1], centre[1] + half[1], size.h),
+                );
+                for y in y_range {
+                    for x in x_range.clone() {
+                        let u = (x as f32 + 0.5 - centre[0]) / scale + origin[0] - 0.5;
+                        let v = (y as f32 + 0.5 - centre[1]) / scale + origin[1] - 0.5;
+                        mask[y * size.w + x] = window.taps(u, v).sample(coverage);
+                    }
+                }
+            }
+        }
+        mask
+    }
+}
+
+/// The pixel indices in `0..n` touched by the interval `[lo, hi]`, widened by one pixel.
+fn pixel_span(lo: f32, hi: f32, n: usize) -> std::ops::Range<usize> {
+    let start = (lo.floor() - 1.0).clamp(0.0, n as f32) as usize;
+    let end = (hi.ceil() + 1.0).clamp(0.0, n as f32) as usize;
+    start..end
+}
+
+/// Rasterizes one closed polygon (even-odd) with anti-aliasing and merges it into `mask` by max.
+fn fill_ring(ring: &[[f32; 2]], size: Size, mask: &mut [f32]) {
+    if ring.len() < 3 {
+        return;
+    }
+    let (y_min, y_max) = ring.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+    let mut row = vec![0.0f32; size.w];
+    let mut crossings: Vec<f32> = Vec::new();
+    for y in pixel_span(y_min, y_max, size.h) {
+        row.fill(0.0);
+        for s in 0..SUBROWS {
+            let ys = y as f32 + (s as f32 + 0.5) / SUBROWS as f32;
+            crossings.clear();
+            for (a, b) in ring.iter().zip(ring.iter().cycle().skip(1)) {
+                if (a[1] <= ys) != (b[1] <= ys) {
+                    crossings.push(a[0] + (ys - a[1]) * (b[0] - a[0]) / (b[1] - a[1]));
+                }
+            }
+            crossings.sort_by(f32::total_cmp);
+            for span in crossings.chunks_exact(2) {
+                add_span(&mut row, span[0], span[1], 1.0 / SUBROWS as f32);
+            }
+        }
+        for (m, &c) in mask[y * size.w..][..size.w].iter_mut().zip(&row) {
+            *m = m.max(c.min(1.0));
+        }
+    }
+}
+
+/// Adds `weight` times the exact horizontal overlap of `[xa, xb]` with each pixel of `row`.
+fn add_span(row: &mut [f32], xa: f32, xb: f32, weight: f32) {
+    let w = row.len() as f32;
+    let (xa, xb) = (xa.clamp(0.0, w), xb.clamp(0.0, w));
+    if xb <= xa {
+        return;
+    }
+    let (ia, ib) = (xa as usize, xb as usize);
+    if ia == ib {
+        row[ia] += (xb - xa) * weight;
+        return;
+    }
+    row[ia] += (ia as f32 + 1.0 - xa) * weight;
+    for r in &mut row[ia + 1..ib] {
+        *r += weight;
+    }
+    if ib < row.len() {
+        row[ib] += (xb - ib as f32) * weight;
+    }
+}
+
+/// A procedural outline: a random star-shaped polygon or a smooth blob, in unit coordinates.
+pub fn procedural(rng: &mut SampleRng) -> Shape {
+    let ring = if dist::bernoulli(rng, 0.5) {
+        let n = dist::int(rng, 5, 16) as usize;
+        let radii: Vec<f64> = (0..n).map(|_| dist::uniform(rng, 0.3, 1.0)).collect();
+        let turn = dist::uniform(rng, 0.0, std::f64::consts::TAU);
+        polar(n, turn, |i| radii[i])
+    } else {
+        let harmonics: Vec<(f64, f64)> = (1..=4)
+            .map(|k| (dist::uniform(rng, 0.0, 0.35 / k as f64), dist::uniform(rng, 0.0, std::f64::consts::TAU)))
+            .collect();
+        let n = 64;
+        polar(n, 0.0, |i| {
+            let theta = i as f64 / n as f64 * std::f64::consts::TAU;
+            1.0 + harmonics
+                .iter()
+                .enumerate()
+                .map(|(k, (a, phi))| a * ((k + 1) as f64 * theta + phi).cos())
+                .sum::<f64>()
+        })
+    };
+    Shape::Polygons(vec![ring])
+}
+
+/// `n` vertices at evenly spaced angles (offset by `turn`) and the given radii.
+fn polar(n: usize, turn: f64, radius: impl Fn(usize) -> f64) -> Vec<[f32; 2]> {
+    (0..n)
+        .map(|i| {
+            let theta = i as f64 / n as f64 * std::f64::consts::TAU + turn;
+            let r = radius(i);
+            [(r * theta.cos()) as f32, (r * theta.sin()) as f32]
+        })
+        .collect()
+}

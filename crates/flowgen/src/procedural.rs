@@ -1,0 +1,122 @@
+//! Procedural static images, used when no `--source` data set is given: a random palette over
+//! value noise, stripes or checkers, shaded by low-frequency noise, with smooth positive depth.
+
+use crate::appearance::{Appearance, PLANES_WITHOUT_NORMALS};
+use crate::dist::{self, SampleRng};
+use crate::grid::Size;
+
+/// Draws one procedural static image of `size` (no normals).
+pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
+    let palette: Vec<[f32; 3]> =
+        (0..dist::int(rng, 2, 5)).map(|_| std::array::from_fn(|_| dist::uniform(rng, 0.03, 0.9) as f32)).collect();
+    let pattern = Pattern::draw(rng, size);
+    let shading = ValueNoise::draw(rng, size, 64.0, 256.0);
+    let relief = ValueNoise::draw(rng, size, 64.0, 256.0);
+    let base_depth = dist::uniform(rng, 2.0, 20.0) as f32;
+    let tilt_dir = dist::direction(rng);
+    let tilt = dist::uniform(rng, 0.0, 0.5) as f32 / size.w.max(size.h) as f32;
+    let (tx, ty) = (tilt_dir[0] as f32 * tilt, tilt_dir[1] as f32 * tilt);
+    let (cx, cy) = (size.w as f32 / 2.0, size.h as f32 / 2.0);
+
+    let mut planes = vec![vec![0.0f32; size.len()]; PLANES_WITHOUT_NORMALS];
+    for y in 0..size.h {
+        for x in 0..size.w {
+            let i = y * size.w + x;
+            let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+            let albedo = gradient(&palette, pattern.value(px, py));
+            let shade = 0.55 + 0.6 * shading.value(px, py);
+            for c in 0..3 {
+                planes[c][i] = albedo[c] * shade;
+                planes[3 + c][i] = albedo[c];
+            }
+            let plane_offset = tx * (px - cx) + ty * (py - cy);
+            planes[6][i] = base_depth * (1.0 + plane_offset + 0.3 * (relief.value(px, py) - 0.5));
+        }
+    }
+    Appearance { size, planes }
+}
+
+/// Piecewise-linear colour ramp through the palette, `s` in [0, 1].
+fn gradient(palette: &[[f32; 3]], s: f32) -> [f32; 3] {
+    let g = s.clamp(0.0, 1.0) * (palette.len() - 1) as f32;
+    let i = (g as usize).min(palette.len() - 2);
+    let t = g - i as f32;
+    std::array::from_fn(|c| palette[i][c] * (1.0 - t) + palette[i + 1][c] * t)
+}
+
+/// The scalar pattern that indexes the palette.
+enum Pattern {
+    /// Two octaves of value noise.
+    Noise(ValueNoise, ValueNoise),
+    /// Smooth stripes across direction `dir` with `period` pixels.
+    Stripes { dir: [f32; 2], period: f32, phase: f32 },
+    /// Checkers of `cell` pixels, rotated to `dir`.
+    Checkers { dir: [f32; 2], cell: f32 },
+}
+
+impl Pattern {
+    fn draw(rng: &mut SampleRng, size: Size) -> Pattern {
+        let dir = dist::direction(rng).map(|d| d as f32);
+        match dist::index(rng, 3) {
+            0 => {
+                let coarse = ValueNoise::draw(rng, size, 6.0, 48.0);
+                let fine = ValueNoise::new(rng, size, coarse.cell / 2.3);
+                Pattern::Noise(coarse, fine)
+            }
+            1 => Pattern::Stripes {
+                dir,
+                period: dist::uniform(rng, 4.0, 64.0) as f32,
+                phase: dist::uniform(rng, 0.0, std::f64::consts::TAU) as f32,
+            },
+            _ => Pattern::Checkers { dir, cell: dist::uniform(rng, 6.0, 64.0) as f32 },
+        }
+    }
+
+    fn value(&self, x: f32, y: f32) -> f32 {
+        match self {
+            Pattern::Noise(a, b) => 0.65 * a.value(x, y) + 0.35 * b.value(x, y),
+            Pattern::Stripes { dir, period, phase } => {
+                let u = x * dir[0] + y * dir[1];
+                0.5 + 0.5 * (u / period * std::f32::consts::TAU + phase).sin()
+            }
+            Pattern::Checkers { dir, cell } => {
+                let u = (x * dir[0] + y * dir[1]) / cell;
+                let v = (y * dir[0] - x * dir[1]) / cell;
+                ((u.floor() + v.floor()).rem_euclid(2.0) as u8) as f32
+            }
+        }
+    }
+}
+
+/// Smoothly interpolated random values on a square lattice of `cell` pixels, in [0, 1].
+struct ValueNoise {
+    cell: f32,
+    cols: usize,
+    values: Vec<f32>,
+}
+
+impl ValueNoise {
+    /// A lattice with a cell size drawn uniformly from `[lo, hi)` pixels.
+    fn draw(rng: &mut SampleRng, size: Size, lo: f64, hi: f64) -> ValueNoise {
+        let cell = dist::uniform(rng, lo, hi) as f32;
+        ValueNoise::new(rng, size, cell)
+    }
+
+    fn new(rng: &mut SampleRng, size: Size, cell: f32) -> ValueNoise {
+        let cols = (size.w as f32 / cell) as usize + 2;
+        let rows = (size.h as f32 / cell) as usize + 2;
+        let values = (0..cols * rows).map(|_| dist::uniform(rng, 0.0, 1.0) as f32).collect();
+        ValueNoise { cell, cols, values }
+    }
+
+    fn value(&self, x: f32, y: f32) -> f32 {
+        let (gx, gy) = (x / self.cell, y / self.cell);
+        let (ix, iy) = (gx as usize, gy as usize);
+        let smooth = |t: f32| t * t * (3.0 - 2.0 * t);
+        let (fx, fy) = (smooth(gx - ix as f32), smooth(gy - iy as f32));
+        let at = |i: usize, j: usize| self.values[j * self.cols + i];
+        let top = at(ix, iy) + (at(ix + 1, iy) - at(ix, iy)) * fx;
+        let bottom = at(ix, iy + 1) + (at(ix + 1, iy + 1) - at(ix, iy + 1)) * fx;
+        top + (bottom - top) * fy
+    }
+}
