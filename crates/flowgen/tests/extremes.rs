@@ -1,0 +1,141 @@
+//! Numerical extremes: zero flow, flows larger than the image, empty and full masks, depth at 0
+//! and 1e6, resolutions 1×1 and 4096×16. Nothing may become NaN or infinite.
+
+use quintet_flowgen::appearance::{Appearance, DEPTH};
+use quintet_flowgen::channels::channels;
+use quintet_flowgen::compose::{Composite, Layer, FRAME_0, FRAME_1, FRAME_T};
+use quintet_flowgen::flow::FlowDraw;
+use quintet_flowgen::generator::{Generator, Outlines, Textures};
+use quintet_flowgen::grid::{Flow, Size, Window};
+use quintet_flowgen::recipe::Recipe;
+
+fn finite(c: &Composite) {
+    for ch in channels(c) {
+        assert!(ch.pixels.iter().all(|v| v.is_finite()), "{} has a non-finite value", ch.name);
+    }
+}
+
+fn image(size: Size, depth: f32) -> Appearance {
+    let planes = (0..7)
+        .map(|p| {
+            if p == DEPTH {
+                vec![depth; size.len()]
+            } else {
+                (0..size.len()).map(|i| ((i * (p + 3)) % 17) as f32 / 16.0).collect()
+            }
+        })
+        .collect();
+    Appearance { size, planes }
+}
+
+fn still() -> FlowDraw {
+    FlowDraw { uniform: [0.0, 0.0], zoom: None, rotation: None, local: None }
+}
+
+fn layer(image: &Appearance, f0: Flow, f1: Flow) -> Layer<'_> {
+    Layer { draw: still(), image, window: Window::full(image.size), flow_0_to_t: f0, flow_1_to_t: f1 }
+}
+
+fn generator(recipe: Recipe, size: Size) -> Generator {
+    Generator { recipe, seed: 5, size, textures: Textures::Procedural, outlines: Outlines::Procedural }
+}
+
+#[test]
+fn zero_flow_keeps_every_frame_equal() {
+    let size = Size { w: 20, h: 10 };
+    let (a, b) = (image(size, 3.0), image(size, 1.0));
+    let mut c = Composite::new(&layer(&a, Flow::zeros(size.len()), Flow::zeros(size.len())), size);
+    let mask: Vec<f32> = (0..size.len()).map(|i| (i % 5) as f32 / 4.0).collect();
+    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 1, mask, 0.0);
+    assert_eq!(c.frames[FRAME_0], c.frames[FRAME_T]);
+    assert_eq!(c.frames[FRAME_1], c.frames[FRAME_T]);
+    assert!(c.flow_0_to_t.x.iter().chain(&c.flow_1_to_t.y).all(|&v| v == 0.0));
+    finite(&c);
+}
+
+#[test]
+fn flows_larger_than_the_image_stay_finite() {
+    let mut recipe = Recipe::default();
+    recipe.uniform_magnitude.scale = 5000.0;
+    recipe.local.magnitude.scale = 3000.0;
+    recipe.zoom.probability = 1.0;
+    recipe.zoom.factor_std = 5.0;
+    for size in [Size { w: 64, h: 48 }, Size { w: 7, h: 3 }] {
+        let g = generator(recipe.clone(), size);
+        for index in 0..10 {
+            finite(&g.sample(index).unwrap().composite);
+        }
+    }
+}
+
+#[test]
+fn empty_and_full_masks() {
+    let size = Size { w: 16, h: 12 };
+    let (a, b) = (image(size, 2.0), image(Size { w: 16, h: 12 }, 0.5));
+    let shift = |n: usize| Flow { x: vec![1.5; n], y: vec![-0.5; n] };
+    let mut c = Composite::new(&layer(&a, shift(size.len()), shift(size.len())), size);
+    let before = c.clone();
+    c.add(&layer(&b, shift(size.len()), shift(size.len())), 1, vec![0.0; size.len()], 4.0);
+    for f in [FRAME_0, FRAME_T, FRAME_1] {
+        for p in 0..7 {
+            let expected: Vec<f32> =
+                before.frames[f][p].iter().map(|v| if p == DEPTH { v + 0.5 + 4.0 } else { *v }).collect();
+            assert_eq!(c.frames[f][p], expected, "empty mask changed frame {f} plane {p}");
+        }
+    }
+    assert_eq!(c.mask_t, vec![0.0; size.len()]);
+    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 2, vec![1.0; size.len()], 0.0);
+    for f in [FRAME_0, FRAME_T, FRAME_1] {
+        assert_eq!(c.frames[f], b.planes, "a full mask leaves only the new layer at frame {f}");
+        assert!(c.top[f].iter().all(|&t| t == 2));
+    }
+    finite(&c);
+}
+
+#[test]
+fn depth_at_zero_and_at_a_million() {
+    let size = Size { w: 8, h: 8 };
+    for depth in [0.0f32, 1e6] {
+        let (a, b) = (image(size, depth), image(size, depth));
+        let zero = || Flow::zeros(size.len());
+        let mut c = Composite::new(&layer(&a, zero(), zero()), size);
+        for id in 1..=15 {
+            c.add(&layer(&b, zero(), zero()), id, (0..size.len()).map(|i| (i % 2) as f32).collect(), 20.0);
+        }
+        finite(&c);
+        // The newest layer is in front: where it covers, depth is the layer's; elsewhere farther.
+        let z = &c.frames[FRAME_T][DEPTH];
+        for i in 0..size.len() {
+            if i % 2 == 1 {
+                assert_eq!(z[i], depth);
+            } else {
+                assert!(z[i] >= depth + 15.0 * (depth + 20.0) * 0.999, "pixel {i}: {}", z[i]);
+            }
+        }
+    }
+}
+
+#[test]
+fn tiny_and_extreme_resolutions() {
+    for size in [Size { w: 1, h: 1 }, Size { w: 4096, h: 16 }, Size { w: 1, h: 300 }] {
+        let g = generator(Recipe::default(), size);
+        for index in 0..3 {
+            let sample = g.sample(index).unwrap();
+            finite(&sample.composite);
+            let bytes = quintet_flowgen::exr_write::encode(size, &channels(&sample.composite));
+            use exr::prelude::*;
+            let image = read()
+                .no_deep_data()
+                .largest_resolution_level()
+                .all_channels()
+                .first_valid_layer()
+                .all_attributes()
+                .from_buffered(std::io::Cursor::new(bytes))
+                .unwrap();
+            assert_eq!((image.layer_data.size.0, image.layer_data.size.1), (size.w, size.h));
+            for ch in &image.layer_data.channel_data.list {
+                assert!(ch.sample_data.values_as_f32().all(|v| v.is_finite()), "{} in the file", ch.name);
+            }
+        }
+    }
+}

@@ -1,0 +1,176 @@
+//! The warps are consistent with the flows; ProjectFlow and its hole filling behave.
+
+use quintet_flowgen::compose::{Composite, FRAME_0, FRAME_1, FRAME_T, MIXED};
+use quintet_flowgen::generator::{Generator, Outlines, Textures};
+use quintet_flowgen::grid::{Flow, Size, Window};
+use quintet_flowgen::project::{fill_holes, project};
+use quintet_flowgen::recipe::Recipe;
+
+fn generator(size: Size) -> Generator {
+    Generator {
+        recipe: Recipe::default(),
+        seed: 11,
+        size,
+        textures: Textures::Procedural,
+        outlines: Outlines::Procedural,
+    }
+}
+
+/// For frame `frame` (0 or 1) of a composite: over the pixels whose top layer (written with
+/// alpha 1) is also on top at all four taps of `p + flow(p)` at t, the largest colour error
+/// `|I(p) − bilinear(I_t, p + flow(p))|`, and the fraction of such pixels.
+fn consistency(c: &Composite, frame: usize) -> (f32, f64) {
+    let size = c.size;
+    let flow = if frame == FRAME_0 { &c.flow_0_to_t } else { &c.flow_1_to_t };
+    let window = Window::full(size);
+    let (mut agree, mut worst) = (0usize, 0.0f32);
+    for i in 0..size.len() {
+        let top = c.top[frame][i];
+        let (x, y) = ((i % size.w) as f32, (i / size.w) as f32);
+        let taps = window.taps(x + flow.x[i], y + flow.y[i]);
+        if top == MIXED || taps.indices().iter().any(|&j| c.top[FRAME_T][j] != top) {
+            continue;
+        }
+        agree += 1;
+        for ch in 0..3 {
+            worst = worst.max((c.frames[frame][ch][i] - taps.sample(&c.frames[FRAME_T][ch])).abs());
+        }
+    }
+    (worst, agree as f64 / size.len() as f64)
+}
+
+#[test]
+fn frames_0_and_1_are_backward_warps_of_t_where_the_top_layers_agree() {
+    for (size, count) in [(Size { w: 512, h: 384 }, 4), (Size { w: 96, h: 64 }, 40)] {
+        let g = generator(size);
+        let (mut min_fraction, mut sum_fraction) = (1.0f64, 0.0);
+        for index in 0..count {
+            let sample = g.sample(index).unwrap();
+            for frame in [FRAME_0, FRAME_1] {
+                let (worst, fraction) = consistency(&sample.composite, frame);
+                assert!(worst < 1e-5, "sample {index} frame {frame}: error {worst}");
+                min_fraction = min_fraction.min(fraction);
+                sum_fraction += fraction;
+            }
+        }
+        println!(
+            "{}x{}: {count} samples, I0/I1 = backwarp(It) exactly (max error < 1e-5) on the pixels where the top layers agree: \
+             mean {:.1}% of pixels, min {:.1}%",
+            size.w,
+            size.h,
+            100.0 * sum_fraction / (2 * count) as f64,
+            100.0 * min_fraction
+        );
+    }
+}
+
+fn constant(n: usize, v: [f32; 2]) -> Flow {
+    Flow { x: vec![v[0]; n], y: vec![v[1]; n] }
+}
+
+#[test]
+fn project_flow_inverts_a_constant_flow() {
+    let size = Size { w: 40, h: 30 };
+    let fill = Recipe::default().hole_fill;
+    for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
+        let projected = project(&constant(size.len(), [-c[0], -c[1]]), size, &fill);
+        for i in 0..size.len() {
+            let err = (projected.x[i] - c[0]).abs().max((projected.y[i] - c[1]).abs());
+            assert!(
+                err <= 1e-4 * (1.0 + c[0].abs().max(c[1].abs())),
+                "flow {c:?}: pixel {i} got ({}, {})",
+                projected.x[i],
+                projected.y[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn hole_filling_terminates_fills_everything_and_touches_no_known_pixel() {
+    let size = Size { w: 300, h: 200 };
+    let fill = Recipe::default().hole_fill;
+    // Almost everything a hole: one known pixel in a corner, then a sparse scatter.
+    for known_pixels in [vec![0usize], vec![size.len() - 1], (0..size.len()).step_by(997).collect::<Vec<_>>()] {
+        let mut known = vec![false; size.len()];
+        let mut flow = Flow::zeros(size.len());
+        for &i in &known_pixels {
+            known[i] = true;
+            flow.x[i] = i as f32 * 0.01;
+            flow.y[i] = -(i as f32) * 0.02;
+        }
+        let before = flow.clone();
+        fill_holes(&mut flow, &mut known, size, &fill, [0.0, 0.0]);
+        assert!(known.iter().all(|&k| k));
+        assert!(flow.x.iter().chain(&flow.y).all(|v| v.is_finite()));
+        for &i in &known_pixels {
+            assert_eq!((flow.x[i], flow.y[i]), (before.x[i], before.y[i]), "known pixel {i} changed");
+        }
+    }
+}
+
+#[test]
+fn hole_filling_matches_the_plain_repeated_gaussian() {
+    // The bucketed passes give exactly what repeating the masked Gaussian until done gives.
+    let size = Size { w: 37, h: 23 };
+    let fill = Recipe::default().hole_fill;
+    let mut known: Vec<bool> = (0..size.len()).map(|i| (i * 7919) % 61 == 0).collect();
+    let mut flow = Flow {
+        x: (0..size.len()).map(|i| (i % 13) as f32).collect(),
+        y: (0..size.len()).map(|i| (i % 7) as f32).collect(),
+    };
+    let (mut reference, mut reference_known) = (flow.clone(), known.clone());
+    let r = 5i64;
+    let g = |d: i64| (-(d * d) as f64 / (2.0 * 121.0)).exp();
+    while reference_known.iter().any(|&k| !k) {
+        let mut next = reference.clone();
+        let mut next_known = reference_known.clone();
+        for y in 0..size.h as i64 {
+            for x in 0..size.w as i64 {
+                let i = (y * size.w as i64 + x) as usize;
+                if reference_known[i] {
+                    continue;
+                }
+                let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let (xx, yy) = (x + dx, y + dy);
+                        if xx < 0 || yy < 0 || xx >= size.w as i64 || yy >= size.h as i64 {
+                            continue;
+                        }
+                        let j = (yy * size.w as i64 + xx) as usize;
+                        if reference_known[j] {
+                            let w = g(dx) * g(dy);
+                            sx += w * reference.x[j] as f64;
+                            sy += w * reference.y[j] as f64;
+                            sw += w;
+                        }
+                    }
+                }
+                if sw > 0.0 {
+                    next.x[i] = (sx / sw) as f32;
+                    next.y[i] = (sy / sw) as f32;
+                    next_known[i] = true;
+                }
+            }
+        }
+        (reference, reference_known) = (next, next_known);
+    }
+    fill_holes(&mut flow, &mut known, size, &fill, [0.0, 0.0]);
+    for i in 0..size.len() {
+        assert!((flow.x[i] - reference.x[i]).abs() < 1e-3 && (flow.y[i] - reference.y[i]).abs() < 1e-3, "pixel {i}");
+    }
+}
+
+#[test]
+fn project_flow_of_huge_flows_is_finite_and_complete() {
+    let size = Size { w: 64, h: 48 };
+    let fill = Recipe::default().hole_fill;
+    // Each pixel flies far away, most out of the image: almost everything is a hole.
+    let g = Flow {
+        x: (0..size.len()).map(|i| ((i * 37) % 101) as f32 * 50.0 - 2500.0).collect(),
+        y: (0..size.len()).map(|i| ((i * 53) % 89) as f32 * 40.0 - 1800.0).collect(),
+    };
+    let p = project(&g, size, &fill);
+    assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
+}
