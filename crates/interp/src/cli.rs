@@ -5,7 +5,10 @@ use std::path::PathBuf;
 use anyhow::Result;
 
 use crate::display::load_display_image;
+use crate::exr_io::write_color;
+use crate::methods::Method;
 use crate::metrics::Metrics;
+use crate::quintuplet::Quintuplet;
 
 /// Options of `quintet metrics`.
 #[derive(Debug, clap::Args)]
@@ -31,5 +34,46 @@ pub fn run_metrics(args: &MetricsArgs) -> Result<()> {
     } else {
         println!("{}", metrics.to_lines());
     }
+    Ok(())
+}
+
+/// Options of `quintet interp`.
+#[derive(Debug, clap::Args)]
+pub struct InterpArgs {
+    /// A sample directory with frame_0.exr … frame_4.exr.
+    pub sample_dir: PathBuf,
+    /// The interpolation method.
+    #[arg(long, value_enum, default_value_t = Method::AuxMv)]
+    pub method: Method,
+    /// The two key frames, comma-separated.
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0, 4])]
+    pub keys: Vec<usize>,
+    /// The frame to interpolate.
+    #[arg(long, default_value_t = 2)]
+    pub frame: usize,
+    /// Where to write the interpolated colour (EXR, half R, G, B).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `quintet interp`: interpolates one frame of a sample, writes it, prints the time.
+pub fn run_interp(args: &InterpArgs) -> Result<()> {
+    let keys: [usize; 2] = args
+        .keys
+        .as_slice()
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--keys takes exactly two frame numbers, e.g. 0,4; got {:?}", args.keys))?;
+    let quintuplet = Quintuplet::load(&args.sample_dir)?;
+    let (color, seconds) = args.method.run(&quintuplet, keys, args.frame)?;
+    write_color(&args.out, &color)?;
+    println!(
+        "{}: frame {} from keys {},{} in {:.4} s -> {}",
+        args.method,
+        args.frame,
+        keys[0],
+        keys[1],
+        seconds,
+        args.out.display()
+    );
     Ok(())
 }

@@ -8,6 +8,11 @@
 pub mod cli;
 pub mod display;
 pub mod exr_io;
+pub mod flow;
 pub mod image;
+pub mod methods;
 pub mod metrics;
+pub mod quintuplet;
+pub mod synthetic;
 pub mod tonemap;
+pub mod warp;
