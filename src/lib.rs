@@ -1,8 +1,11 @@
 //! quintet: synthetic training data for frame interpolation of rendered content.
 //!
 //! Tungsten scenes are loaded into a renderer-neutral [`scene::Scene`], rendered by a backend
-//! (Mitsuba 3 through a long-lived Python worker), and written as EXR buffers per the data
-//! contract in `docs/dataset-format.md`.
+//! (Mitsuba 3 through a long-lived Python worker, [`render`]), and written as EXR buffers per
+//! the data contract in `docs/dataset-format.md` ([`frame`]).
 
+pub mod commands;
+pub mod frame;
 pub mod inspect;
+pub mod render;
 pub mod scene;

@@ -12,6 +12,12 @@ struct Cli {
     command: Command,
 }
 
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Backend {
+    /// Mitsuba 3 (through its Python package, in quintet's own environment).
+    Mitsuba,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Load a Tungsten scene (meshes and textures included) and print what it contains:
@@ -20,12 +26,36 @@ enum Command {
         /// The scene file (Tungsten JSON).
         scene: PathBuf,
     },
+    /// Render a scene's own camera: `DIR/frame.exr` (linear colour, albedo, normal, depth, id
+    /// under the data contract's channel names) and `DIR/frame.png` (a tonemapped preview).
+    Render {
+        /// The scene file (Tungsten JSON).
+        scene: PathBuf,
+        /// Output directory (created if needed).
+        #[arg(long)]
+        out: PathBuf,
+        /// Image size as WIDTHxHEIGHT, e.g. 320x195 [default: the scene camera's].
+        #[arg(long, value_parser = quintet::commands::parse_resolution)]
+        resolution: Option<(u32, u32)>,
+        /// Samples per pixel of the colour pass [default: the scene's `renderer.spp`].
+        #[arg(long)]
+        spp: Option<u32>,
+        /// Seed of the colour pass's sampler.
+        #[arg(long, default_value_t = 0)]
+        seed: u32,
+        /// Renderer.
+        #[arg(long, value_enum, default_value_t = Backend::Mitsuba)]
+        backend: Backend,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Inspect { scene } => quintet::scene::load(&scene).map(|s| print!("{}", quintet::inspect::summary(&s))),
+        Command::Inspect { scene } => inspect(&scene),
+        Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
+            render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -34,4 +64,38 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn inspect(scene: &std::path::Path) -> anyhow::Result<()> {
+    let scene = quintet::scene::load(scene)?;
+    print!("{}", quintet::inspect::summary(&scene));
+    let backend = quintet::render::mitsuba::translate(&scene, std::path::Path::new("")).approximations;
+    println!("mitsuba approximations {}", backend.len());
+    for line in backend {
+        println!("  - {line}");
+    }
+    Ok(())
+}
+
+fn render(options: &quintet::commands::RenderOptions) -> anyhow::Result<()> {
+    let report = quintet::commands::render(options, |step| eprintln!("quintet: {step}"))?;
+    for line in
+        report.scene.approximations.iter().map(|a| format!("{}: {}", a.object, a.message)).chain(report.approximations)
+    {
+        eprintln!("warning: {}: {line}", report.scene.name);
+    }
+    let seconds = |s: Option<f64>| s.map_or("-".to_string(), |s| format!("{s:.3} s"));
+    println!("variant     {} ({})", report.variant, report.variant_note);
+    println!(
+        "colour      {} at {} spp (scene build {:.3} s)",
+        seconds(report.color_seconds.color),
+        report.spp,
+        report.color_seconds.load
+    );
+    println!("auxiliary   {} (albedo, normal, depth, id)", seconds(report.auxiliary_seconds.auxiliary));
+    if report.stats.clamped_pixels > 0 {
+        println!("clamped     {} pixels beyond the half range", report.stats.clamped_pixels);
+    }
+    println!("wrote       {} and {}", report.exr.display(), report.png.display());
+    Ok(())
 }

@@ -68,7 +68,9 @@ pub fn parse(bytes: &[u8]) -> Result<Curves> {
         let name_bytes = bytes.get(at + 20..at + descriptor_length).context("file ends inside an attribute name")?;
         let name = String::from_utf8_lossy(name_bytes.split(|&b| b == 0).next().unwrap_or_default()).into_owned();
         let data_start = at + descriptor_length;
-        let data = bytes.get(data_start..data_start + data_length).with_context(|| format!("attribute `{name}` is cut short"))?;
+        let data = bytes
+            .get(data_start..data_start + data_length)
+            .with_context(|| format!("attribute `{name}` is cut short"))?;
         match (name.as_str(), per_curve, value_type, per_element) {
             ("num_vertices", true, 3, 1) => {
                 counts = Some(data.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect())
@@ -135,7 +137,8 @@ pub(crate) mod tests {
         let counts: Vec<u8> = curves.iter().flat_map(|c| (c.len() as u16).to_le_bytes()).collect();
         attribute(&mut out, "num_vertices", true, 3, 1, &counts);
         attribute(&mut out, "color", false, 8, 3, &[0; 12]);
-        let positions: Vec<u8> = curves.iter().flatten().flat_map(|p| p[..3].iter().flat_map(|v| v.to_le_bytes())).collect();
+        let positions: Vec<u8> =
+            curves.iter().flatten().flat_map(|p| p[..3].iter().flat_map(|v| v.to_le_bytes())).collect();
         attribute(&mut out, "position", false, 8, 3, &positions);
         let widths: Vec<u8> = curves.iter().flatten().flat_map(|p| p[3].to_le_bytes()).collect();
         attribute(&mut out, "width", false, 8, 1, &widths);

@@ -75,7 +75,10 @@ pub struct Camera {
 pub enum Lens {
     Pinhole,
     /// `aperture_radius` in scene units; `focus_distance` along the view direction.
-    ThinLens { focus_distance: f64, aperture_radius: f64 },
+    ThinLens {
+        focus_distance: f64,
+        aperture_radius: f64,
+    },
 }
 
 /// One entry of the file's `primitives` list.
@@ -176,27 +179,93 @@ pub enum Distribution {
 /// Tungsten's BSDFs with their parameters, defaults already applied.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Bsdf {
-    Lambert { albedo: Texture },
-    OrenNayar { albedo: Texture, roughness: Texture },
-    Plastic { albedo: Texture, ior: f64, thickness: f64, sigma_a: DVec3 },
-    RoughPlastic { albedo: Texture, ior: f64, distribution: Distribution, roughness: Texture, thickness: f64, sigma_a: DVec3 },
-    Conductor { albedo: Texture, metal: Metal },
-    RoughConductor { albedo: Texture, metal: Metal, distribution: Distribution, roughness: Texture },
-    Dielectric { albedo: Texture, ior: f64, enable_refraction: bool },
-    RoughDielectric { albedo: Texture, ior: f64, distribution: Distribution, roughness: Texture, enable_refraction: bool },
-    Mirror { albedo: Texture },
+    Lambert {
+        albedo: Texture,
+    },
+    OrenNayar {
+        albedo: Texture,
+        roughness: Texture,
+    },
+    Plastic {
+        albedo: Texture,
+        ior: f64,
+        thickness: f64,
+        sigma_a: DVec3,
+    },
+    RoughPlastic {
+        albedo: Texture,
+        ior: f64,
+        distribution: Distribution,
+        roughness: Texture,
+        thickness: f64,
+        sigma_a: DVec3,
+    },
+    Conductor {
+        albedo: Texture,
+        metal: Metal,
+    },
+    RoughConductor {
+        albedo: Texture,
+        metal: Metal,
+        distribution: Distribution,
+        roughness: Texture,
+    },
+    Dielectric {
+        albedo: Texture,
+        ior: f64,
+        enable_refraction: bool,
+    },
+    RoughDielectric {
+        albedo: Texture,
+        ior: f64,
+        distribution: Distribution,
+        roughness: Texture,
+        enable_refraction: bool,
+    },
+    Mirror {
+        albedo: Texture,
+    },
     /// Lets light pass unchanged (Tungsten's `null`).
     Null,
     /// Stops every path: what Tungsten does where a primitive names no known BSDF.
     Absorber,
     /// `base` where `alpha` is 1, nothing where it is 0.
-    Transparency { base: Box<Material>, alpha: Texture },
+    Transparency {
+        base: Box<Material>,
+        alpha: Texture,
+    },
     /// `bsdf0` with weight `ratio`, `bsdf1` with 1 − `ratio`.
-    Mixed { bsdf0: Box<Material>, bsdf1: Box<Material>, ratio: Texture },
-    ThinSheet { albedo: Texture, ior: f64, thickness: f64, sigma_a: DVec3, enable_interference: bool },
-    SmoothCoat { substrate: Box<Material>, ior: f64, thickness: f64, sigma_a: DVec3 },
-    RoughCoat { substrate: Box<Material>, ior: f64, thickness: f64, sigma_a: DVec3, distribution: Distribution, roughness: Texture },
-    Phong { albedo: Texture, exponent: f64, diffuse_ratio: f64 },
+    Mixed {
+        bsdf0: Box<Material>,
+        bsdf1: Box<Material>,
+        ratio: Texture,
+    },
+    ThinSheet {
+        albedo: Texture,
+        ior: f64,
+        thickness: f64,
+        sigma_a: DVec3,
+        enable_interference: bool,
+    },
+    SmoothCoat {
+        substrate: Box<Material>,
+        ior: f64,
+        thickness: f64,
+        sigma_a: DVec3,
+    },
+    RoughCoat {
+        substrate: Box<Material>,
+        ior: f64,
+        thickness: f64,
+        sigma_a: DVec3,
+        distribution: Distribution,
+        roughness: Texture,
+    },
+    Phong {
+        albedo: Texture,
+        exponent: f64,
+        diffuse_ratio: f64,
+    },
 }
 
 /// A conductor's complex index of refraction: a named metal or explicit values.
@@ -212,7 +281,12 @@ pub enum Texture {
     Constant(DVec3),
     Bitmap(Bitmap),
     /// `on` where ⌊u·res_u⌋ + ⌊v·res_v⌋ is even … as Tungsten defines it (see `scene::tungsten`).
-    Checker { on: DVec3, off: DVec3, res_u: f64, res_v: f64 },
+    Checker {
+        on: DVec3,
+        off: DVec3,
+        res_u: f64,
+        res_v: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -169,7 +169,12 @@ impl<'a> Node<'a> {
     }
 
     /// The member `key` read by `read`, or `default` when absent.
-    pub fn get_or<T>(&self, key: &str, default: T, read: impl FnOnce(Node<'_>) -> Result<T, Error>) -> Result<T, Error> {
+    pub fn get_or<T>(
+        &self,
+        key: &str,
+        default: T,
+        read: impl FnOnce(Node<'_>) -> Result<T, Error>,
+    ) -> Result<T, Error> {
         Ok(self.with(key, read)?.unwrap_or(default))
     }
 
@@ -201,7 +206,9 @@ mod tests {
         let value = parse(r#"{"primitives": [{"type": "quad"}, {"transform": {"scale": "big"}}]}"#).unwrap();
         let root = Node::root(&value, Path::new("scene.json"));
         let err = root
-            .with("primitives", |p| p.each(|prim| prim.get_or("transform", (), |t| t.vec3_or("scale", DVec3::ONE).map(|_| ()))))
+            .with("primitives", |p| {
+                p.each(|prim| prim.get_or("transform", (), |t| t.vec3_or("scale", DVec3::ONE).map(|_| ())))
+            })
             .unwrap_err();
         let text = err.to_string();
         assert!(text.contains("scene.json"), "{text}");

@@ -62,8 +62,9 @@ fn parse_object(node: Node<'_>) -> Result<DMat4, Error> {
         explicit.z = true;
     }
     for (name, axis, is_explicit) in [("x", x, explicit.x), ("y", y, explicit.y), ("z", z, explicit.z)] {
-        if is_explicit && !(axis.length_squared() > 0.0) {
-            let what = if name == "z" { "`look_at` equals `position` (or `z_axis` is zero)" } else { "an axis is zero" };
+        if is_explicit && (axis.length_squared() == 0.0 || !axis.is_finite()) {
+            let what =
+                if name == "z" { "`look_at` equals `position` (or `z_axis` is zero)" } else { "an axis is zero" };
             return Err(node.error(format!("{what}: the {name} axis has no direction")));
         }
     }
@@ -71,7 +72,12 @@ fn parse_object(node: Node<'_>) -> Result<DMat4, Error> {
     let scale = node.vec3_or("scale", DVec3::ONE)?;
     let rotation = node.vec3_or("rotation", DVec3::ZERO)?;
     let linear = rot_yxz_degrees(rotation) * basis * DMat3::from_diagonal(scale);
-    Ok(DMat4::from_cols(linear.x_axis.extend(0.0), linear.y_axis.extend(0.0), linear.z_axis.extend(0.0), position.extend(1.0)))
+    Ok(DMat4::from_cols(
+        linear.x_axis.extend(0.0),
+        linear.y_axis.extend(0.0),
+        linear.z_axis.extend(0.0),
+        position.extend(1.0),
+    ))
 }
 
 /// Tungsten's Gram–Schmidt over the axes in an order set by which are explicit, then made
@@ -158,7 +164,8 @@ mod tests {
 
     #[test]
     fn rotation_matches_tungsten_element_by_element() {
-        for (rx, ry, rz) in [(30.0, 0.0, 0.0), (0.0, 40.0, 0.0), (0.0, 0.0, 50.0), (10.0, -75.0, 123.0), (0.0, 46.1511, 180.0)]
+        for (rx, ry, rz) in
+            [(30.0, 0.0, 0.0), (0.0, 40.0, 0.0), (0.0, 0.0, 50.0), (10.0, -75.0, 123.0), (0.0, 46.1511, 180.0)]
         {
             let ours = rot_yxz_degrees(DVec3::new(rx, ry, rz));
             let theirs = tungsten_rot_yxz(rx, ry, rz);

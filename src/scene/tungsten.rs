@@ -26,7 +26,8 @@ pub fn load(file: &Path) -> Result<Scene> {
     let mut loader = Loader::new(file);
     let scene = loader.scene(Node::root(&value, file))?;
     if !loader.missing.is_empty() {
-        let list: Vec<String> = loader.missing.iter().map(|(path, at)| format!("  {} (at `{at}`)", path.display())).collect();
+        let list: Vec<String> =
+            loader.missing.iter().map(|(path, at)| format!("  {} (at `{at}`)", path.display())).collect();
         bail!(
             "{}: {} referenced file(s) are missing:\n{}\nPut them next to the scene (paths are relative to its folder) or fix the paths.",
             file.display(),
@@ -174,7 +175,12 @@ impl Loader {
     }
 
     /// A nested BSDF (substrate, mixed components, transparency base), by value.
-    fn nested_bsdf(&mut self, node: Node<'_>, key: &str, default: impl FnOnce() -> Material) -> Result<Box<Material>, Error> {
+    fn nested_bsdf(
+        &mut self,
+        node: Node<'_>,
+        key: &str,
+        default: impl FnOnce() -> Material,
+    ) -> Result<Box<Material>, Error> {
         let index = match node.with(key, |n| self.bsdf_ref(n, key))? {
             Some(index) => index,
             None => return Ok(Box::new(default())),
@@ -315,7 +321,10 @@ impl Loader {
                             interpolate: node.bool_or("interpolate", true)?,
                         }))
                     }
-                    other => Err(node.error(format!("unknown texture type `{other}` (quintet reads constant, checker, bitmap)"))),
+                    other => {
+                        Err(node
+                            .error(format!("unknown texture type `{other}` (quintet reads constant, checker, bitmap)")))
+                    }
                 }
             }
             _ => Err(node.error("expected a texture: a number, [r, g, b], a file name or an object with a `type`")),
@@ -324,9 +333,11 @@ impl Loader {
 
     fn medium_ref(&mut self, node: Node<'_>) -> Result<usize, Error> {
         match node.value {
-            Value::String(name) => {
-                self.named_media.get(name).copied().ok_or_else(|| node.error(format!("no medium named `{name}` in `media`")))
-            }
+            Value::String(name) => self
+                .named_media
+                .get(name)
+                .copied()
+                .ok_or_else(|| node.error(format!("no medium named `{name}` in `media`"))),
             Value::Object(_) => {
                 self.media.push(medium(node)?);
                 Ok(self.media.len() - 1)
@@ -361,7 +372,10 @@ impl Loader {
                     Some(Texture::Constant(c)) => c,
                     Some(_) => return Err(node.error("`infinite_sphere_cap` needs a constant `emission` or `power`")),
                 };
-                PrimitiveKind::Environment(Environment::Cap { radiance, cap_angle_deg: node.f64_or("cap_angle", 10.0)? })
+                PrimitiveKind::Environment(Environment::Cap {
+                    radiance,
+                    cap_angle_deg: node.f64_or("cap_angle", 10.0)?,
+                })
             }
             "skydome" => PrimitiveKind::Environment(Environment::Sky {
                 turbidity: node.f64_or("turbidity", 3.0)?,
@@ -400,7 +414,7 @@ impl Loader {
             }
             _ => {
                 let area = self.world_area(node, kind, to_world)?;
-                if !(area > 0.0) {
+                if area.is_nan() || area <= 0.0 {
                     return Err(node.error(format!("`{name}` has zero area, so its `power` has no radiance")));
                 }
                 1.0 / (std::f64::consts::PI * area)
@@ -427,7 +441,8 @@ impl Loader {
                 std::f64::consts::PI * r * r
             }
             "mesh" => {
-                let mesh = node.with("file", |f| self.mesh(f))?.ok_or_else(|| node.missing("file", "a mesh needs a file"))?;
+                let mesh =
+                    node.with("file", |f| self.mesh(f))?.ok_or_else(|| node.missing("file", "a mesh needs a file"))?;
                 mesh.area(|p| m.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
             }
             _ => return Err(node.error(format!("`power` is not supported on `{kind}`; use `emission`"))),
@@ -452,7 +467,8 @@ impl Loader {
     fn surface(&mut self, node: Node<'_>, name: &str, kind: &str, emission: Option<Texture>) -> Result<Surface, Error> {
         let shape = match kind {
             "mesh" => {
-                let mesh = node.with("file", |f| self.mesh(f))?.ok_or_else(|| node.missing("file", "a mesh needs a file"))?;
+                let mesh =
+                    node.with("file", |f| self.mesh(f))?.ok_or_else(|| node.missing("file", "a mesh needs a file"))?;
                 let smooth = node.bool_or("smooth", false)?;
                 if smooth && mesh.normals.is_none() && !mesh.positions.is_empty() {
                     self.approximate(
@@ -463,7 +479,11 @@ impl Loader {
                     );
                 }
                 if node.bool_or("recompute_normals", false)? {
-                    self.approximate(&node, name, "`recompute_normals` (27° crease split) is replaced by smooth normals");
+                    self.approximate(
+                        &node,
+                        name,
+                        "`recompute_normals` (27° crease split) is replaced by smooth normals",
+                    );
                 }
                 Shape::Mesh { mesh, smooth }
             }
@@ -472,7 +492,11 @@ impl Loader {
             "sphere" => Shape::Sphere,
             "disk" => {
                 if node.f64_or("cone_angle", 90.0)? != 90.0 {
-                    self.approximate(&node, name, "a disk's `cone_angle` is ignored: it emits over the whole hemisphere");
+                    self.approximate(
+                        &node,
+                        name,
+                        "a disk's `cone_angle` is ignored: it emits over the whole hemisphere",
+                    );
                 }
                 Shape::Disk
             }
@@ -508,7 +532,9 @@ impl Loader {
     }
 
     fn curves(&mut self, node: Node<'_>, name: &str) -> Result<Curves, Error> {
-        let file = node.with("file", |f| self.referenced_file(&f))?.ok_or_else(|| node.missing("file", "curves need a file"))?;
+        let file = node
+            .with("file", |f| self.referenced_file(&f))?
+            .ok_or_else(|| node.missing("file", "curves need a file"))?;
         if file.extension().and_then(|e| e.to_str()) != Some("fiber") {
             return Err(node.error("quintet reads curves from Tungsten's `.fiber` files only"));
         }
@@ -581,7 +607,9 @@ fn distribution(node: Node<'_>) -> Result<Distribution, Error> {
 fn metal(node: Node<'_>) -> Result<Metal, Error> {
     if let Some(name) = node.with("material", |n| n.as_str().map(str::to_owned))? {
         if super::metals::lookup(&name).is_none() {
-            return Err(node.error_at("material", "unknown metal (Tungsten's names, e.g. Cu, Au, Ag, Al, Cr, W, Ni_palik)"));
+            return Err(
+                node.error_at("material", "unknown metal (Tungsten's names, e.g. Cu, Au, Ag, Al, Cr, W, Ni_palik)")
+            );
         }
         return Ok(Metal::Named(name));
     }
@@ -664,7 +692,7 @@ fn camera(node: Node<'_>) -> Result<Camera, Error> {
     })?;
     let resolution = node.get_or("resolution", (1000, 563), |n| {
         let [w, h] = n.as_vector::<2>()?;
-        let ok = |v: f64| v >= 1.0 && v <= 65536.0 && v.fract() == 0.0;
+        let ok = |v: f64| (1.0..=65536.0).contains(&v) && v.fract() == 0.0;
         if ok(w) && ok(h) {
             Ok((w as u32, h as u32))
         } else {
@@ -678,9 +706,7 @@ fn camera(node: Node<'_>) -> Result<Camera, Error> {
     if forward == DVec3::ZERO || up == DVec3::ZERO || forward.cross(up).length_squared() < 1e-12 {
         return Err(node.error_at("transform", "the camera transform is degenerate: no view direction or up vector"));
     }
-    let look_at = node
-        .with("transform", |t| t.with("look_at", |l| l.as_vec3()))?
-        .flatten()
-        .unwrap_or(position + forward);
+    let look_at =
+        node.with("transform", |t| t.with("look_at", |l| l.as_vec3()))?.flatten().unwrap_or(position + forward);
     Ok(Camera { position, look_at, up, fov_x_deg, resolution, lens })
 }

@@ -1,0 +1,150 @@
+"""quintet's Mitsuba 3 worker: a long-lived process that renders jobs sent by the Rust side.
+
+Protocol (one JSON object per line):
+  start-up   -> {"ready": true, "variant": ..., "mitsuba": ...}
+  job        <- {"job": N, "scene": <load_dict dictionary>, "primitive_of_shape": {key: id},
+                 "camera": {"position": [x, y, z], "forward": [x, y, z]},
+                 "color": {"spp": S, "seed": K} or null, "aux": true|false, "out_dir": DIR}
+  reply      -> {"job": N, "ok": true, "seconds": {...}} or {"job": N, "ok": false, "error": ...}
+
+Buffers are written to DIR as raw little-endian arrays, row 0 at the top:
+  color.f32 (H*W*3), albedo.f32 (H*W*3), normal.f32 (H*W*3), depth.f32 (H*W), id.u32 (H*W).
+
+The worker decides nothing: the job says what to render. It only turns `to_world`/`to_uv`
+matrices into Mitsuba transforms, and computes the auxiliary buffers from the first hit of
+the ray through each pixel centre (no reconstruction filter), as the data contract requires.
+Depth is measured from the camera position along its forward axis (not Mitsuba's ray
+distance, which starts at the near clip plane).
+"""
+
+import json
+import os
+import sys
+import time
+
+NO_ID = 0xFFFFFFFF
+
+
+def to_mitsuba(mi, value, key=None):
+    """Turns the JSON dictionary into what `mi.load_dict` takes."""
+    if isinstance(value, dict):
+        return {k: to_mitsuba(mi, v, k) for k, v in value.items()}
+    if key in ("to_world", "to_uv") and isinstance(value, list):
+        return mi.ScalarTransform4f(value) if len(value) == 4 else mi.ScalarTransform3f(value)
+    return value
+
+
+def pixel_centre_rays(mi, dr, sensor, width, height):
+    """One ray per pixel through its centre, through the lens centre."""
+    index = dr.arange(mi.UInt32, width * height)
+    x = mi.Float(index % width) + 0.5
+    y = mi.Float(index // width) + 0.5
+    film_position = mi.Point2f(x / width, y / height)
+    ray, _ = sensor.sample_ray(0.0, 0.5, film_position, mi.Point2f(0.5, 0.5))
+    return ray
+
+
+def auxiliary_vectorized(mi, dr, np, scene, shape_ids, camera, width, height):
+    sensor = scene.sensors()[0]
+    position = mi.Point3f(*camera["position"])
+    forward = mi.Vector3f(*camera["forward"])
+    ray = pixel_centre_rays(mi, dr, sensor, width, height)
+    si = scene.ray_intersect(ray)
+    hit = si.is_valid()
+    depth = dr.select(hit, dr.dot(si.p - position, forward), dr.inf)
+    normal = dr.select(hit, si.sh_frame.n, 0.0)
+    albedo = dr.select(hit, si.bsdf(ray).eval_diffuse_reflectance(si, hit), 0.0)
+    ids = dr.full(mi.UInt32, NO_ID, width * height)
+    for shape in scene.shapes():
+        if shape.id() in shape_ids:
+            ids = dr.select(hit & (si.shape == mi.ShapePtr(shape)), shape_ids[shape.id()], ids)
+    return (
+        np.asarray(albedo, dtype=np.float32).T.copy(),
+        np.asarray(normal, dtype=np.float32).T.copy(),
+        np.asarray(depth, dtype=np.float32),
+        np.asarray(ids, dtype=np.uint32),
+    )
+
+
+def auxiliary_scalar(mi, dr, np, scene, shape_ids, camera, width, height):
+    """The same as `auxiliary_vectorized`, one ray at a time (scalar variants)."""
+    sensor = scene.sensors()[0]
+    position = np.array(camera["position"], np.float64)
+    forward = np.array(camera["forward"], np.float64)
+    ids_of = {}
+    for shape in scene.shapes():
+        if shape.id() in shape_ids:
+            ids_of[shape.id()] = shape_ids[shape.id()]
+    albedo = np.zeros((height * width, 3), np.float32)
+    normal = np.zeros((height * width, 3), np.float32)
+    depth = np.full(height * width, np.inf, np.float32)
+    ids = np.full(height * width, NO_ID, np.uint32)
+    for i in range(width * height):
+        film_position = mi.Point2f(((i % width) + 0.5) / width, ((i // width) + 0.5) / height)
+        ray, _ = sensor.sample_ray(0.0, 0.5, film_position, mi.Point2f(0.5, 0.5))
+        si = scene.ray_intersect(ray)
+        if not si.is_valid():
+            continue
+        depth[i] = np.dot(np.array(si.p, np.float64) - position, forward)
+        normal[i] = np.array(si.sh_frame.n)
+        albedo[i] = np.array(si.bsdf(ray).eval_diffuse_reflectance(si))
+        ids[i] = ids_of.get(si.shape.id(), NO_ID)
+    return albedo, normal, depth, ids
+
+
+def render(mi, dr, np, job):
+    seconds = {}
+    start = time.perf_counter()
+    scene = mi.load_dict(to_mitsuba(mi, job["scene"]), optimize=False)
+    seconds["load"] = time.perf_counter() - start
+    film = scene.sensors()[0].film()
+    width, height = film.size()
+    out_dir = job["out_dir"]
+    color = job.get("color")
+    if color is not None:
+        start = time.perf_counter()
+        image = mi.render(scene, spp=color["spp"], seed=color["seed"])
+        pixels = np.asarray(image, dtype=np.float32)[:, :, :3]
+        seconds["color"] = time.perf_counter() - start
+        pixels.tofile(os.path.join(out_dir, "color.f32"))
+    if job.get("aux"):
+        start = time.perf_counter()
+        compute = auxiliary_scalar if mi.variant().startswith("scalar") else auxiliary_vectorized
+        albedo, normal, depth, ids = compute(mi, dr, np, scene, job["primitive_of_shape"], job["camera"], width, height)
+        seconds["aux"] = time.perf_counter() - start
+        albedo.tofile(os.path.join(out_dir, "albedo.f32"))
+        normal.tofile(os.path.join(out_dir, "normal.f32"))
+        depth.tofile(os.path.join(out_dir, "depth.f32"))
+        ids.tofile(os.path.join(out_dir, "id.u32"))
+    return {"job": job["job"], "ok": True, "seconds": seconds, "width": width, "height": height}
+
+
+def main():
+    variant = sys.argv[1]
+    protocol = sys.stdout
+    # Anything Mitsuba or numpy prints must not corrupt the protocol channel.
+    sys.stdout = sys.stderr
+
+    def send(message):
+        protocol.write(json.dumps(message) + "\n")
+        protocol.flush()
+
+    import drjit as dr
+    import mitsuba as mi
+    import numpy as np
+
+    mi.set_variant(variant)
+    send({"ready": True, "variant": variant, "mitsuba": mi.__version__})
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        job = json.loads(line)
+        try:
+            reply = render(mi, dr, np, job)
+        except Exception as error:  # reported to the Rust side, which decides what to do
+            reply = {"job": job.get("job"), "ok": False, "error": f"{type(error).__name__}: {error}"}
+        send(reply)
+
+
+if __name__ == "__main__":
+    main()

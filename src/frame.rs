@@ -1,0 +1,195 @@
+//! One frame's buffers, and writing them per the data contract: a single-part scanline EXR
+//! with ZIP compression and the contract's channel names and types, plus a PNG preview.
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use exr::prelude::*;
+use half::f16;
+
+use crate::render::Request;
+
+/// The largest finite half value; colour beyond it is clamped (and counted).
+pub const HALF_MAX: f32 = 65504.0;
+
+/// The `id` of pixels that see no surface.
+pub const NO_ID: u32 = u32::MAX;
+
+/// Per-pixel buffers of one frame, row 0 at the top, row-major. Each is present only when it
+/// was asked for.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FrameBuffers {
+    pub width: u32,
+    pub height: u32,
+    /// Linear-light RGB.
+    pub color: Option<Vec<[f32; 3]>>,
+    pub albedo: Option<Vec<[f32; 3]>>,
+    /// World-space unit shading normal, 0 where no surface.
+    pub normal: Option<Vec<[f32; 3]>>,
+    /// Camera-space depth along the forward axis, `+inf` where no surface.
+    pub depth: Option<Vec<f32>>,
+    /// Primitive index of the first hit, [`NO_ID`] where no surface.
+    pub id: Option<Vec<u32>>,
+}
+
+/// What writing a frame had to change to keep the contract.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct WriteStats {
+    /// Pixels whose colour was NaN, infinite or beyond the half range, and was clamped.
+    pub clamped_pixels: u64,
+}
+
+impl FrameBuffers {
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Reads the raw little-endian arrays a worker wrote into `dir` for `request`.
+    pub fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<FrameBuffers> {
+        let n = width as usize * height as usize;
+        let floats = |name: &str, per_pixel: usize| -> Result<Vec<f32>> {
+            let path = dir.join(name);
+            let bytes = std::fs::read(&path).with_context(|| format!("the worker wrote no {}", path.display()))?;
+            if bytes.len() != n * per_pixel * 4 {
+                bail!(
+                    "{} has {} bytes, expected {} for {width}×{height}",
+                    path.display(),
+                    bytes.len(),
+                    n * per_pixel * 4
+                );
+            }
+            Ok(bytes.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect())
+        };
+        let rgb = |name: &str| -> Result<Vec<[f32; 3]>> {
+            Ok(floats(name, 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+        };
+        let mut frame = FrameBuffers { width, height, ..FrameBuffers::default() };
+        if request.color.is_some() {
+            frame.color = Some(rgb("color.f32")?);
+        }
+        if request.auxiliary {
+            frame.albedo = Some(rgb("albedo.f32")?);
+            frame.normal = Some(rgb("normal.f32")?);
+            frame.depth = Some(floats("depth.f32", 1)?);
+            frame.id = Some(floats("id.u32", 1)?.into_iter().map(f32::to_bits).collect());
+        }
+        Ok(frame)
+    }
+
+    /// Writes the frame's buffers as one EXR, atomically (a temporary file renamed into place).
+    pub fn write_exr(&self, path: &Path) -> Result<WriteStats> {
+        let mut stats = WriteStats::default();
+        let mut channels: Vec<AnyChannel<FlatSamples>> = Vec::new();
+        let mut add_rgb = |names: [&str; 3], data: &[[f32; 3]], stats: &mut WriteStats| {
+            let mut planes = [Vec::new(), Vec::new(), Vec::new()];
+            for pixel in data {
+                let (safe, clamped) = clamp_to_half(*pixel);
+                stats.clamped_pixels += u64::from(clamped);
+                for (plane, value) in planes.iter_mut().zip(safe) {
+                    plane.push(f16::from_f32(value));
+                }
+            }
+            for (name, plane) in names.into_iter().zip(planes) {
+                channels.push(AnyChannel::new(name, FlatSamples::F16(plane)));
+            }
+        };
+        if let Some(color) = &self.color {
+            add_rgb(["R", "G", "B"], color, &mut stats);
+        }
+        let mut ignored = WriteStats::default();
+        if let Some(albedo) = &self.albedo {
+            add_rgb(["albedo.R", "albedo.G", "albedo.B"], albedo, &mut ignored);
+        }
+        if let Some(normal) = &self.normal {
+            add_rgb(["normal.X", "normal.Y", "normal.Z"], normal, &mut ignored);
+        }
+        if let Some(depth) = &self.depth {
+            let safe = depth.iter().map(|&z| if z.is_nan() { f32::INFINITY } else { z }).collect();
+            channels.push(AnyChannel::new("Z", FlatSamples::F32(safe)));
+        }
+        if let Some(id) = &self.id {
+            channels.push(AnyChannel::new("id", FlatSamples::U32(id.clone())));
+        }
+        if channels.is_empty() {
+            bail!("nothing to write: the frame has no buffers");
+        }
+        let size = (self.width as usize, self.height as usize);
+        let encoding =
+            Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+        let layer = Layer::new(size, LayerAttributes::default(), encoding, AnyChannels::sort(channels.into()));
+        let image = Image::from_layer(layer);
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let tmp = tempfile::Builder::new().suffix(".exr").tempfile_in(dir)?;
+        image.write().non_parallel().to_file(tmp.path()).with_context(|| format!("cannot write {}", path.display()))?;
+        tmp.persist(path).map_err(|e| e.error).with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(stats)
+    }
+
+    /// Writes the colour as an 8-bit sRGB PNG preview (see [`tonemap`]).
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        let color = self.color.as_ref().context("no colour to preview")?;
+        let bytes: Vec<u8> = color.iter().flat_map(|p| p.map(tonemap)).collect();
+        let image = image::RgbImage::from_raw(self.width, self.height, bytes).expect("size matches");
+        let tmp = tempfile::Builder::new().suffix(".png").tempfile_in(path.parent().unwrap_or(Path::new(".")))?;
+        image.save_with_format(tmp.path(), image::ImageFormat::Png)?;
+        tmp.persist(path).map_err(|e| e.error)?;
+        Ok(())
+    }
+}
+
+/// The preview operator: linear value clamped to [0, 1], then the sRGB transfer curve.
+pub fn tonemap(linear: f32) -> u8 {
+    let x = if linear.is_finite() { linear.clamp(0.0, 1.0) } else { 0.0 };
+    let encoded = if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
+    (encoded * 255.0 + 0.5) as u8
+}
+
+/// A colour with every channel finite and inside the half range (NaN → 0), and whether any
+/// channel had to change.
+fn clamp_to_half(pixel: [f32; 3]) -> ([f32; 3], bool) {
+    let mut clamped = false;
+    let safe = pixel.map(|v| {
+        let safe = if v.is_nan() { 0.0 } else { v.clamp(-HALF_MAX, HALF_MAX) };
+        clamped |= safe != v || v.is_nan();
+        safe
+    });
+    (safe, clamped)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clamps_and_counts_what_half_cannot_hold() {
+        assert_eq!(clamp_to_half([1.0, 2.0, 3.0]), ([1.0, 2.0, 3.0], false));
+        assert_eq!(clamp_to_half([1e6, 0.0, 0.0]), ([HALF_MAX, 0.0, 0.0], true));
+        assert_eq!(clamp_to_half([f32::NAN, f32::INFINITY, -f32::INFINITY]), ([0.0, HALF_MAX, -HALF_MAX], true));
+    }
+
+    #[test]
+    fn exr_has_contract_channels() {
+        let frame = FrameBuffers {
+            width: 2,
+            height: 1,
+            color: Some(vec![[1e9, 0.5, 0.25], [0.0, 0.0, 0.0]]),
+            depth: Some(vec![1.5, f32::INFINITY]),
+            id: Some(vec![3, NO_ID]),
+            ..FrameBuffers::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.exr");
+        let stats = frame.write_exr(&path).unwrap();
+        assert_eq!(stats.clamped_pixels, 1);
+        let image = read_all_data_from_file(&path).unwrap();
+        let layer = &image.layer_data[0];
+        let names: Vec<String> = layer.channel_data.list.iter().map(|c| c.name.to_string()).collect();
+        assert_eq!(names, ["B", "G", "R", "Z", "id"]);
+        assert_eq!(layer.encoding.compression, Compression::ZIP16);
+        let z = layer.channel_data.list.iter().find(|c| c.name.to_string() == "Z").unwrap();
+        assert!(matches!(&z.sample_data, Levels::Singular(FlatSamples::F32(v)) if v[1] == f32::INFINITY));
+        let r = layer.channel_data.list.iter().find(|c| c.name.to_string() == "R").unwrap();
+        assert!(matches!(&r.sample_data, Levels::Singular(FlatSamples::F16(v)) if v[0].to_f32() == HALF_MAX));
+    }
+}

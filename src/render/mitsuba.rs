@@ -1,0 +1,682 @@
+//! The Mitsuba 3 backend's translation: a [`Scene`] becomes a `load_dict` dictionary (plain
+//! JSON) plus the mesh and curve files it refers to. Only the plugins the scene uses are
+//! emitted: a volumetric integrator only with media, an environment emitter only when the
+//! scene has one. The Python worker turns `to_world`/`to_uv` matrices into transforms and
+//! otherwise passes the dictionary to Mitsuba as it is.
+//!
+//! Conversions follow `docs/tungsten-format.md` and the measured notes in
+//! `../shared/docs/tungsten-notes.md` (quad = rectangle · Rx(−90°) · S(½), cube · S(½),
+//! `nonlinear` plastics, alpha = roughness, two-sided opaque BSDFs, fov along x, …).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::{DMat3, DMat4, DVec3};
+use serde_json::{json, Map, Value};
+use sha2::{Digest, Sha256};
+
+use crate::scene::mesh::Mesh;
+use crate::scene::{
+    metals, Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Metal,
+    PrimitiveKind, Scene, Shape, Texture,
+};
+
+/// A translated scene: the dictionary, the files it refers to, and what had to be approximated.
+#[derive(Debug, Clone)]
+pub struct Translation {
+    pub dict: Value,
+    /// Shape keys of `dict` → the primitive index they belong to (the `id` buffer's value).
+    pub primitive_of_shape: BTreeMap<String, u32>,
+    /// Files to write under the asset directory before rendering (content-addressed names).
+    pub assets: Vec<Asset>,
+    /// Things this backend renders only approximately, one line per object.
+    pub approximations: Vec<String>,
+}
+
+/// A generated file the dictionary refers to.
+#[derive(Debug, Clone)]
+pub struct Asset {
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+}
+
+impl Asset {
+    /// Writes the asset unless an identical one is already there (names are content hashes).
+    pub fn write(&self) -> std::io::Result<()> {
+        if self.path.is_file() {
+            return Ok(());
+        }
+        let dir = self.path.parent().expect("assets live in a directory");
+        std::fs::create_dir_all(dir)?;
+        let tmp = tempfile::NamedTempFile::new_in(dir)?;
+        std::fs::write(tmp.path(), &self.bytes)?;
+        tmp.persist(&self.path).map_err(|e| e.error)?;
+        Ok(())
+    }
+}
+
+/// Translates `scene` as seen from its own camera. `asset_dir` is where generated mesh and
+/// curve files will be written (see [`Asset::write`]).
+pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
+    let mut t = Translator { scene, asset_dir, assets: BTreeMap::new(), approximations: Vec::new() };
+    let mut dict = Map::new();
+    dict.insert("type".into(), json!("scene"));
+    dict.insert("integrator".into(), t.integrator());
+    dict.insert("sensor".into(), t.sensor(&scene.camera));
+    let mut primitive_of_shape = BTreeMap::new();
+    for (index, primitive) in scene.primitives.iter().enumerate() {
+        let key = |part: usize| format!("p{index:05}_{part:03}");
+        match &primitive.kind {
+            PrimitiveKind::Surface(surface) => {
+                for (part, shape) in t.surface(&primitive.name, primitive.to_world, surface).into_iter().enumerate() {
+                    primitive_of_shape.insert(key(part), index as u32);
+                    dict.insert(key(part), shape);
+                }
+            }
+            PrimitiveKind::Environment(environment) => {
+                dict.insert(key(0), t.environment(&primitive.name, primitive.to_world, environment));
+            }
+            PrimitiveKind::PointLight { intensity } => {
+                let position = primitive.to_world.transform_point3(DVec3::ZERO);
+                dict.insert(
+                    key(0),
+                    json!({"type": "point", "position": position.to_array(), "intensity": rgb(*intensity)}),
+                );
+            }
+        }
+    }
+    let assets = t.assets.into_values().collect();
+    Translation { dict: Value::Object(dict), primitive_of_shape, assets, approximations: t.approximations }
+}
+
+/// Mitsuba's `look_at` matrix: columns left, up, forward, origin (image-left is local +x).
+pub fn camera_to_world(camera: &Camera) -> DMat4 {
+    let forward = (camera.look_at - camera.position).normalize();
+    let left = camera.up.cross(forward).normalize();
+    let up = forward.cross(left);
+    DMat4::from_cols(left.extend(0.0), up.extend(0.0), forward.extend(0.0), camera.position.extend(1.0))
+}
+
+struct Translator<'a> {
+    scene: &'a Scene,
+    asset_dir: &'a Path,
+    /// Keyed by path so that each file is listed once, in a stable order.
+    assets: BTreeMap<PathBuf, Asset>,
+    approximations: Vec<String>,
+}
+
+/// The 4×4 as rows, the form the worker turns into a transform.
+fn matrix(m: DMat4) -> Value {
+    let rows: Vec<[f64; 4]> = (0..4).map(|r| m.row(r).to_array()).collect();
+    json!(rows)
+}
+
+fn rgb(c: DVec3) -> Value {
+    json!({"type": "rgb", "value": c.to_array()})
+}
+
+fn rx_minus_90() -> DMat4 {
+    DMat4::from_rotation_x(-std::f64::consts::FRAC_PI_2)
+}
+
+impl Translator<'_> {
+    fn approximate(&mut self, object: &str, message: impl std::fmt::Display) {
+        let line = format!("{object}: {message}");
+        if !self.approximations.contains(&line) {
+            self.approximations.push(line);
+        }
+    }
+
+    fn integrator(&self) -> Value {
+        let uses_media = !self.scene.media.is_empty();
+        let kind = if uses_media { "volpath" } else { "path" };
+        match self.scene.render.max_bounces {
+            // Tungsten's bounce count excludes the camera ray; Mitsuba's depth includes it.
+            Some(bounces) => json!({"type": kind, "max_depth": i64::from(bounces) + 1}),
+            None => json!({"type": kind, "max_depth": -1}),
+        }
+    }
+
+    fn sensor(&mut self, camera: &Camera) -> Value {
+        let (w, h) = camera.resolution;
+        let mut sensor = json!({
+            "fov": camera.fov_x_deg,
+            "fov_axis": "x",
+            "to_world": matrix(camera_to_world(camera)),
+            "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb", "rfilter": {"type": "gaussian"}},
+        });
+        match camera.lens {
+            Lens::Pinhole => sensor["type"] = json!("perspective"),
+            Lens::ThinLens { focus_distance, aperture_radius } => {
+                sensor["type"] = json!("thinlens");
+                sensor["focus_distance"] = json!(focus_distance);
+                sensor["aperture_radius"] = json!(aperture_radius);
+            }
+        }
+        if let Some(medium) = self.scene.camera_medium {
+            sensor["medium"] = medium_dict(&self.scene.media[medium]);
+        }
+        sensor
+    }
+
+    /// One or more Mitsuba shapes for a surface (a mesh with per-triangle materials splits).
+    fn surface(&mut self, name: &str, to_world: DMat4, surface: &crate::scene::Surface) -> Vec<Value> {
+        let mut parts: Vec<(Value, usize)> = match (&surface.shape, &surface.material) {
+            (Shape::Mesh { mesh, smooth }, MaterialSlot::PerTriangle(list)) => split_by_material(mesh, list)
+                .into_iter()
+                .map(|(m, material)| (self.mesh(&m, *smooth), material))
+                .collect(),
+            (shape, slot) => {
+                let material = match slot {
+                    MaterialSlot::One(m) => *m,
+                    MaterialSlot::PerTriangle(list) => list[0],
+                };
+                vec![(self.shape(name, shape, to_world), material)]
+            }
+        };
+        for (shape, material) in &mut parts {
+            if shape.get("to_world").is_none() {
+                shape["to_world"] = matrix(to_world);
+            }
+            let material = &self.scene.materials[*material];
+            shape["bsdf"] = self.bsdf(name, material);
+            if let Some(emission) = &surface.emission {
+                shape["emitter"] = json!({"type": "area", "radiance": self.color_texture(emission)});
+            }
+            if let Some(medium) = surface.interior {
+                shape["interior"] = medium_dict(&self.scene.media[medium]);
+            }
+            if let Some(medium) = surface.exterior {
+                shape["exterior"] = medium_dict(&self.scene.media[medium]);
+            }
+        }
+        parts.into_iter().map(|(shape, _)| shape).collect()
+    }
+
+    fn shape(&mut self, name: &str, shape: &Shape, m: DMat4) -> Value {
+        match shape {
+            Shape::Mesh { mesh, smooth } => self.mesh(mesh, *smooth),
+            Shape::Quad => {
+                json!({"type": "rectangle", "to_world": matrix(m * rx_minus_90() * DMat4::from_scale(DVec3::splat(0.5)))})
+            }
+            Shape::Cube => json!({"type": "cube", "to_world": matrix(m * DMat4::from_scale(DVec3::splat(0.5)))}),
+            Shape::Disk => json!({"type": "disk", "to_world": matrix(m * rx_minus_90())}),
+            Shape::Sphere => {
+                let linear = DMat3::from_mat4(m);
+                let lengths = DVec3::new(linear.x_axis.length(), linear.y_axis.length(), linear.z_axis.length());
+                let radius = lengths.max_element();
+                if (lengths.min_element() - radius).abs() > 1e-6 * radius {
+                    self.approximate(
+                        name,
+                        "a non-uniformly scaled sphere is rendered as a sphere of the largest radius",
+                    );
+                }
+                json!({"type": "sphere", "center": m.transform_point3(DVec3::ZERO).to_array(), "radius": radius, "to_world": matrix(DMat4::IDENTITY)})
+            }
+            Shape::Curves(curves) => self.curves(curves, m),
+        }
+    }
+
+    fn add_asset(&mut self, extension: &str, bytes: Vec<u8>) -> PathBuf {
+        let digest = Sha256::digest(&bytes);
+        let hex: String = digest.iter().take(12).map(|b| format!("{b:02x}")).collect();
+        let path = self.asset_dir.join(format!("{hex}.{extension}"));
+        self.assets.entry(path.clone()).or_insert_with(|| Asset { path: path.clone(), bytes });
+        path
+    }
+
+    fn mesh(&mut self, mesh: &Mesh, smooth: bool) -> Value {
+        let path = self.add_asset("ply", ply_bytes(mesh, smooth));
+        // Mitsuba's PLY loader flips v (flip_tex_coords), which matches Tungsten's lookup of
+        // row (1 − v)·height; without vertex normals it computes smooth ones unless told not to.
+        json!({"type": "ply", "filename": path, "face_normals": !smooth})
+    }
+
+    fn curves(&mut self, curves: &Curves, m: DMat4) -> Value {
+        let path = self.add_asset("txt", curve_text(curves));
+        json!({"type": "bsplinecurve", "filename": path, "to_world": matrix(m)})
+    }
+
+    fn environment(&mut self, name: &str, to_world: DMat4, environment: &Environment) -> Value {
+        match environment {
+            Environment::Map { radiance: Texture::Constant(c) } => json!({"type": "constant", "radiance": rgb(*c)}),
+            Environment::Map { radiance: Texture::Bitmap(bitmap) } => {
+                let rotation = DMat4::from_mat3(orthonormal_part(DMat3::from_mat4(to_world)));
+                json!({
+                    "type": "envmap",
+                    "filename": bitmap.file,
+                    "to_world": matrix(rotation * DMat4::from_rotation_y(std::f64::consts::FRAC_PI_2)),
+                })
+            }
+            Environment::Map { radiance: Texture::Checker { on, off, .. } } => {
+                self.approximate(name, "a checkered environment is rendered as its average colour");
+                json!({"type": "constant", "radiance": rgb((*on + *off) * 0.5)})
+            }
+            Environment::Cap { radiance, cap_angle_deg } => {
+                self.approximate(
+                    name,
+                    "an `infinite_sphere_cap` is rendered as a directional light of the same irradiance",
+                );
+                let solid_angle = 2.0 * std::f64::consts::PI * (1.0 - cap_angle_deg.to_radians().cos());
+                let towards_light = to_world.transform_vector3(DVec3::Y).normalize();
+                json!({"type": "directional", "direction": (-towards_light).to_array(), "irradiance": rgb(*radiance * solid_angle)})
+            }
+            Environment::Sky { turbidity, intensity, .. } => {
+                self.approximate(name, "Tungsten's `skydome` is rendered with Mitsuba's Hosek–Wilkie `sunsky`");
+                let sun = to_world.transform_vector3(DVec3::Y).normalize();
+                json!({"type": "sunsky", "sun_direction": sun.to_array(), "turbidity": turbidity, "sun_scale": intensity / 2.0})
+            }
+        }
+    }
+
+    /// A colour-valued texture.
+    fn color_texture(&mut self, texture: &Texture) -> Value {
+        match texture {
+            Texture::Constant(c) => rgb(*c),
+            Texture::Bitmap(bitmap) => json!({
+                "type": "bitmap",
+                "filename": bitmap.file,
+                "raw": !bitmap.gamma_correct,
+                "filter_type": if bitmap.interpolate { "bilinear" } else { "nearest" },
+                "wrap_mode": if bitmap.clamp { "clamp" } else { "repeat" },
+            }),
+            Texture::Checker { on, off, res_u, res_v } => {
+                // Mitsuba's checkerboard is 2×2 cells over uv [0,1]², colour0 at the origin
+                // cell, and its uv has v flipped relative to Tungsten's: map v' = (1 − v)·res_v/2.
+                json!({
+                    "type": "checkerboard",
+                    "color0": rgb(*off),
+                    "color1": rgb(*on),
+                    "to_uv": [[res_u / 2.0, 0.0, 0.0], [0.0, -res_v / 2.0, res_v / 2.0], [0.0, 0.0, 1.0]],
+                })
+            }
+        }
+    }
+
+    /// A scalar parameter that Mitsuba takes as a plain number (roughness): textures are
+    /// reduced to their mean with a warning.
+    fn scalar(&mut self, name: &str, what: &str, texture: &Texture) -> f64 {
+        match texture {
+            Texture::Constant(c) => c.x,
+            Texture::Checker { on, off, .. } => {
+                self.approximate(name, format!("a checkered {what} is rendered as its average"));
+                (on.x + off.x) * 0.5
+            }
+            Texture::Bitmap(_) => {
+                self.approximate(name, format!("a bitmap {what} is rendered as 0.5"));
+                0.5
+            }
+        }
+    }
+
+    fn alpha(&mut self, name: &str, roughness: &Texture) -> f64 {
+        self.scalar(name, "roughness", roughness).max(1e-3)
+    }
+
+    fn distribution(&mut self, name: &str, distribution: Distribution) -> &'static str {
+        match distribution {
+            Distribution::Ggx => "ggx",
+            Distribution::Beckmann => "beckmann",
+            Distribution::Phong => {
+                self.approximate(
+                    name,
+                    "the Phong microfacet distribution is rendered as Beckmann of the same roughness",
+                );
+                "beckmann"
+            }
+        }
+    }
+
+    /// The Mitsuba BSDF of a material, opaque parts wrapped in `twosided` as Tungsten shades
+    /// both sides of non-transmissive BSDFs.
+    fn bsdf(&mut self, object: &str, material: &Material) -> Value {
+        let name =
+            if material.name.is_empty() { object.to_string() } else { format!("{object} / bsdf `{}`", material.name) };
+        let name = name.as_str();
+        let (inner, opaque) = match &material.bsdf {
+            Bsdf::Lambert { albedo } => (json!({"type": "diffuse", "reflectance": self.color_texture(albedo)}), true),
+            Bsdf::OrenNayar { albedo, .. } => {
+                self.approximate(name, "Oren–Nayar is rendered as Lambertian (Mitsuba 3 has no rough diffuse)");
+                (json!({"type": "diffuse", "reflectance": self.color_texture(albedo)}), true)
+            }
+            Bsdf::Absorber => (json!({"type": "diffuse", "reflectance": rgb(DVec3::ZERO)}), true),
+            Bsdf::Plastic { albedo, ior, sigma_a, .. } => {
+                self.coat_absorption(name, *sigma_a);
+                (
+                    json!({"type": "plastic", "diffuse_reflectance": self.color_texture(albedo), "int_ior": ior, "ext_ior": 1.0, "nonlinear": true}),
+                    true,
+                )
+            }
+            Bsdf::RoughPlastic { albedo, ior, distribution, roughness, sigma_a, .. } => {
+                self.coat_absorption(name, *sigma_a);
+                let plastic = json!({
+                    "type": "roughplastic",
+                    "distribution": self.distribution(name, *distribution),
+                    "alpha": self.alpha(name, roughness),
+                    "diffuse_reflectance": self.color_texture(albedo),
+                    "int_ior": ior, "ext_ior": 1.0, "nonlinear": true,
+                });
+                (plastic, true)
+            }
+            Bsdf::Conductor { albedo, metal } => {
+                let (eta, k) = metal_ior(metal);
+                (
+                    json!({"type": "conductor", "eta": rgb(eta), "k": rgb(k), "specular_reflectance": self.color_texture(albedo)}),
+                    true,
+                )
+            }
+            Bsdf::RoughConductor { albedo, metal, distribution, roughness } => {
+                let (eta, k) = metal_ior(metal);
+                let conductor = json!({
+                    "type": "roughconductor",
+                    "distribution": self.distribution(name, *distribution),
+                    "alpha": self.alpha(name, roughness),
+                    "eta": rgb(eta), "k": rgb(k),
+                    "specular_reflectance": self.color_texture(albedo),
+                });
+                (conductor, true)
+            }
+            Bsdf::Mirror { albedo } => (
+                json!({"type": "conductor", "material": "none", "specular_reflectance": self.color_texture(albedo)}),
+                true,
+            ),
+            Bsdf::Dielectric { albedo, ior, enable_refraction } => {
+                if !enable_refraction {
+                    self.approximate(name, "`enable_refraction: false` is ignored: the dielectric refracts");
+                }
+                let tint = self.color_texture(albedo);
+                (
+                    json!({"type": "dielectric", "int_ior": ior, "ext_ior": 1.0, "specular_reflectance": tint.clone(), "specular_transmittance": tint}),
+                    false,
+                )
+            }
+            Bsdf::RoughDielectric { albedo, ior, distribution, roughness, enable_refraction } => {
+                if !enable_refraction {
+                    self.approximate(name, "`enable_refraction: false` is ignored: the dielectric refracts");
+                }
+                let tint = self.color_texture(albedo);
+                let dielectric = json!({
+                    "type": "roughdielectric",
+                    "distribution": self.distribution(name, *distribution),
+                    "alpha": self.alpha(name, roughness),
+                    "int_ior": ior, "ext_ior": 1.0,
+                    "specular_reflectance": tint.clone(), "specular_transmittance": tint,
+                });
+                (dielectric, false)
+            }
+            Bsdf::Null => (json!({"type": "null"}), false),
+            Bsdf::Transparency { base, alpha } => {
+                let opacity = self.color_texture(alpha);
+                (json!({"type": "mask", "opacity": opacity, "bsdf": self.bsdf(object, base)}), false)
+            }
+            Bsdf::Mixed { bsdf0, bsdf1, ratio } => {
+                // blendbsdf gives (1 − weight)·first + weight·second; Tungsten's ratio weights bsdf0.
+                let weight = self.color_texture(ratio);
+                (
+                    json!({"type": "blendbsdf", "weight": weight, "bsdf_0": self.bsdf(object, bsdf1), "bsdf_1": self.bsdf(object, bsdf0)}),
+                    false,
+                )
+            }
+            Bsdf::ThinSheet { ior, enable_interference, sigma_a, .. } => {
+                if *enable_interference {
+                    self.approximate(name, "thin-film interference is not rendered");
+                }
+                self.coat_absorption(name, *sigma_a);
+                (json!({"type": "thindielectric", "int_ior": ior, "ext_ior": 1.0}), false)
+            }
+            Bsdf::SmoothCoat { substrate, ior, thickness, sigma_a } => {
+                (self.coat(name, substrate, *ior, *thickness, *sigma_a, None), true)
+            }
+            Bsdf::RoughCoat { substrate, ior, thickness, sigma_a, roughness, .. } => {
+                let alpha = self.alpha(name, roughness);
+                (self.coat(name, substrate, *ior, *thickness, *sigma_a, Some(alpha)), true)
+            }
+            Bsdf::Phong { albedo, exponent, diffuse_ratio } => {
+                self.approximate(
+                    name,
+                    "Phong is rendered as a blend of Lambertian and a Beckmann lobe of alpha √(2/(n+2))",
+                );
+                let tint = self.color_texture(albedo);
+                let glossy = json!({
+                    "type": "roughconductor", "material": "none", "distribution": "beckmann",
+                    "alpha": (2.0 / (exponent + 2.0)).sqrt(), "specular_reflectance": tint.clone(),
+                });
+                let blend = json!({
+                    "type": "blendbsdf", "weight": 1.0 - diffuse_ratio,
+                    "bsdf_0": {"type": "diffuse", "reflectance": tint}, "bsdf_1": glossy,
+                });
+                (blend, true)
+            }
+        };
+        let bumped = match &material.bump {
+            Some((height, scale)) => {
+                json!({"type": "bumpmap", "scale": scale, "texture": self.height_texture(height), "bsdf": inner})
+            }
+            None => inner,
+        };
+        if opaque {
+            json!({"type": "twosided", "bsdf": bumped})
+        } else {
+            bumped
+        }
+    }
+
+    fn height_texture(&mut self, texture: &Texture) -> Value {
+        match texture {
+            Texture::Bitmap(bitmap) => json!({"type": "bitmap", "filename": bitmap.file, "raw": true}),
+            other => self.color_texture(other),
+        }
+    }
+
+    fn coat_absorption(&mut self, name: &str, sigma_a: DVec3) {
+        if sigma_a != DVec3::ZERO {
+            self.approximate(name, "the coating's absorption `sigma_a` is not rendered");
+        }
+    }
+
+    /// Mitsuba 3 has no coating plugin: a coat over a substrate becomes `principled` with a
+    /// clear coat, the substrate's colour tinted by the coat's absorption at normal incidence.
+    fn coat(
+        &mut self,
+        name: &str,
+        substrate: &Material,
+        ior: f64,
+        thickness: f64,
+        sigma_a: DVec3,
+        coat_alpha: Option<f64>,
+    ) -> Value {
+        let tint = (-2.0 * thickness * sigma_a).exp();
+        let constant = |t: &Texture| t.constant().unwrap_or(DVec3::splat(0.5));
+        let (base, metallic, alpha) = match &substrate.bsdf {
+            Bsdf::Conductor { albedo, metal } => (normal_reflectance(metal) * constant(albedo), 1.0, 1e-3),
+            Bsdf::RoughConductor { albedo, metal, roughness, .. } => {
+                (normal_reflectance(metal) * constant(albedo), 1.0, self.alpha(name, roughness))
+            }
+            Bsdf::Lambert { albedo } | Bsdf::OrenNayar { albedo, .. } => (constant(albedo), 0.0, 1.0),
+            Bsdf::Plastic { albedo, .. } => (constant(albedo), 0.0, 1e-3),
+            Bsdf::RoughPlastic { albedo, roughness, .. } => (constant(albedo), 0.0, self.alpha(name, roughness)),
+            _ => (DVec3::splat(0.5), 0.0, 0.5),
+        };
+        let coat_gloss = coat_alpha.map_or(1.0, |a| (1.0 - a.sqrt()).clamp(0.0, 1.0));
+        self.approximate(
+            name,
+            format!(
+                "a coated BSDF (ior {ior}) is rendered as Mitsuba's `principled` with a clear coat over the substrate"
+            ),
+        );
+        json!({
+            "type": "principled",
+            "base_color": rgb(base * tint),
+            "metallic": metallic,
+            "roughness": alpha.sqrt().clamp(0.0, 1.0),
+            "clearcoat": 1.0,
+            "clearcoat_gloss": coat_gloss,
+            "specular": 0.5,
+        })
+    }
+}
+
+/// The part of a linear map with its columns normalised (Tungsten's `extractRotation`).
+fn orthonormal_part(m: DMat3) -> DMat3 {
+    DMat3::from_cols(m.x_axis.normalize(), m.y_axis.normalize(), m.z_axis.normalize())
+}
+
+fn metal_ior(metal: &Metal) -> (DVec3, DVec3) {
+    match metal {
+        Metal::Named(name) => metals::lookup(name).expect("the loader accepts only known metals"),
+        Metal::Explicit { eta, k } => (*eta, *k),
+    }
+}
+
+/// A conductor's reflectance at normal incidence, ((η−1)² + k²) / ((η+1)² + k²).
+fn normal_reflectance(metal: &Metal) -> DVec3 {
+    let (eta, k) = metal_ior(metal);
+    let one = DVec3::ONE;
+    ((eta - one) * (eta - one) + k * k) / ((eta + one) * (eta + one) + k * k)
+}
+
+fn medium_dict(medium: &Medium) -> Value {
+    let sigma_t = medium.sigma_a + medium.sigma_s;
+    let albedo = DVec3::select(sigma_t.cmpgt(DVec3::ZERO), medium.sigma_s / sigma_t, DVec3::ZERO);
+    json!({
+        "type": "homogeneous",
+        "sigma_t": rgb(sigma_t),
+        "albedo": rgb(albedo),
+        "phase": {"type": "hg", "g": medium.phase_g},
+    })
+}
+
+/// Splits a mesh into one sub-mesh per distinct material, in the order of `materials`' indices.
+fn split_by_material(mesh: &Mesh, materials: &[usize]) -> Vec<(Mesh, usize)> {
+    let Some(per_triangle) = &mesh.materials else {
+        return vec![(mesh.clone(), materials[0])];
+    };
+    let slot_of = |m: i32| (m.max(0) as usize).min(materials.len() - 1);
+    let mut groups: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for (triangle, &m) in per_triangle.iter().enumerate() {
+        groups.entry(slot_of(m)).or_default().push(triangle);
+    }
+    groups
+        .into_iter()
+        .map(|(slot, triangles)| {
+            let sub = Mesh {
+                triangles: triangles.iter().map(|&t| mesh.triangles[t]).collect(),
+                materials: None,
+                ..mesh.clone()
+            };
+            (sub, materials[slot])
+        })
+        .collect()
+}
+
+/// A binary little-endian PLY of the mesh. Vertex normals only for smooth meshes.
+pub fn ply_bytes(mesh: &Mesh, smooth: bool) -> Vec<u8> {
+    let normals = mesh.normals.as_ref().filter(|_| smooth);
+    let mut header = format!("ply\nformat binary_little_endian 1.0\nelement vertex {}\n", mesh.positions.len());
+    header.push_str("property float x\nproperty float y\nproperty float z\n");
+    if normals.is_some() {
+        header.push_str("property float nx\nproperty float ny\nproperty float nz\n");
+    }
+    if mesh.uvs.is_some() {
+        header.push_str("property float u\nproperty float v\n");
+    }
+    header.push_str(&format!(
+        "element face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        mesh.triangles.len()
+    ));
+    let mut out = header.into_bytes();
+    let floats_per_vertex = 3 + normals.map_or(0, |_| 3) + mesh.uvs.as_ref().map_or(0, |_| 2);
+    out.reserve(mesh.positions.len() * floats_per_vertex * 4 + mesh.triangles.len() * 13);
+    for (i, p) in mesh.positions.iter().enumerate() {
+        let mut push = |v: f32| out.extend_from_slice(&v.to_le_bytes());
+        p.iter().copied().for_each(&mut push);
+        if let Some(normals) = normals {
+            normals[i].iter().copied().for_each(&mut push);
+        }
+        if let Some(uvs) = &mesh.uvs {
+            uvs[i].iter().copied().for_each(&mut push);
+        }
+    }
+    for triangle in &mesh.triangles {
+        out.push(3);
+        for &v in triangle {
+            out.extend_from_slice(&(v as i32).to_le_bytes());
+        }
+    }
+    out
+}
+
+/// Mitsuba's curve text format: `x y z radius` per line, curves separated by blank lines.
+fn curve_text(curves: &Curves) -> Vec<u8> {
+    let mut out = String::new();
+    let mut start = 0usize;
+    for &end in &curves.curve_ends {
+        for p in &curves.points[start..end as usize] {
+            out.push_str(&format!("{} {} {} {}\n", p[0], p[1], p[2], p[3]));
+        }
+        out.push('\n');
+        start = end as usize;
+    }
+    out.into_bytes()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_matrix_is_mitsubas_look_at() {
+        let camera = Camera {
+            position: DVec3::new(0.0, 0.0, 5.0),
+            look_at: DVec3::ZERO,
+            up: DVec3::Y,
+            fov_x_deg: 60.0,
+            resolution: (8, 6),
+            lens: Lens::Pinhole,
+        };
+        // Mitsuba's own look_at for this camera: [[-1,0,0,0],[0,1,0,0],[0,0,-1,5],[0,0,0,1]].
+        let expected = DMat4::from_cols_array_2d(&[
+            [-1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, -1.0, 0.0],
+            [0.0, 0.0, 5.0, 1.0],
+        ]);
+        assert!(camera_to_world(&camera).abs_diff_eq(expected, 1e-12));
+    }
+
+    #[test]
+    fn quad_becomes_half_size_rectangle_facing_plus_y() {
+        let m = rx_minus_90() * DMat4::from_scale(DVec3::splat(0.5));
+        assert!(m.transform_vector3(DVec3::Z).abs_diff_eq(DVec3::new(0.0, 0.5, 0.0), 1e-12));
+        assert!(m.transform_point3(DVec3::new(1.0, 1.0, 0.0)).abs_diff_eq(DVec3::new(0.5, 0.0, -0.5), 1e-12));
+    }
+
+    #[test]
+    fn ply_has_header_and_faces() {
+        let mesh = Mesh {
+            positions: vec![[0.0; 3]; 3],
+            triangles: vec![[0, 1, 2]],
+            uvs: Some(vec![[0.0; 2]; 3]),
+            ..Mesh::default()
+        };
+        let bytes = ply_bytes(&mesh, true);
+        let text = String::from_utf8_lossy(&bytes);
+        assert!(text.starts_with("ply\nformat binary_little_endian 1.0\nelement vertex 3\n"));
+        assert!(text.contains("property float u\n") && !text.contains("nx"));
+        let header_len = text.find("end_header\n").unwrap() + "end_header\n".len();
+        assert_eq!(bytes.len() - header_len, 3 * 5 * 4 + 13);
+    }
+
+    #[test]
+    fn split_groups_triangles_by_clamped_material() {
+        let mesh = Mesh {
+            positions: vec![[0.0; 3]; 3],
+            triangles: vec![[0, 1, 2]; 4],
+            materials: Some(vec![0, 1, -1, 9]),
+            ..Mesh::default()
+        };
+        let parts = split_by_material(&mesh, &[10, 11]);
+        let summary: Vec<(usize, usize)> = parts.iter().map(|(m, mat)| (m.triangles.len(), *mat)).collect();
+        assert_eq!(summary, vec![(2, 10), (2, 11)]);
+    }
+}
