@@ -35,9 +35,8 @@ pub fn get_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &'
     let x0 = dist::int(rng, 0, (image.size.w - size.w) as u32) as usize;
     let y0 = dist::int(rng, 0, (image.size.h - size.h) as u32) as usize;
     let f_t_to_1 = draw.render(size);
-    let negated = Flow { x: f_t_to_1.x.iter().map(|v| -v).collect(), y: f_t_to_1.y.iter().map(|v| -v).collect() };
-    let flow_0_to_t = project(&negated, size, &recipe.hole_fill);
-    let flow_1_to_t = project(&f_t_to_1, size, &recipe.hole_fill);
+    let flow_0_to_t = project(&f_t_to_1, -1.0, size, &recipe.hole_fill);
+    let flow_1_to_t = project(&f_t_to_1, 1.0, size, &recipe.hole_fill);
     Layer { draw, image, window: image.window(x0, y0, size), flow_0_to_t, flow_1_to_t }
 }
 

@@ -84,36 +84,65 @@ fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
 
 /// One ZIP block: per scanline, per channel, the little-endian samples; then the byte-plane
 /// split (even bytes first), the delta predictor, and zlib. Stored raw if that is not smaller.
+/// The split is written directly: every sample starts at an even offset, so its even bytes
+/// go to the first half and its odd bytes to the second.
 fn compress_block(size: Size, channels: &[&Channel], rows: std::ops::Range<usize>) -> Vec<u8> {
-    let mut raw = Vec::new();
+    let bytes_per_row: usize = channels.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
+    let total = bytes_per_row * rows.len();
+    let half_len = total / 2;
+    let mut split = vec![0u8; total];
+    let (even, odd) = split.split_at_mut(half_len);
+    let mut at = 0; // position in each half
+    let mut halves = vec![half::f16::ZERO; size.w];
+    let mut sanitized = vec![0.0f32; size.w];
     for y in rows {
         for c in channels {
-            let row = &c.pixels[y * size.w..][..size.w];
+            for (s, &v) in sanitized.iter_mut().zip(&c.pixels[y * size.w..][..size.w]) {
+                *s = c.storage.sanitize(v);
+            }
             match c.storage {
                 Storage::Half => {
-                    raw.extend(row.iter().flat_map(|&v| half::f16::from_f32(c.storage.sanitize(v)).to_le_bytes()))
+                    use half::slice::HalfFloatSliceExt;
+                    halves.convert_from_f32_slice(&sanitized);
+                    for (k, h) in halves.iter().enumerate() {
+                        let [lo, hi] = h.to_le_bytes();
+                        even[at + k] = lo;
+                        odd[at + k] = hi;
+                    }
+                    at += size.w;
                 }
-                Storage::Float => raw.extend(row.iter().flat_map(|&v| c.storage.sanitize(v).to_le_bytes())),
+                Storage::Float => {
+                    for (k, v) in sanitized.iter().enumerate() {
+                        let [b0, b1, b2, b3] = v.to_le_bytes();
+                        (even[at + 2 * k], even[at + 2 * k + 1]) = (b0, b2);
+                        (odd[at + 2 * k], odd[at + 2 * k + 1]) = (b1, b3);
+                    }
+                    at += 2 * size.w;
+                }
             }
         }
     }
-    let half_len = raw.len().div_ceil(2);
-    let mut split = vec![0u8; raw.len()];
-    for (i, &b) in raw.iter().enumerate() {
-        split[if i % 2 == 0 { i / 2 } else { half_len + i / 2 }] = b;
-    }
-    let mut previous = split.first().copied().unwrap_or(0);
-    for b in split.iter_mut().skip(1) {
-        let current = *b;
-        *b = current.wrapping_sub(previous).wrapping_add(128);
-        previous = current;
-    }
-    let mut encoder = ZlibEncoder::new(Vec::with_capacity(raw.len() / 2), Compression::new(LEVEL));
-    encoder.write_all(&split).expect("writing to memory");
+    let mut predicted = Vec::with_capacity(total);
+    predicted.extend(split.first().copied());
+    predicted.extend(split.windows(2).map(|p| p[1].wrapping_sub(p[0]).wrapping_add(128)));
+    let mut encoder = ZlibEncoder::new(Vec::with_capacity(total / 2), Compression::new(LEVEL));
+    encoder.write_all(&predicted).expect("writing to memory");
     let compressed = encoder.finish().expect("writing to memory");
-    if compressed.len() < raw.len() {
-        compressed
-    } else {
-        raw
+    if compressed.len() < total {
+        return compressed;
+    }
+    // Stored uncompressed: undo the split into plain little-endian order.
+    let mut raw = vec![0u8; total];
+    for (k, pair) in raw.chunks_exact_mut(2).enumerate() {
+        pair.copy_from_slice(&[split[k], split[half_len + k]]);
+    }
+    raw
+}
+
+/// Bytes per sample of a storage type.
+fn sample_bytes(storage: Storage) -> usize {
+    match storage {
+        Storage::Half => 2,
+        Storage::Float => 4,
     }
 }

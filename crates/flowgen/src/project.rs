@@ -9,51 +9,64 @@
 use crate::grid::{floor_i32, Flow, Size};
 use crate::recipe::HoleFillParams;
 
-/// ProjectFlow(g) for a field `g` on a grid of `size`.
-pub fn project(g: &Flow, size: Size, fill: &HoleFillParams) -> Flow {
+/// ProjectFlow(g) for `g = sign · field` on a grid of `size` (`sign` is 1 or −1, so that
+/// `ProjectFlow(−f)` needs no negated copy of `f`).
+pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams) -> Flow {
     let n = size.len();
-    let mut sum = Flow::zeros(n);
-    let mut weight = vec![0.0f32; n];
+    // Interleaved (Σ w·vx, Σ w·vy, Σ w): one cache line per tap.
+    let mut acc = vec![[0.0f32; 3]; n];
     for y in 0..size.h {
         for x in 0..size.w {
             let i = y * size.w + x;
-            let (gx, gy) = (g.x[i], g.y[i]);
-            splat(&mut sum, &mut weight, size, x as f32 + gx, y as f32 + gy, -gx, -gy);
+            let (gx, gy) = (sign * field.x[i], sign * field.y[i]);
+            splat(&mut acc, size, x as f32 + gx, y as f32 + gy, -gx, -gy);
         }
     }
+    let mut out = Flow::zeros(n);
     let mut known = vec![false; n];
-    for i in 0..n {
-        if weight[i] > 0.0 {
-            sum.x[i] /= weight[i];
-            sum.y[i] /= weight[i];
+    for (i, &[sx, sy, w]) in acc.iter().enumerate() {
+        if w > 0.0 {
+            out.x[i] = sx / w;
+            out.y[i] = sy / w;
             known[i] = true;
         }
     }
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
-    let fallback = [-mean(&g.x), -mean(&g.y)];
-    fill_holes(&mut sum, &mut known, size, fill, fallback);
-    sum
+    let fallback = [-sign * mean(&field.x), -sign * mean(&field.y)];
+    fill_holes(&mut out, &mut known, size, fill, fallback);
+    out
 }
 
 /// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)`; taps outside are dropped.
 #[inline]
-fn splat(sum: &mut Flow, weight: &mut [f32], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
+fn splat(acc: &mut [[f32; 3]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
     // Far-away targets are dropped before the integer conversion (which saturates).
     if !(u > -1.0 && v > -1.0 && u < size.w as f32 && v < size.h as f32) {
         return;
     }
     let (x0, y0) = (floor_i32(u), floor_i32(v));
     let (ax, ay) = (u - x0 as f32, v - y0 as f32);
-    let taps = [(0, 0, (1.0 - ax) * (1.0 - ay)), (1, 0, ax * (1.0 - ay)), (0, 1, (1.0 - ax) * ay), (1, 1, ax * ay)];
-    for (dx, dy, w) in taps {
-        let (tx, ty) = (x0 + dx, y0 + dy);
-        if tx < 0 || ty < 0 || tx >= size.w as i32 || ty >= size.h as i32 {
-            continue;
+    let weights = [(1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay];
+    let add = |a: &mut [f32; 3], w: f32| {
+        a[0] += w * vx;
+        a[1] += w * vy;
+        a[2] += w;
+    };
+    let (w, h) = (size.w as i32, size.h as i32);
+    if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+        let i = y0 as usize * size.w + x0 as usize;
+        let (top, bottom) = acc[i..].split_at_mut(size.w);
+        add(&mut top[0], weights[0]);
+        add(&mut top[1], weights[1]);
+        add(&mut bottom[0], weights[2]);
+        add(&mut bottom[1], weights[3]);
+        return;
+    }
+    for (k, weight) in weights.into_iter().enumerate() {
+        let (tx, ty) = (x0 + (k & 1) as i32, y0 + (k >> 1) as i32);
+        if tx >= 0 && ty >= 0 && tx < w && ty < h {
+            add(&mut acc[ty as usize * size.w + tx as usize], weight);
         }
-        let i = ty as usize * size.w + tx as usize;
-        sum.x[i] += w * vx;
-        sum.y[i] += w * vy;
-        weight[i] += w;
     }
 }
 
@@ -125,57 +138,43 @@ pub fn fill_holes(flow: &mut Flow, known: &mut [bool], size: Size, fill: &HoleFi
 }
 
 /// The holes grouped by the pass that fills them: pass `p` (0-based) holds the holes at
-/// Chebyshev distance `d` from the known pixels with `ceil(d / r) = p + 1`. The distance comes
-/// from the two-sweep 8-neighbour chamfer transform, which is exact for the Chebyshev metric.
+/// Chebyshev distance `d` from the known pixels with `ceil(d / r) = p + 1`. The distance is
+/// found by a breadth-first search over the holes only, in 8-neighbour steps, starting from the
+/// holes next to a known pixel; it is exact for the Chebyshev metric because a shortest
+/// Chebyshev path to the nearest known pixel runs through holes only.
 fn holes_by_pass(known: &[bool], size: Size, r: usize) -> Vec<Vec<usize>> {
-    let (w, h) = (size.w, size.h);
-    let far = u32::MAX / 2;
-    let mut d: Vec<u32> = known.iter().map(|&k| if k { 0 } else { far }).collect();
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let mut v = d[i];
-            if x > 0 {
-                v = v.min(d[i - 1] + 1);
-            }
-            if y > 0 {
-                v = v.min(d[i - w] + 1);
-                if x > 0 {
-                    v = v.min(d[i - w - 1] + 1);
-                }
-                if x + 1 < w {
-                    v = v.min(d[i - w + 1] + 1);
-                }
-            }
-            d[i] = v;
-        }
-    }
-    for y in (0..h).rev() {
-        for x in (0..w).rev() {
-            let i = y * w + x;
-            let mut v = d[i];
-            if x + 1 < w {
-                v = v.min(d[i + 1] + 1);
-            }
-            if y + 1 < h {
-                v = v.min(d[i + w] + 1);
-                if x + 1 < w {
-                    v = v.min(d[i + w + 1] + 1);
-                }
-                if x > 0 {
-                    v = v.min(d[i + w - 1] + 1);
-                }
-            }
-            d[i] = v;
-        }
+    let (w, h) = (size.w as i64, size.h as i64);
+    let neighbours = |i: usize| {
+        let (x, y) = ((i % size.w) as i64, (i / size.w) as i64);
+        (-1..=1i64)
+            .flat_map(move |dy| (-1..=1i64).map(move |dx| (x + dx, y + dy)))
+            .filter(move |&(nx, ny)| (nx, ny) != (x, y) && nx >= 0 && ny >= 0 && nx < w && ny < h)
+            .map(move |(nx, ny)| ny as usize * size.w + nx as usize)
+    };
+    let mut distance = vec![0u32; size.len()];
+    let mut frontier: Vec<usize> = (0..size.len()).filter(|&i| !known[i] && neighbours(i).any(|j| known[j])).collect();
+    for &i in &frontier {
+        distance[i] = 1;
     }
     let mut passes: Vec<Vec<usize>> = Vec::new();
-    for (i, &di) in d.iter().enumerate().filter(|(_, &di)| di > 0) {
-        let pass = (di as usize).div_ceil(r) - 1;
+    let mut d = 1usize;
+    while !frontier.is_empty() {
+        let pass = d.div_ceil(r) - 1;
         if passes.len() <= pass {
-            passes.resize_with(pass + 1, Vec::new);
+            passes.push(Vec::new());
         }
-        passes[pass].push(i);
+        passes[pass].extend_from_slice(&frontier);
+        let mut next = Vec::new();
+        for &i in &frontier {
+            for j in neighbours(i) {
+                if !known[j] && distance[j] == 0 {
+                    distance[j] = d as u32 + 1;
+                    next.push(j);
+                }
+            }
+        }
+        frontier = next;
+        d += 1;
     }
     passes
 }
