@@ -139,8 +139,11 @@ impl Translator<'_> {
 
     fn sensor(&mut self, camera: &Camera) -> Value {
         let (w, h) = camera.resolution;
+        let (near_clip, far_clip) = clip_range(self.scene, camera);
         let mut sensor = json!({
             "fov": camera.fov_x_deg,
+            "near_clip": near_clip,
+            "far_clip": far_clip,
             "fov_axis": "x",
             "to_world": matrix(camera_to_world(camera)),
             "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb", "rfilter": {"type": "gaussian"}},
@@ -514,6 +517,20 @@ impl Translator<'_> {
             "specular": 0.5,
         })
     }
+}
+
+/// Near and far clip distances that contain the whole scene, whatever its scale (Mitsuba's
+/// defaults, 0.01 and 10⁴, would clip scenes modelled in kilometres or micrometres).
+fn clip_range(scene: &Scene, camera: &Camera) -> (f64, f64) {
+    let bounds = scene.bounds();
+    let reach = if bounds.is_empty() {
+        (camera.look_at - camera.position).length()
+    } else {
+        let centre = (bounds.min + bounds.max) * 0.5;
+        (centre - camera.position).length() + bounds.diagonal()
+    };
+    let far = 2.0 * reach.max(f64::MIN_POSITIVE);
+    (far * 1e-7, far)
 }
 
 /// The part of a linear map with its columns normalised (Tungsten's `extractRotation`).

@@ -310,7 +310,80 @@ impl Texture {
     }
 }
 
+/// An axis-aligned box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    pub min: DVec3,
+    pub max: DVec3,
+}
+
+impl Bounds {
+    pub const EMPTY: Bounds = Bounds { min: DVec3::INFINITY, max: DVec3::NEG_INFINITY };
+
+    pub fn include(&mut self, p: DVec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    pub fn is_empty(&self) -> bool {
+        !(self.min.cmple(self.max).all())
+    }
+
+    pub fn diagonal(&self) -> f64 {
+        if self.is_empty() {
+            0.0
+        } else {
+            (self.max - self.min).length()
+        }
+    }
+}
+
+impl Surface {
+    /// Corners that bound the local geometry (for meshes and curves, their points).
+    fn local_points(&self) -> Vec<DVec3> {
+        let corners = |h: f64, y: (f64, f64)| -> Vec<DVec3> {
+            let mut out = Vec::with_capacity(8);
+            for x in [-h, h] {
+                for yy in [y.0, y.1] {
+                    for z in [-h, h] {
+                        out.push(DVec3::new(x, yy, z));
+                    }
+                }
+            }
+            out
+        };
+        match &self.shape {
+            Shape::Mesh { mesh, .. } => {
+                mesh.positions.iter().map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect()
+            }
+            Shape::Quad => corners(0.5, (0.0, 0.0)),
+            Shape::Cube => corners(0.5, (-0.5, 0.5)),
+            Shape::Sphere => corners(1.0, (-1.0, 1.0)),
+            Shape::Disk => corners(1.0, (0.0, 0.0)),
+            Shape::Curves(curves) => curves
+                .points
+                .iter()
+                .flat_map(|p| {
+                    let c = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                    [c - DVec3::splat(p[3] as f64), c + DVec3::splat(p[3] as f64)]
+                })
+                .collect(),
+        }
+    }
+}
+
 impl Scene {
+    /// World-space bounds of every surface.
+    pub fn bounds(&self) -> Bounds {
+        let mut bounds = Bounds::EMPTY;
+        for (_, primitive, surface) in self.surfaces() {
+            for p in surface.local_points() {
+                bounds.include(primitive.to_world.transform_point3(p));
+            }
+        }
+        bounds
+    }
+
     /// The surfaces with their primitive index.
     pub fn surfaces(&self) -> impl Iterator<Item = (usize, &Primitive, &Surface)> {
         self.primitives.iter().enumerate().filter_map(|(i, p)| match &p.kind {

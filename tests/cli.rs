@@ -1,0 +1,65 @@
+//! The `quintet` binary end to end: `inspect` and `render` on real scenes, as a user runs them.
+
+mod common;
+
+use std::process::Command;
+
+fn quintet() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_quintet"))
+}
+
+#[test]
+fn inspect_prints_counts_and_approximations() {
+    let Some(path) = common::shared_scene("materialtest/materialtest.json") else { return };
+    let output = quintet().arg("inspect").arg(&path).output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let text = String::from_utf8_lossy(&output.stdout);
+    for expected in
+        ["primitives  5 total: 1 infinite_sphere, 3 mesh, 1 quad", "triangles   80768", "smooth_coat", "principled"]
+    {
+        assert!(text.contains(expected), "{expected:?} in\n{text}");
+    }
+}
+
+#[test]
+fn inspect_fails_with_the_error() {
+    let (_dir, path) = common::write_scene(r#"{"primitives": [{"type": "mesh", "file": "gone.obj"}]}"#);
+    let output = quintet().arg("inspect").arg(&path).output().unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("gone.obj"));
+}
+
+fn render_and_check(scene: &std::path::Path, variant: Option<&str>, resolution: &str) {
+    let out = tempfile::tempdir().unwrap();
+    let mut command = quintet();
+    command.arg("render").arg(scene).arg("--out").arg(out.path()).args(["--resolution", resolution, "--spp", "4"]);
+    if let Some(variant) = variant {
+        command.env("QUINTET_MITSUBA_VARIANT", variant);
+    }
+    let output = command.output().unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(stdout.contains("colour") && stdout.contains("auxiliary"), "{stdout}");
+    if let Some(variant) = variant {
+        assert!(stdout.contains(variant), "{stdout}");
+    }
+    let image = exr::prelude::read_all_flat_layers_from_file(out.path().join("frame.exr")).unwrap();
+    let names: Vec<String> = image.layer_data[0].channel_data.list.iter().map(|c| c.name.to_string()).collect();
+    assert_eq!(
+        names,
+        ["B", "G", "R", "Z", "albedo.B", "albedo.G", "albedo.R", "id", "normal.X", "normal.Y", "normal.Z"]
+    );
+    assert!(out.path().join("frame.png").is_file());
+}
+
+#[test]
+fn render_writes_the_contract_channels() {
+    let Some(path) = common::shared_scene("cornell-box/scene.json") else { return };
+    render_and_check(&path, None, "40x30");
+}
+
+#[test]
+fn render_works_on_the_scalar_variant_too() {
+    let (_dir, path) = common::write_scene(&common::quad_scene(1.0, (8, 6), 60.0, 1.0));
+    render_and_check(&path, Some("scalar_rgb"), "8x6");
+}
