@@ -104,11 +104,17 @@ impl Default for Recipe {
 }
 
 impl Recipe {
-    /// Reads a recipe JSON file; missing fields take their defaults, unknown fields are errors.
+    /// Reads a recipe JSON file, or the `recipe` of a `flowset.json` card; missing fields take
+    /// their defaults, unknown fields are errors.
     pub fn from_file(path: &Path) -> anyhow::Result<Recipe> {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("cannot read recipe file {}", path.display()))?;
-        let recipe: Recipe = serde_json::from_str(&text).with_context(|| {
+        let mut value: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("recipe file {} is not JSON", path.display()))?;
+        if value.get("format").and_then(|f| f.as_str()) == Some("quintet-flowset") {
+            value = value["recipe"].take();
+        }
+        let recipe: Recipe = serde_json::from_value(value).with_context(|| {
             format!("recipe file {} is not a valid recipe (see docs/flowgen.md for the fields)", path.display())
         })?;
         recipe.validate().with_context(|| format!("in recipe file {}", path.display()))?;
