@@ -66,15 +66,24 @@ fn main() -> ExitCode {
     }
 }
 
+/// Prints `text` to stdout; a closed pipe (`quintet inspect … | head`) is not an error.
+fn emit(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(error) if error.kind() != std::io::ErrorKind::BrokenPipe => Err(error.into()),
+        _ => Ok(()),
+    }
+}
+
 fn inspect(scene: &std::path::Path) -> anyhow::Result<()> {
     let scene = quintet::scene::load(scene)?;
-    print!("{}", quintet::inspect::summary(&scene));
+    let mut text = quintet::inspect::summary(&scene);
     let backend = quintet::render::mitsuba::translate(&scene, std::path::Path::new("")).approximations;
-    println!("mitsuba approximations {}", backend.len());
+    text.push_str(&format!("mitsuba approximations {}\n", backend.len()));
     for line in backend {
-        println!("  - {line}");
+        text.push_str(&format!("  - {line}\n"));
     }
-    Ok(())
+    emit(&text)
 }
 
 fn render(options: &quintet::commands::RenderOptions) -> anyhow::Result<()> {

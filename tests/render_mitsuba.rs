@@ -190,3 +190,38 @@ fn zero_and_huge_emission() {
         }
     }
 }
+
+/// A 1×2 texture, red on the top row and blue on the bottom, on a mesh and on a `quad` facing
+/// the camera. Tungsten shows the texture's top row where v = 1: the mesh has v = 1 at the top,
+/// so red is on top; the quad's v is its local z + ½, and `rotation` [90, 0, 0] turns local +z
+/// to world −y, so v = 1 is at the bottom and the quad shows blue on top.
+#[test]
+fn textures_are_the_right_way_up() {
+    let (dir, path) = common::write_scene(
+        r#"{"bsdfs": [{"name": "t", "type": "lambert", "albedo": {"type": "bitmap", "file": "t.png", "interpolate": false, "gamma_correct": false}}],
+            "primitives": [
+                {"type": "mesh", "file": "m.obj", "bsdf": "t", "transform": {"position": [-1.1, 0, 0]}},
+                {"type": "quad", "bsdf": "t", "transform": {"position": [1.1, 0, 0], "scale": 2, "rotation": [90, 0, 0]}}
+            ],
+            "camera": {"fov": 60, "resolution": [40, 16], "transform": {"position": [0, 0, 4], "look_at": [0, 0, 0]}}}"#,
+    );
+    let texture =
+        image::RgbImage::from_fn(1, 2, |_, y| if y == 0 { image::Rgb([255, 0, 0]) } else { image::Rgb([0, 0, 255]) });
+    texture.save(dir.path().join("t.png")).unwrap();
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n",
+    )
+    .unwrap();
+    let frame = render(&scene::load(&path).unwrap(), AUX);
+    let albedo = frame.albedo.unwrap();
+    let ids = frame.id.unwrap();
+    let (red, blue) = ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+    for (x, id, top_colour, bottom_colour) in [(10usize, 0u32, red, blue), (30, 1, blue, red)] {
+        let top = 3 * 40 + x;
+        let bottom = 12 * 40 + x;
+        assert_eq!((ids[top], ids[bottom]), (id, id), "primitive {id} covers column {x}");
+        assert_eq!(albedo[top], top_colour, "primitive {id}: top");
+        assert_eq!(albedo[bottom], bottom_colour, "primitive {id}: bottom");
+    }
+}

@@ -230,8 +230,7 @@ impl Translator<'_> {
 
     fn mesh(&mut self, mesh: &Mesh, smooth: bool) -> Value {
         let path = self.add_asset("ply", ply_bytes(mesh, smooth));
-        // Mitsuba's PLY loader flips v (flip_tex_coords), which matches Tungsten's lookup of
-        // row (1 − v)·height; without vertex normals it computes smooth ones unless told not to.
+        // Without vertex normals Mitsuba computes smooth ones unless told to use face normals.
         json!({"type": "ply", "filename": path, "face_normals": !smooth})
     }
 
@@ -611,7 +610,10 @@ pub fn ply_bytes(mesh: &Mesh, smooth: bool) -> Vec<u8> {
             normals[i].iter().copied().for_each(&mut push);
         }
         if let Some(uvs) = &mesh.uvs {
-            uvs[i].iter().copied().for_each(&mut push);
+            // Tungsten reads texture row (1 − v)·height from the top; Mitsuba reads row v·height
+            // and, unlike its OBJ loader, does not flip PLY coordinates: flip here.
+            push(uvs[i][0]);
+            push(1.0 - uvs[i][1]);
         }
     }
     for triangle in &mesh.triangles {

@@ -66,11 +66,16 @@ pub struct Mitsuba {
 }
 
 impl Mitsuba {
-    /// Sets up the Python environment if needed and starts a worker.
+    /// Sets up the Python environment if needed and starts a worker on the best variant
+    /// this machine has (see [`variant::choose`]).
     pub fn start() -> Result<Mitsuba> {
+        Mitsuba::start_variant(variant::choose())
+    }
+
+    /// Starts a worker on the given variant.
+    pub fn start_variant(variant: variant::Variant) -> Result<Mitsuba> {
         let env = python_env::ensure(python_env::MITSUBA_REQUIREMENTS)?;
         let script = env.script("mitsuba_worker.py", WORKER_SOURCE)?;
-        let variant = variant::choose();
         let mut command = Command::new(env.python());
         command.arg(&script).arg(&variant.name);
         if let Some(lib) = &variant.libllvm {
