@@ -8,7 +8,7 @@ use crate::appearance::{Appearance, DEPTH};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
 use crate::grid::{backwarp_sparse, nonzero_bounds, Flow, Size, Window};
-use crate::project::project;
+use crate::project::{project, Scratch};
 use crate::recipe::Recipe;
 
 /// Frame indices of the composite: 0, t, 1.
@@ -30,13 +30,19 @@ pub struct Layer<'a> {
 
 /// GetLayer(): `f_{t→1}` from SampleRandomFlow(), `f_{0→t} = ProjectFlow(−f_{t→1})`,
 /// `f_{1→t} = ProjectFlow(f_{t→1})`, and a random `size` window of `image` as `(I_t, A_t)`.
-pub fn get_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &'a Appearance) -> Layer<'a> {
+pub fn get_layer<'a>(
+    rng: &mut SampleRng,
+    recipe: &Recipe,
+    size: Size,
+    image: &'a Appearance,
+    scratch: &mut Scratch,
+) -> Layer<'a> {
     let draw = flow::draw(rng, recipe, size);
     let x0 = dist::int(rng, 0, (image.size.w - size.w) as u32) as usize;
     let y0 = dist::int(rng, 0, (image.size.h - size.h) as u32) as usize;
     let f_t_to_1 = draw.render(size);
-    let flow_0_to_t = project(&f_t_to_1, -1.0, size, &recipe.hole_fill);
-    let flow_1_to_t = project(&f_t_to_1, 1.0, size, &recipe.hole_fill);
+    let flow_0_to_t = project(&f_t_to_1, -1.0, size, &recipe.hole_fill, scratch);
+    let flow_1_to_t = project(&f_t_to_1, 1.0, size, &recipe.hole_fill, scratch);
     Layer { draw, image, window: image.window(x0, y0, size), flow_0_to_t, flow_1_to_t }
 }
 
@@ -130,10 +136,21 @@ impl Composite {
                 if a <= 0.0 {
                     continue;
                 }
-                let (fx, fy) = flow.map_or((0.0, 0.0), |f| (f.x[i], f.y[i]));
-                let taps = layer.window.taps(x as f32 + fx, y as f32 + fy);
-                for (d, s) in dest.iter_mut().zip(&layer.image.planes) {
-                    d[i] = a * taps.sample(s) + (1.0 - a) * d[i];
+                match flow {
+                    Some(f) => {
+                        let taps = layer.window.taps(x as f32 + f.x[i], y as f32 + f.y[i]);
+                        for (d, s) in dest.iter_mut().zip(&layer.image.planes) {
+                            d[i] = a * taps.sample(s) + (1.0 - a) * d[i];
+                        }
+                    }
+                    // At t the layer is its window itself (what a zero-flow warp reads exactly).
+                    None => {
+                        let w = layer.window;
+                        let j = (w.y0 + y) * w.stride + w.x0 + x;
+                        for (d, s) in dest.iter_mut().zip(&layer.image.planes) {
+                            d[i] = a * s[j] + (1.0 - a) * d[i];
+                        }
+                    }
                 }
                 if let (Some(df), Some(f)) = (dest_flow.as_deref_mut(), flow) {
                     df.x[i] = a * f.x[i] + (1.0 - a) * df.x[i];

@@ -8,6 +8,7 @@ use crate::flow::FlowDraw;
 use crate::grid::Size;
 use crate::outline::{self, Shape};
 use crate::procedural;
+use crate::project::Scratch;
 use crate::recipe::Recipe;
 use crate::source::Dataset;
 use std::time::{Duration, Instant};
@@ -103,7 +104,8 @@ impl Generator {
 
         let clock = Instant::now();
         let pick = dist::index(&mut rng, images.len());
-        let first = get_layer(&mut rng, recipe, size, &images[pick]);
+        let mut scratch = Scratch::default();
+        let first = get_layer(&mut rng, recipe, size, &images[pick], &mut scratch);
         times.flows += clock.elapsed();
         let clock = Instant::now();
         let mut composite = Composite::new(&first, size);
@@ -114,7 +116,7 @@ impl Generator {
         for id in 1..=added_layers {
             let clock = Instant::now();
             let pick = dist::index(&mut rng, images.len());
-            let layer = get_layer(&mut rng, recipe, size, &images[pick]);
+            let layer = get_layer(&mut rng, recipe, size, &images[pick], &mut scratch);
             times.flows += clock.elapsed();
             let clock = Instant::now();
             let pick = dist::index(&mut rng, shapes.len());

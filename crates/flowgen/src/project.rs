@@ -9,31 +9,37 @@
 use crate::grid::{floor_i32, Flow, Size};
 use crate::recipe::HoleFillParams;
 
+/// Reusable full-frame buffers of ProjectFlow, so that the layers of a sample do not allocate
+/// (and page-fault) them again for every projection.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    acc: Vec<[f32; 3]>,
+    known: Vec<bool>,
+}
+
 /// ProjectFlow(g) for `g = sign · field` on a grid of `size` (`sign` is 1 or −1, so that
 /// `ProjectFlow(−f)` needs no negated copy of `f`).
-pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams) -> Flow {
+pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams, scratch: &mut Scratch) -> Flow {
     let n = size.len();
     // Interleaved (Σ w·vx, Σ w·vy, Σ w): one cache line per tap.
-    let mut acc = vec![[0.0f32; 3]; n];
+    let acc = &mut scratch.acc;
+    acc.clear();
+    acc.resize(n, [0.0; 3]);
     for y in 0..size.h {
         for x in 0..size.w {
             let i = y * size.w + x;
             let (gx, gy) = (sign * field.x[i], sign * field.y[i]);
-            splat(&mut acc, size, x as f32 + gx, y as f32 + gy, -gx, -gy);
+            splat(acc, size, x as f32 + gx, y as f32 + gy, -gx, -gy);
         }
     }
-    let mut out = Flow::zeros(n);
-    let mut known = vec![false; n];
-    for (i, &[sx, sy, w]) in acc.iter().enumerate() {
-        if w > 0.0 {
-            out.x[i] = sx / w;
-            out.y[i] = sy / w;
-            known[i] = true;
-        }
-    }
+    let known = &mut scratch.known;
+    known.clear();
+    known.extend(acc.iter().map(|a| a[2] > 0.0));
+    let mean_of = |a: &[f32; 3], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
+    let mut out = Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
     let fallback = [-sign * mean(&field.x), -sign * mean(&field.y)];
-    fill_holes(&mut out, &mut known, size, fill, fallback);
+    fill_holes(&mut out, known, size, fill, fallback);
     out
 }
 
@@ -101,27 +107,29 @@ pub fn fill_holes(flow: &mut Flow, known: &mut [bool], size: Size, fill: &HoleFi
         })
         .collect();
     let passes = holes_by_pass(known, size, r);
-    // Known values premultiplied by the known mask: (x·m, y·m, m), so row sums need no branches.
-    let mut premultiplied: Vec<[f32; 3]> =
-        (0..size.len()).map(|i| if known[i] { [flow.x[i], flow.y[i], 1.0] } else { [0.0; 3] }).collect();
-    // Row sums (weighted x, weighted y, weight) per pixel, computed on demand once per pass.
-    let mut row_sums = vec![[0.0f32; 3]; size.len()];
-    let mut stamp = vec![0u32; size.len()];
+    // Holes are visited column by column, so each column's row sums are computed once per
+    // pass and kept in a small per-row cache, stamped with the column visit they belong to.
+    let mut column_sums = vec![[0.0f32; 3]; size.h];
+    let mut column_stamp = vec![0u32; size.h];
+    let mut visit = 0u32;
     let mut updates: Vec<(usize, [f32; 3])> = Vec::new();
-    for (pass, holes) in passes.iter().enumerate() {
-        let pass = pass as u32 + 1;
+    for holes in &passes {
         updates.clear();
-        for &i in holes {
+        let mut column = usize::MAX;
+        for &i in holes.iter() {
             let (x, y) = (i % size.w, i / size.w);
+            if x != column {
+                column = x;
+                visit += 1;
+            }
             let mut acc = [0.0f32; 3];
             for (t, &wy) in taps.iter().enumerate() {
                 let Some(yy) = (y + t).checked_sub(r).filter(|&yy| yy < size.h) else { continue };
-                let j = yy * size.w + x;
-                if stamp[j] != pass {
-                    stamp[j] = pass;
-                    row_sums[j] = row_sum(&premultiplied, size.w, &taps, r, j);
+                if column_stamp[yy] != visit {
+                    column_stamp[yy] = visit;
+                    column_sums[yy] = row_sum(flow, known, size.w, &taps, r, yy * size.w + x);
                 }
-                for (a, s) in acc.iter_mut().zip(row_sums[j]) {
+                for (a, s) in acc.iter_mut().zip(column_sums[yy]) {
                     *a += wy * s;
                 }
             }
@@ -132,7 +140,6 @@ pub fn fill_holes(flow: &mut Flow, known: &mut [bool], size: Size, fill: &HoleFi
             flow.x[i] = sx / w;
             flow.y[i] = sy / w;
             known[i] = true;
-            premultiplied[i] = [flow.x[i], flow.y[i], 1.0];
         }
     }
 }
@@ -143,18 +150,15 @@ pub fn fill_holes(flow: &mut Flow, known: &mut [bool], size: Size, fill: &HoleFi
 /// holes next to a known pixel; it is exact for the Chebyshev metric because a shortest
 /// Chebyshev path to the nearest known pixel runs through holes only.
 fn holes_by_pass(known: &[bool], size: Size, r: usize) -> Vec<Vec<usize>> {
-    let (w, h) = (size.w as i64, size.h as i64);
-    let neighbours = |i: usize| {
-        let (x, y) = ((i % size.w) as i64, (i / size.w) as i64);
-        (-1..=1i64)
-            .flat_map(move |dy| (-1..=1i64).map(move |dx| (x + dx, y + dy)))
-            .filter(move |&(nx, ny)| (nx, ny) != (x, y) && nx >= 0 && ny >= 0 && nx < w && ny < h)
-            .map(move |(nx, ny)| ny as usize * size.w + nx as usize)
-    };
     let mut distance = vec![0u32; size.len()];
-    let mut frontier: Vec<usize> = (0..size.len()).filter(|&i| !known[i] && neighbours(i).any(|j| known[j])).collect();
-    for &i in &frontier {
-        distance[i] = 1;
+    let mut frontier: Vec<usize> = Vec::new();
+    for i in (0..size.len()).filter(|&i| !known[i]) {
+        let mut next_to_known = false;
+        for_neighbours(size, i, |j| next_to_known |= known[j]);
+        if next_to_known {
+            distance[i] = 1;
+            frontier.push(i);
+        }
     }
     let mut passes: Vec<Vec<usize>> = Vec::new();
     let mut d = 1usize;
@@ -166,31 +170,68 @@ fn holes_by_pass(known: &[bool], size: Size, r: usize) -> Vec<Vec<usize>> {
         passes[pass].extend_from_slice(&frontier);
         let mut next = Vec::new();
         for &i in &frontier {
-            for j in neighbours(i) {
+            for_neighbours(size, i, |j| {
                 if !known[j] && distance[j] == 0 {
                     distance[j] = d as u32 + 1;
                     next.push(j);
                 }
-            }
+            });
         }
         frontier = next;
         d += 1;
     }
+    for holes in &mut passes {
+        sort_by_column(holes, size);
+    }
     passes
 }
 
-/// The horizontal Gaussian sums of the premultiplied known values around pixel `j` of a row
-/// of width `w`: weighted x, weighted y, weight.
-fn row_sum(premultiplied: &[[f32; 3]], w: usize, taps: &[f32], r: usize, j: usize) -> [f32; 3] {
+/// Calls `visit` with every 8-neighbour of pixel `i` inside the image.
+#[inline]
+fn for_neighbours(size: Size, i: usize, mut visit: impl FnMut(usize)) {
+    let (x, y) = (i % size.w, i / size.w);
+    for ny in y.saturating_sub(1)..(y + 2).min(size.h) {
+        for nx in x.saturating_sub(1)..(x + 2).min(size.w) {
+            if (nx, ny) != (x, y) {
+                visit(ny * size.w + nx);
+            }
+        }
+    }
+}
+
+/// Groups pixel indices by column, columns left to right (a stable counting sort), which is
+/// the visiting order [`fill_holes`] caches its row sums for.
+fn sort_by_column(pixels: &mut [usize], size: Size) {
+    let mut starts = vec![0usize; size.w + 1];
+    for &i in pixels.iter() {
+        starts[i % size.w + 1] += 1;
+    }
+    for x in 0..size.w {
+        starts[x + 1] += starts[x];
+    }
+    let mut sorted = vec![0usize; pixels.len()];
+    for &i in pixels.iter() {
+        let slot = &mut starts[i % size.w];
+        sorted[*slot] = i;
+        *slot += 1;
+    }
+    pixels.copy_from_slice(&sorted);
+}
+
+/// The horizontal Gaussian sums of the known values around pixel `j` of rows of width `w`:
+/// weighted x, weighted y, weight (branch-free: unknown pixels count with weight 0).
+fn row_sum(flow: &Flow, known: &[bool], w: usize, taps: &[f32], r: usize, j: usize) -> [f32; 3] {
     let (x, row) = (j % w, j - j % w);
     let lo = x.saturating_sub(r);
     let hi = (x + r + 1).min(w);
     let taps = &taps[lo + r - x..][..hi - lo];
     let mut out = [0.0f32; 3];
-    for (p, &t) in premultiplied[row + lo..row + hi].iter().zip(taps) {
-        out[0] += t * p[0];
-        out[1] += t * p[1];
-        out[2] += t * p[2];
+    let (xs, ys, ks) = (&flow.x[row + lo..row + hi], &flow.y[row + lo..row + hi], &known[row + lo..row + hi]);
+    for (((&t, &vx), &vy), &k) in taps.iter().zip(xs).zip(ys).zip(ks) {
+        let m = t * f32::from(u8::from(k));
+        out[0] += m * vx;
+        out[1] += m * vy;
+        out[2] += m;
     }
     out
 }

@@ -75,7 +75,7 @@ fn project_flow_inverts_a_constant_flow() {
     for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
         // ProjectFlow(−c) = c and ProjectFlow(c) = −c.
         for (sign, expected) in [(-1.0, c), (1.0, [-c[0], -c[1]])] {
-            let projected = project(&constant(size.len(), c), sign, size, &fill);
+            let projected = project(&constant(size.len(), c), sign, size, &fill, &mut Default::default());
             let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
             for i in 0..size.len() {
                 let err = (projected.x[i] - expected[0]).abs().max((projected.y[i] - expected[1]).abs());
@@ -175,6 +175,6 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
         x: (0..size.len()).map(|i| ((i * 37) % 101) as f32 * 50.0 - 2500.0).collect(),
         y: (0..size.len()).map(|i| ((i * 53) % 89) as f32 * 40.0 - 1800.0).collect(),
     };
-    let p = project(&g, 1.0, size, &fill);
+    let p = project(&g, 1.0, size, &fill, &mut Default::default());
     assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
 }
