@@ -104,12 +104,11 @@ fn depth_at_zero_and_at_a_million() {
         }
         finite(&c);
         // The newest layer is in front: where it covers, depth is the layer's; elsewhere farther.
-        let z = &c.frames[FRAME_T][DEPTH];
-        for i in 0..size.len() {
+        for (i, &z) in c.frames[FRAME_T][DEPTH].iter().enumerate() {
             if i % 2 == 1 {
-                assert_eq!(z[i], depth);
+                assert_eq!(z, depth);
             } else {
-                assert!(z[i] >= depth + 15.0 * (depth + 20.0) * 0.999, "pixel {i}: {}", z[i]);
+                assert!(z >= depth + 15.0 * (depth + 20.0) * 0.999, "pixel {i}: {z}");
             }
         }
     }
