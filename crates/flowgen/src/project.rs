@@ -36,7 +36,8 @@ pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams, scrat
     known.clear();
     known.extend(acc.iter().map(|a| a[2] > 0.0));
     let mean_of = |a: &[f32; 3], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
-    let mut out = Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
+    let mut out =
+        Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
     let fallback = [-sign * mean(&field.x), -sign * mean(&field.y)];
     fill_holes(&mut out, known, size, fill, fallback);
