@@ -115,17 +115,51 @@ impl Image {
     /// Bilinear sample at continuous pixel-index coordinates (pixel (x, y) has its centre at
     /// (x, y) here), clamped to the edge; a non-finite coordinate reads pixel 0 of that axis.
     pub fn sample_bilinear(&self, x: f32, y: f32, out: &mut [f32]) {
-        let (x0, x1, fx) = axis_taps(x, self.width);
-        let (y0, y1, fy) = axis_taps(y, self.height);
+        self.sample_taps(&BilinearTaps::new(x, y, self.width, self.height), out);
+    }
+
+    /// The bilinear sample described by `taps` (which must be made for this image's size), for
+    /// reading several equally sized images at one position.
+    #[inline]
+    pub fn sample_taps(&self, taps: &BilinearTaps, out: &mut [f32]) {
         let c = self.channels;
-        let row0 = y0 * self.width;
-        let row1 = y1 * self.width;
-        let (a, b) = (row0 + x0, row0 + x1);
-        let (d, e) = (row1 + x0, row1 + x1);
-        for (i, value) in out.iter_mut().enumerate().take(c) {
-            let top = self.data[a * c + i] * (1.0 - fx) + self.data[b * c + i] * fx;
-            let bottom = self.data[d * c + i] * (1.0 - fx) + self.data[e * c + i] * fx;
-            *value = top * (1.0 - fy) + bottom * fy;
+        let out = &mut out[..c];
+        out.fill(0.0);
+        for (&p, w) in taps.pixels.iter().zip(taps.weights) {
+            let pixel = &self.data[p * c..p * c + c];
+            out.iter_mut().zip(pixel).for_each(|(o, v)| *o += w * v);
+        }
+    }
+}
+
+/// The four pixels and weights of one bilinear sample, edge-clamped.
+#[derive(Debug, Clone, Copy)]
+pub struct BilinearTaps {
+    /// Pixel indices (y * width + x).
+    pub pixels: [usize; 4],
+    /// Their weights, summing to 1.
+    pub weights: [f32; 4],
+}
+
+impl BilinearTaps {
+    /// The tap with the largest weight: the nearest pixel, for buffers that must not blend
+    /// (first-hit albedo, normal, depth).
+    #[inline]
+    pub fn nearest(&self) -> usize {
+        let [a, b, c, d] = self.weights;
+        let right = b + d > a + c;
+        let below = c + d > a + b;
+        self.pixels[usize::from(right) + 2 * usize::from(below)]
+    }
+
+    /// Taps for position (x, y) in pixel-index coordinates in a `width` × `height` image.
+    pub fn new(x: f32, y: f32, width: usize, height: usize) -> Self {
+        let (x0, x1, fx) = axis_taps(x, width);
+        let (y0, y1, fy) = axis_taps(y, height);
+        let (row0, row1) = (y0 * width, y1 * width);
+        Self {
+            pixels: [row0 + x0, row0 + x1, row1 + x0, row1 + x1],
+            weights: [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy],
         }
     }
 }
@@ -135,9 +169,10 @@ impl Image {
 fn axis_taps(t: f32, size: usize) -> (usize, usize, f32) {
     let last = size.saturating_sub(1) as f32;
     let t = if t.is_finite() { t.clamp(0.0, last) } else { 0.0 };
-    let i0 = t.floor();
-    let i1 = (i0 + 1.0).min(last);
-    (i0 as usize, i1 as usize, t - i0)
+    // t ≥ 0, so truncation is the floor (and avoids a libm call).
+    let i0 = t as usize;
+    let i1 = (i0 + 1).min(size.saturating_sub(1));
+    (i0, i1, t - i0 as f32)
 }
 
 #[cfg(test)]

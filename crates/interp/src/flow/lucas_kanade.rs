@@ -22,11 +22,29 @@ pub struct FlowSettings {
     pub regularization: f32,
     /// Largest update per iteration in pixels of that level (linearisation holds near 1 px).
     pub max_step: f32,
+    /// Leave the full-resolution level unrefined and upsample the half-resolution flow:
+    /// about 4× cheaper, for large images where the flow is smooth at that scale.
+    pub skip_full_resolution: bool,
+}
+
+impl FlowSettings {
+    /// The defaults, skipping the full-resolution level above a quarter megapixel.
+    pub fn for_size(width: usize, height: usize) -> Self {
+        Self { skip_full_resolution: width * height > 250_000, ..Self::default() }
+    }
 }
 
 impl Default for FlowSettings {
     fn default() -> Self {
-        Self { max_levels: 6, min_size: 8, iterations: 3, window_radius: 3, regularization: 1e-4, max_step: 1.0 }
+        Self {
+            max_levels: 6,
+            min_size: 8,
+            iterations: 3,
+            window_radius: 3,
+            regularization: 1e-4,
+            max_step: 1.0,
+            skip_full_resolution: false,
+        }
     }
 }
 
@@ -35,13 +53,14 @@ pub fn estimate_flow(from: &Image, to: &Image, settings: &FlowSettings) -> Image
     let from_levels = build(from, settings.max_levels, settings.min_size);
     let to_levels = build(to, settings.max_levels, settings.min_size);
     let mut flow: Option<Image> = None;
-    for (from_level, to_level) in from_levels.iter().zip(&to_levels).rev() {
+    for (level, (from_level, to_level)) in from_levels.iter().zip(&to_levels).enumerate().rev() {
         let (w, h) = (from_level.width(), from_level.height());
         let mut level_flow = match &flow {
             Some(coarse) => upsample_flow(coarse, w, h),
             None => Image::new(w, h, 2),
         };
-        for _ in 0..settings.iterations {
+        let refine_here = level > 0 || !settings.skip_full_resolution || flow.is_none();
+        for _ in 0..if refine_here { settings.iterations } else { 0 } {
             refine(from_level, to_level, &mut level_flow, settings);
         }
         flow = Some(level_flow);

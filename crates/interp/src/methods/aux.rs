@@ -8,7 +8,7 @@
 use anyhow::{Context, Result};
 
 use super::aux_blend::{blend_by_features, WarpSource};
-use super::features::{depth_scale, features};
+use super::features::{depth_scale, feature_image};
 use super::Inputs;
 use crate::flow::{estimate_flow, forward_backward_visibility, FlowSettings};
 use crate::image::Image;
@@ -33,10 +33,10 @@ pub(super) fn run_rendered(inputs: &Inputs) -> Result<Image> {
 pub(super) fn run_estimated(inputs: &Inputs) -> Image {
     let target = inputs.quintuplet.frame(inputs.k);
     let scale = depth_scale(target);
-    let target_features = features(target, scale, None);
-    let settings = FlowSettings::default();
+    let target_features = feature_image(target, scale);
+    let settings = FlowSettings::for_size(target.width(), target.height());
     let estimate = |j: usize| {
-        let key_features = features(inputs.quintuplet.frame(j), scale, None);
+        let key_features = feature_image(inputs.quintuplet.frame(j), scale);
         let (to_key, from_key) = rayon::join(
             || estimate_flow(&target_features, &key_features, &settings),
             || estimate_flow(&key_features, &target_features, &settings),

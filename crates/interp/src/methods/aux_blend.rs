@@ -1,14 +1,17 @@
 //! The synthesis step of the aux methods: backward-warp both keys along frame K's motion and
 //! blend them per pixel by how well each warped key's features match frame K's own.
 //!
+//! Colour is sampled bilinearly; the features at the nearest pixel, since first-hit buffers
+//! are not to be blended across edges.
+//!
 //! Weight of key J at a pixel: `temporal_J · prior_J · exp(-mismatch_J)`, where `temporal` is
 //! 1 - t for key a and t for key b, `prior` is 1 where the
 //! motion says the point is visible in J and [`OCCLUDED_PRIOR`] where not. The weights are
 //! normalised in the log domain, so where both keys match badly (a disocclusion of both) the
 //! better-matching side still wins instead of the sum underflowing.
 
-use super::features::{features, mismatch, FEATURE_CHANNELS};
-use crate::image::Image;
+use super::features::{features_at, mismatch};
+use crate::image::{BilinearTaps, Image};
 use crate::quintuplet::{Frame, Motion};
 
 /// Prior weight of a key where the motion marks the point as not visible there.
@@ -26,26 +29,28 @@ pub struct WarpSource<'a> {
 
 /// Frame K's colour from two keys; `scale` is the depth scale of the features.
 pub fn blend_by_features(target: &Frame, keys: [WarpSource; 2], scale: f32) -> Image {
-    let target_features = features(target, scale, None);
-    let stacks = keys.each_ref().map(|key| features(key.frame, scale, Some(&key.frame.color)));
-    let channels = FEATURE_CHANNELS + 3;
-    Image::from_fn(target.width(), target.height(), 3, |x, y, out| {
-        let wanted = target_features.pixel(x, y);
-        let mut samples = [[0.0f32; FEATURE_CHANNELS + 3]; 2];
+    let (w, h) = (target.width(), target.height());
+    let log_temporal = keys.each_ref().map(|key| key.temporal.max(f32::MIN_POSITIVE).ln());
+    let log_occluded = OCCLUDED_PRIOR.ln();
+    Image::from_fn(w, h, 3, |x, y, out| {
+        let wanted = features_at(target, y * w + x, scale);
+        let mut colors = [[0.0f32; 3]; 2];
         let mut scores = [0.0f32; 2];
         for (side, key) in keys.iter().enumerate() {
             let f = key.motion.flow.pixel(x, y);
-            stacks[side].sample_bilinear(x as f32 + f[0], y as f32 + f[1], &mut samples[side][..channels]);
-            let prior = if key.motion.visible.pixel(x, y)[0] > 0.5 { 1.0 } else { OCCLUDED_PRIOR };
-            let weight = key.temporal.max(f32::MIN_POSITIVE) * prior;
-            scores[side] = mismatch(wanted, &samples[side][..FEATURE_CHANNELS]) - weight.ln();
+            let taps = BilinearTaps::new(x as f32 + f[0], y as f32 + f[1], w, h);
+            key.frame.color.sample_taps(&taps, &mut colors[side]);
+            let found = features_at(key.frame, taps.nearest(), scale);
+            let visible = key.motion.visible.pixel(x, y)[0] > 0.5;
+            let log_prior = log_temporal[side] + if visible { 0.0 } else { log_occluded };
+            scores[side] = mismatch(&wanted, &found) - log_prior;
         }
-        let best = scores[0].min(scores[1]);
-        let weights = scores.map(|s| (best - s).exp());
-        let total = weights[0] + weights[1];
+        // Softmax of the negated scores, with the winner's weight 1: never 0/0.
+        let loser = (-(scores[0] - scores[1]).abs()).exp();
+        let weights = if scores[0] <= scores[1] { [1.0, loser] } else { [loser, 1.0] };
+        let total = 1.0 + loser;
         for (c, o) in out.iter_mut().enumerate() {
-            let value =
-                (weights[0] * samples[0][FEATURE_CHANNELS + c] + weights[1] * samples[1][FEATURE_CHANNELS + c]) / total;
+            let value = (weights[0] * colors[0][c] + weights[1] * colors[1][c]) / total;
             *o = if value.is_finite() { value } else { 0.0 };
         }
     })

@@ -13,7 +13,7 @@ use crate::tonemap::tonemap;
 pub(super) fn run(inputs: &Inputs) -> Image {
     let [key_a, key_b] = inputs.keys.map(|j| inputs.quintuplet.frame(j));
     let (a, b) = (tonemap(&key_a.color), tonemap(&key_b.color));
-    let settings = FlowSettings::default();
+    let settings = FlowSettings::for_size(a.width(), a.height());
     let (forward, backward) = rayon::join(|| estimate_flow(&a, &b, &settings), || estimate_flow(&b, &a, &settings));
     let seen_by_b = forward_backward_visibility(&forward, &backward);
     let seen_by_a = forward_backward_visibility(&backward, &forward);

@@ -7,10 +7,12 @@
 use crate::image::Image;
 use crate::quintuplet::Frame;
 
-/// Channels of a feature image.
+/// Channels of a feature vector.
 pub const FEATURE_CHANNELS: usize = 7;
+/// A feature vector.
+pub type Features = [f32; FEATURE_CHANNELS];
 /// Per-channel tolerances of [`mismatch`]: albedo, normal / 2, depth feature.
-const TOLERANCES: [f32; FEATURE_CHANNELS] = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.02];
+const TOLERANCES: Features = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.02];
 
 /// Median finite positive depth of a frame (on a sparse grid), 1 if it sees no surface.
 pub fn depth_scale(frame: &Frame) -> f32 {
@@ -23,23 +25,28 @@ pub fn depth_scale(frame: &Frame) -> f32 {
     *depths.select_nth_unstable_by(middle, f32::total_cmp).1
 }
 
-/// The features of a frame, followed by `extra` (e.g. colour) if given, per pixel.
-pub fn features(frame: &Frame, scale: f32, extra: Option<&Image>) -> Image {
-    let extra_channels = extra.map_or(0, Image::channels);
-    Image::from_fn(frame.width(), frame.height(), FEATURE_CHANNELS + extra_channels, |x, y, out| {
-        out[..3].copy_from_slice(frame.albedo.pixel(x, y));
-        for (o, n) in out[3..6].iter_mut().zip(frame.normal.pixel(x, y)) {
-            *o = 0.5 * n;
-        }
-        let z = frame.depth.pixel(x, y)[0].max(0.0);
-        out[6] = scale / (scale + z);
-        if let Some(extra) = extra {
-            out[FEATURE_CHANNELS..].copy_from_slice(extra.pixel(x, y));
-        }
+/// The features of pixel `p` (index y * width + x) of a frame.
+pub fn features_at(frame: &Frame, p: usize, scale: f32) -> Features {
+    let (albedo, normal) = (&frame.albedo.data()[3 * p..3 * p + 3], &frame.normal.data()[3 * p..3 * p + 3]);
+    let depth = depth_feature(frame.depth.data()[p], scale);
+    [albedo[0], albedo[1], albedo[2], 0.5 * normal[0], 0.5 * normal[1], 0.5 * normal[2], depth]
+}
+
+/// `s / (s + z)` for depth `z` ≥ 0 (negative depth counts as 0).
+#[inline]
+fn depth_feature(z: f32, scale: f32) -> f32 {
+    scale / (scale + z.max(0.0))
+}
+
+/// The features of every pixel of a frame, as a 7-channel image.
+pub fn feature_image(frame: &Frame, scale: f32) -> Image {
+    let width = frame.width();
+    Image::from_fn(width, frame.height(), FEATURE_CHANNELS, |x, y, out| {
+        out.copy_from_slice(&features_at(frame, y * width + x, scale));
     })
 }
 
 /// How badly two feature vectors disagree: the sum of absolute differences over tolerance.
-pub fn mismatch(a: &[f32], b: &[f32]) -> f32 {
+pub fn mismatch(a: &Features, b: &Features) -> f32 {
     a.iter().zip(b).zip(TOLERANCES).map(|((a, b), tolerance)| (a - b).abs() / tolerance).sum()
 }
