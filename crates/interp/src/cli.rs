@@ -46,8 +46,8 @@ pub struct InterpArgs {
     #[arg(long, value_enum, default_value_t = Method::AuxMv)]
     pub method: Method,
     /// The two key frames, comma-separated.
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0, 4])]
-    pub keys: Vec<usize>,
+    #[arg(long, value_parser = parse_keys, default_value = "0,4")]
+    pub keys: [usize; 2],
     /// The frame to interpolate.
     #[arg(long, default_value_t = 2)]
     pub frame: usize,
@@ -58,11 +58,7 @@ pub struct InterpArgs {
 
 /// Runs `quintet interp`: interpolates one frame of a sample, writes it, prints the time.
 pub fn run_interp(args: &InterpArgs) -> Result<()> {
-    let keys: [usize; 2] = args
-        .keys
-        .as_slice()
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("--keys takes exactly two frame numbers, e.g. 0,4; got {:?}", args.keys))?;
+    let keys = args.keys;
     let quintuplet = Quintuplet::load(&args.sample_dir)?;
     let (color, seconds) = args.method.run(&quintuplet, keys, args.frame)?;
     write_color(&args.out, &color)?;
@@ -76,4 +72,13 @@ pub fn run_interp(args: &InterpArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Parses `A,B`: two frame numbers.
+fn parse_keys(text: &str) -> Result<[usize; 2], String> {
+    let numbers: Vec<usize> = text
+        .split(',')
+        .map(|part| part.trim().parse().map_err(|_| format!("`{part}` is not a frame number")))
+        .collect::<Result<_, _>>()?;
+    numbers.try_into().map_err(|_| format!("expected two key frames like 0,4, got `{text}`"))
 }
