@@ -4,7 +4,7 @@
 //! backward warps of a window of its static image, evaluated only where its mask is non-zero
 //! and merged straight into the composite.
 
-use crate::appearance::{Appearance, DEPTH};
+use crate::appearance::{Appearance, DEPTH, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
 use crate::grid::{backwarp_sparse, nonzero_bounds, Flow, Size, Window};
@@ -50,8 +50,9 @@ impl Layer<'_> {
     /// The largest depth of the layer's `A_t`.
     pub fn max_depth(&self) -> f32 {
         let w = self.window;
-        let plane = &self.image.planes[DEPTH];
-        (0..w.size.h).flat_map(|y| &plane[(w.y0 + y) * w.stride + w.x0..][..w.size.w]).fold(0.0f32, |m, &z| m.max(z))
+        (0..w.size.h)
+            .flat_map(|y| (0..w.size.w).map(move |x| (w.y0 + y) * w.stride + w.x0 + x))
+            .fold(0.0f32, |m, i| m.max(self.image.pixel(i)[DEPTH]))
     }
 
     /// The flow of the layer towards t at frame `frame` (none at t itself).
@@ -81,7 +82,7 @@ pub struct Composite {
 impl Composite {
     /// The first layer, unmasked: `I_0 = W_{f_{0→t}}(I_t)`, `I_1 = W_{f_{1→t}}(I_t)`.
     pub fn new(layer: &Layer, size: Size) -> Composite {
-        let planes = layer.image.planes.len();
+        let planes = layer.image.channels;
         let mut composite = Composite {
             size,
             frames: std::array::from_fn(|_| vec![vec![0.0; size.len()]; planes]),
@@ -129,6 +130,7 @@ impl Composite {
             FRAME_1 => Some(&mut self.flow_1_to_t),
             _ => None,
         };
+        let mut pixel = [0.0f32; PLANES_WITH_NORMALS];
         for y in 0..size.h {
             for x in 0..size.w {
                 let i = y * size.w + x;
@@ -136,21 +138,19 @@ impl Composite {
                 if a <= 0.0 {
                     continue;
                 }
+                let src = &mut pixel[..layer.image.channels];
                 match flow {
                     Some(f) => {
-                        let taps = layer.window.taps(x as f32 + f.x[i], y as f32 + f.y[i]);
-                        for (d, s) in dest.iter_mut().zip(&layer.image.planes) {
-                            d[i] = a * taps.sample(s) + (1.0 - a) * d[i];
-                        }
+                        layer.window.taps(x as f32 + f.x[i], y as f32 + f.y[i]).sample_pixels(&layer.image.data, src)
                     }
                     // At t the layer is its window itself (what a zero-flow warp reads exactly).
                     None => {
                         let w = layer.window;
-                        let j = (w.y0 + y) * w.stride + w.x0 + x;
-                        for (d, s) in dest.iter_mut().zip(&layer.image.planes) {
-                            d[i] = a * s[j] + (1.0 - a) * d[i];
-                        }
+                        src.copy_from_slice(layer.image.pixel((w.y0 + y) * w.stride + w.x0 + x));
                     }
+                }
+                for (d, &s) in dest.iter_mut().zip(src.iter()) {
+                    d[i] = a * s + (1.0 - a) * d[i];
                 }
                 if let (Some(df), Some(f)) = (dest_flow.as_deref_mut(), flow) {
                     df.x[i] = a * f.x[i] + (1.0 - a) * df.x[i];

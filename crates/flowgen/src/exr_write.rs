@@ -122,16 +122,20 @@ fn compress_block(size: Size, channels: &[&Channel], rows: std::ops::Range<usize
             }
         }
     }
-    let mut predicted = Vec::with_capacity(total);
-    predicted.extend(split.first().copied());
-    predicted.extend(split.windows(2).map(|p| p[1].wrapping_sub(p[0]).wrapping_add(128)));
+    let predicted = &mut split;
+    for i in (1..total).rev() {
+        predicted[i] = predicted[i].wrapping_sub(predicted[i - 1]).wrapping_add(128);
+    }
     let mut encoder = ZlibEncoder::new(Vec::with_capacity(total / 2), Compression::new(LEVEL));
-    encoder.write_all(&predicted).expect("writing to memory");
+    encoder.write_all(predicted).expect("writing to memory");
     let compressed = encoder.finish().expect("writing to memory");
     if compressed.len() < total {
         return compressed;
     }
-    // Stored uncompressed: undo the split into plain little-endian order.
+    // Stored uncompressed: undo the predictor, then the split, into plain little-endian order.
+    for i in 1..total {
+        split[i] = split[i].wrapping_add(split[i - 1]).wrapping_sub(128);
+    }
     let mut raw = vec![0u8; total];
     for (k, pair) in raw.chunks_exact_mut(2).enumerate() {
         pair.copy_from_slice(&[split[k], split[half_len + k]]);

@@ -101,6 +101,20 @@ impl Taps {
         top * (1.0 - self.fy) + bottom * self.fy
     }
 
+    /// The bilinear interpolation of every channel of interleaved pixels (`out.len()` channels
+    /// per pixel) into `out`; per channel the same arithmetic as [`Taps::sample`].
+    #[inline]
+    pub fn sample_pixels(&self, data: &[f32], out: &mut [f32]) {
+        let n = out.len();
+        let pixel = |i: usize| &data[i * n..][..n];
+        let (p00, p10, p01, p11) = (pixel(self.i00), pixel(self.i10), pixel(self.i01), pixel(self.i11));
+        for c in 0..n {
+            let top = p00[c] * (1.0 - self.fx) + p10[c] * self.fx;
+            let bottom = p01[c] * (1.0 - self.fx) + p11[c] * self.fx;
+            out[c] = top * (1.0 - self.fy) + bottom * self.fy;
+        }
+    }
+
     /// The four plane indices the sample reads.
     pub fn indices(&self) -> [usize; 4] {
         [self.i00, self.i10, self.i01, self.i11]

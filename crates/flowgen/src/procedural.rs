@@ -1,7 +1,7 @@
 //! Procedural static images, used when no `--source` data set is given: a random palette over
 //! value noise, stripes or checkers, shaded by low-frequency noise, with smooth positive depth.
 
-use crate::appearance::{Appearance, PLANES_WITHOUT_NORMALS};
+use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::grid::Size;
 
@@ -18,22 +18,20 @@ pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
     let (tx, ty) = (tilt_dir[0] as f32 * tilt, tilt_dir[1] as f32 * tilt);
     let (cx, cy) = (size.w as f32 / 2.0, size.h as f32 / 2.0);
 
-    let mut planes = vec![vec![0.0f32; size.len()]; PLANES_WITHOUT_NORMALS];
-    for y in 0..size.h {
-        for x in 0..size.w {
-            let i = y * size.w + x;
-            let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
-            let albedo = gradient(&palette, pattern.value(px, py));
-            let shade = 0.55 + 0.6 * shading.value(px, py);
-            for c in 0..3 {
-                planes[c][i] = albedo[c] * shade;
-                planes[3 + c][i] = albedo[c];
-            }
-            let plane_offset = tx * (px - cx) + ty * (py - cy);
-            planes[6][i] = base_depth * (1.0 + plane_offset + 0.3 * (relief.value(px, py) - 0.5));
+    let channels = PLANES_WITHOUT_NORMALS;
+    let mut data = vec![0.0f32; size.len() * channels];
+    for (i, pixel) in data.chunks_exact_mut(channels).enumerate() {
+        let (px, py) = ((i % size.w) as f32 + 0.5, (i / size.w) as f32 + 0.5);
+        let albedo = gradient(&palette, pattern.value(px, py));
+        let shade = 0.55 + 0.6 * shading.value(px, py);
+        for c in 0..3 {
+            pixel[c] = albedo[c] * shade;
+            pixel[3 + c] = albedo[c];
         }
+        let plane_offset = tx * (px - cx) + ty * (py - cy);
+        pixel[DEPTH] = base_depth * (1.0 + plane_offset + 0.3 * (relief.value(px, py) - 0.5));
     }
-    Appearance { size, planes }
+    Appearance { size, channels, data }
 }
 
 /// Piecewise-linear colour ramp through the palette, `s` in [0, 1].

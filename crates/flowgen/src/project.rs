@@ -39,8 +39,7 @@ pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams, scrat
     let mut out =
         Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
-    let fallback = [-sign * mean(&field.x), -sign * mean(&field.y)];
-    fill_holes(&mut out, known, size, fill, fallback);
+    fill_holes(&mut out, known, size, fill, || [-sign * mean(&field.x), -sign * mean(&field.y)]);
     out
 }
 
@@ -84,19 +83,26 @@ fn mean(v: &[f32]) -> f32 {
 /// The hole filling of ProjectFlow. `flow` holds values where `known`; on return every pixel is
 /// known and pixels that were known are untouched. Each pass sets every hole that has a known
 /// pixel in its `k × k` window to the Gaussian-weighted mean of those known pixels, all at
-/// once. If no pixel is known at all, holes take `fallback`.
+/// once. If no pixel is known at all, holes take the value `fallback` gives.
 ///
 /// A hole gains its first known neighbour in pass `ceil(d / r)`, with `d` its Chebyshev
 /// distance to the initially known pixels and `r = k / 2`, so holes are bucketed by that
 /// distance and each is visited in its pass only; the window sums are separable (row sums
 /// first, computed once per pass where needed).
-pub fn fill_holes(flow: &mut Flow, known: &mut [bool], size: Size, fill: &HoleFillParams, fallback: [f32; 2]) {
+pub fn fill_holes(
+    flow: &mut Flow,
+    known: &mut [bool],
+    size: Size,
+    fill: &HoleFillParams,
+    fallback: impl FnOnce() -> [f32; 2],
+) {
     if known.iter().all(|&k| k) {
         return;
     }
     if !known.iter().any(|&k| k) {
-        flow.x.fill(fallback[0]);
-        flow.y.fill(fallback[1]);
+        let [fx, fy] = fallback();
+        flow.x.fill(fx);
+        flow.y.fill(fy);
         known.fill(true);
         return;
     }

@@ -58,14 +58,14 @@ impl Dataset {
     pub fn load(&self, i: usize, min_size: Size, environment_depth: f32) -> anyhow::Result<Appearance> {
         let path = self.root.join(&self.frames[i]);
         let mut image = read_frame(&path, self.has_normals)?;
-        for z in &mut image.planes[DEPTH] {
+        let channels = image.channels;
+        for pixel in image.data.chunks_exact_mut(channels) {
+            let z = &mut pixel[DEPTH];
             if !z.is_finite() || *z > environment_depth {
                 *z = environment_depth;
             }
             *z = z.max(0.0);
-        }
-        for plane in &mut image.planes {
-            for v in plane.iter_mut().filter(|v| !v.is_finite()) {
+            for v in pixel.iter_mut().filter(|v| !v.is_finite()) {
                 *v = 0.0;
             }
         }
@@ -104,5 +104,5 @@ fn read_frame(path: &Path, with_normals: bool) -> anyhow::Result<Appearance> {
             Ok(channel.sample_data.values_as_f32().collect())
         })
         .collect::<anyhow::Result<Vec<Vec<f32>>>>()?;
-    Ok(Appearance { size, planes })
+    Ok(Appearance::from_planes(size, &planes))
 }

@@ -15,8 +15,8 @@ fn finite(c: &Composite) {
     }
 }
 
-fn image(size: Size, depth: f32) -> Appearance {
-    let planes = (0..7)
+fn planes(size: Size, depth: f32) -> Vec<Vec<f32>> {
+    (0..7)
         .map(|p| {
             if p == DEPTH {
                 vec![depth; size.len()]
@@ -24,8 +24,11 @@ fn image(size: Size, depth: f32) -> Appearance {
                 (0..size.len()).map(|i| ((i * (p + 3)) % 17) as f32 / 16.0).collect()
             }
         })
-        .collect();
-    Appearance { size, planes }
+        .collect()
+}
+
+fn image(size: Size, depth: f32) -> Appearance {
+    Appearance::from_planes(size, &planes(size, depth))
 }
 
 fn still() -> FlowDraw {
@@ -86,7 +89,7 @@ fn empty_and_full_masks() {
     assert_eq!(c.mask_t, vec![0.0; size.len()]);
     c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 2, vec![1.0; size.len()], 0.0);
     for f in [FRAME_0, FRAME_T, FRAME_1] {
-        assert_eq!(c.frames[f], b.planes, "a full mask leaves only the new layer at frame {f}");
+        assert_eq!(c.frames[f], planes(size, 0.5), "a full mask leaves only the new layer at frame {f}");
         assert!(c.top[f].iter().all(|&t| t == 2));
     }
     finite(&c);
@@ -132,8 +135,13 @@ fn tiny_and_extreme_resolutions() {
                 .from_buffered(std::io::Cursor::new(bytes))
                 .unwrap();
             assert_eq!((image.layer_data.size.0, image.layer_data.size.1), (size.w, size.h));
-            for ch in &image.layer_data.channel_data.list {
-                assert!(ch.sample_data.values_as_f32().all(|v| v.is_finite()), "{} in the file", ch.name);
+            // The file holds the sample's values (also when a block is stored uncompressed,
+            // as at 1×1 where zlib cannot win).
+            for ch in channels(&sample.composite) {
+                let stored = image.layer_data.channel_data.list.iter().find(|c| c.name.to_string() == ch.name).unwrap();
+                for (a, &b) in stored.sample_data.values_as_f32().zip(ch.pixels) {
+                    assert!(a.is_finite() && (a - b).abs() <= 1e-3 * (1.0 + b.abs()), "{}: {a} vs {b}", ch.name);
+                }
             }
         }
     }

@@ -104,7 +104,7 @@ fn hole_filling_terminates_fills_everything_and_touches_no_known_pixel() {
             flow.y[i] = -(i as f32) * 0.02;
         }
         let before = flow.clone();
-        fill_holes(&mut flow, &mut known, size, &fill, [0.0, 0.0]);
+        fill_holes(&mut flow, &mut known, size, &fill, || [0.0, 0.0]);
         assert!(known.iter().all(|&k| k));
         assert!(flow.x.iter().chain(&flow.y).all(|v| v.is_finite()));
         for &i in &known_pixels {
@@ -160,7 +160,7 @@ fn hole_filling_matches_the_plain_repeated_gaussian() {
         }
         (reference, reference_known) = (next, next_known);
     }
-    fill_holes(&mut flow, &mut known, size, &fill, [0.0, 0.0]);
+    fill_holes(&mut flow, &mut known, size, &fill, || [0.0, 0.0]);
     for i in 0..size.len() {
         assert!((flow.x[i] - reference.x[i]).abs() < 1e-3 && (flow.y[i] - reference.y[i]).abs() < 1e-3, "pixel {i}");
     }
