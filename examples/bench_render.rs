@@ -47,9 +47,15 @@ fn main() -> Result<()> {
             let passes = spps
                 .iter()
                 .map(|&spp| {
-                    (format!("colour {spp} spp"), Request { color: Some(ColorPass { spp, seed: 0 }), auxiliary: false })
+                    (
+                        format!("colour {spp} spp"),
+                        Request { color: Some(ColorPass { spp, seed: 0 }), auxiliary: false, ..Request::default() },
+                    )
                 })
-                .chain(std::iter::once(("auxiliary".to_string(), Request { color: None, auxiliary: true })));
+                .chain(std::iter::once((
+                    "auxiliary".to_string(),
+                    Request { color: None, auxiliary: true, ..Request::default() },
+                )));
             for (label, request) in passes {
                 let mut times = Vec::new();
                 for _ in 0..=runs {

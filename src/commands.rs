@@ -66,10 +66,12 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
     let approximations = crate::render::mitsuba::translate(&scene, Path::new("")).approximations;
     let (w, h) = scene.camera.resolution;
     progress(&format!("rendering colour, {w}×{h} at {spp} spp ({})", mitsuba.variant.name));
-    let color =
-        mitsuba.render(&scene, Request { color: Some(ColorPass { spp, seed: options.seed }), auxiliary: false })?;
+    let color = mitsuba.render(
+        &scene,
+        Request { color: Some(ColorPass { spp, seed: options.seed }), auxiliary: false, ..Request::default() },
+    )?;
     progress("computing the auxiliary buffers");
-    let auxiliary = mitsuba.render(&scene, Request { color: None, auxiliary: true })?;
+    let auxiliary = mitsuba.render(&scene, Request { color: None, auxiliary: true, ..Request::default() })?;
     let mut frame = auxiliary.buffers;
     frame.color = color.buffers.color;
     std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;

@@ -30,6 +30,19 @@ pub struct FrameBuffers {
     pub depth: Option<Vec<f32>>,
     /// Primitive index of the first hit, [`NO_ID`] where no surface.
     pub id: Option<Vec<u32>>,
+    /// The colour before denoising, when kept.
+    pub noisy: Option<Vec<[f32; 3]>>,
+    /// Motion to other frames of the same sample, in the order they are written.
+    pub flows: Vec<FlowBuffer>,
+}
+
+/// `flow_to_J`: per-pixel motion to frame `to` in pixels, and where it lands visibly.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FlowBuffer {
+    pub to: u32,
+    pub xy: Vec<[f32; 2]>,
+    /// 1 where the point is inside frame `to` and not occluded there, else 0.
+    pub visible: Vec<f32>,
 }
 
 /// What writing a frame had to change to keep the contract.
@@ -67,7 +80,10 @@ impl FrameBuffers {
         if request.color.is_some() {
             frame.color = Some(rgb("color.f32")?);
         }
-        if request.auxiliary {
+        if request.denoise.is_some_and(|d| d.keep_noisy) {
+            frame.noisy = Some(rgb("noisy.f32")?);
+        }
+        if request.auxiliary || request.denoise.is_some() {
             frame.albedo = Some(rgb("albedo.f32")?);
             frame.normal = Some(rgb("normal.f32")?);
             frame.depth = Some(floats("depth.f32", 1)?);
@@ -96,6 +112,9 @@ impl FrameBuffers {
         if let Some(color) = &self.color {
             add_rgb(["R", "G", "B"], color, &mut stats);
         }
+        if let Some(noisy) = &self.noisy {
+            add_rgb(["noisy.R", "noisy.G", "noisy.B"], noisy, &mut stats);
+        }
         let mut ignored = WriteStats::default();
         if let Some(albedo) = &self.albedo {
             add_rgb(["albedo.R", "albedo.G", "albedo.B"], albedo, &mut ignored);
@@ -109,6 +128,15 @@ impl FrameBuffers {
         }
         if let Some(id) = &self.id {
             channels.push(AnyChannel::new("id", FlatSamples::U32(id.clone())));
+        }
+        for flow in &self.flows {
+            let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
+            let x = flow.xy.iter().map(|f| finite(f[0])).collect();
+            let y = flow.xy.iter().map(|f| finite(f[1])).collect();
+            let v = flow.visible.iter().map(|&v| f16::from_f32(if v > 0.5 { 1.0 } else { 0.0 })).collect();
+            channels.push(AnyChannel::new(format!("flow_to_{}.X", flow.to).as_str(), FlatSamples::F32(x)));
+            channels.push(AnyChannel::new(format!("flow_to_{}.Y", flow.to).as_str(), FlatSamples::F32(y)));
+            channels.push(AnyChannel::new(format!("flow_to_{}.V", flow.to).as_str(), FlatSamples::F16(v)));
         }
         if channels.is_empty() {
             bail!("nothing to write: the frame has no buffers");

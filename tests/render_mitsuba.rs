@@ -7,8 +7,9 @@ use quintet::frame::{FrameBuffers, NO_ID};
 use quintet::render::{ColorPass, Request};
 use quintet::scene::{self, Scene};
 
-const BOTH: Request = Request { color: Some(ColorPass { spp: 4, seed: 0 }), auxiliary: true };
-const AUX: Request = Request { color: None, auxiliary: true };
+const BOTH: Request =
+    Request { color: Some(ColorPass { spp: 4, seed: 0 }), auxiliary: true, denoise: None, fault: None };
+const AUX: Request = Request { color: None, auxiliary: true, denoise: None, fault: None };
 
 fn render(scene: &Scene, request: Request) -> FrameBuffers {
     common::mitsuba().render(scene, request).unwrap().buffers
@@ -34,7 +35,10 @@ fn real_scenes_render_plausibly() {
         let Some(path) = common::shared_scene(relative) else { continue };
         let mut scene = scene::load(&path).unwrap();
         scene.camera.resolution = (160, 90);
-        let frame = render(&scene, Request { color: Some(ColorPass { spp: 16, seed: 1 }), auxiliary: true });
+        let frame = render(
+            &scene,
+            Request { color: Some(ColorPass { spp: 16, seed: 1 }), auxiliary: true, ..Request::default() },
+        );
         assert_finite(&frame, relative);
         let color = frame.color.as_ref().unwrap();
         let mean = color.iter().flatten().map(|&v| v as f64).sum::<f64>() / (color.len() * 3) as f64;

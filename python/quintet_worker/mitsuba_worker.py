@@ -4,11 +4,15 @@ Protocol (one JSON object per line):
   start-up   -> {"ready": true, "variant": ..., "mitsuba": ...}
   job        <- {"job": N, "scene": <load_dict dictionary>, "primitive_of_shape": {key: id},
                  "camera": {"position": [x, y, z], "forward": [x, y, z]},
-                 "color": {"spp": S, "seed": K} or null, "aux": true|false, "out_dir": DIR}
+                 "color": {"spp": S, "seed": K} or null, "aux": true|false,
+                 "denoise": {"quality": "high", "keep_noisy": false} or null, "out_dir": DIR}
   reply      -> {"job": N, "ok": true, "seconds": {...}} or {"job": N, "ok": false, "error": ...}
 
 Buffers are written to DIR as raw little-endian arrays, row 0 at the top:
-  color.f32 (H*W*3), albedo.f32 (H*W*3), normal.f32 (H*W*3), depth.f32 (H*W), id.u32 (H*W).
+  color.f32 (H*W*3), albedo.f32 (H*W*3), normal.f32 (H*W*3), depth.f32 (H*W), id.u32 (H*W),
+  and noisy.f32 (H*W*3, the colour before denoising) when asked to keep it.
+Denoising (Intel Open Image Denoise through `pyoidn`) uses the exact auxiliary buffers of the
+same job as guides, so a job that denoises also computes them.
 
 The worker decides nothing: the job says what to render. It only turns `to_world`/`to_uv`
 matrices into Mitsuba transforms, and computes the auxiliary buffers from the first hit of
@@ -97,6 +101,7 @@ def render(mi, dr, np, job):
     start = time.perf_counter()
     scene = mi.load_dict(to_mitsuba(mi, job["scene"]), optimize=False)
     seconds["load"] = time.perf_counter() - start
+    non_finite = 0
     film = scene.sensors()[0].film()
     width, height = film.size()
     out_dir = job["out_dir"]
@@ -106,6 +111,7 @@ def render(mi, dr, np, job):
         image = mi.render(scene, spp=color["spp"], seed=color["seed"])
         pixels = np.asarray(image, dtype=np.float32)[:, :, :3]
         seconds["color"] = time.perf_counter() - start
+        non_finite = int(np.count_nonzero(~np.isfinite(pixels).all(axis=2)))
         pixels.tofile(os.path.join(out_dir, "color.f32"))
     if job.get("aux"):
         start = time.perf_counter()
@@ -116,7 +122,32 @@ def render(mi, dr, np, job):
         normal.tofile(os.path.join(out_dir, "normal.f32"))
         depth.tofile(os.path.join(out_dir, "depth.f32"))
         ids.tofile(os.path.join(out_dir, "id.u32"))
-    return {"job": job["job"], "ok": True, "seconds": seconds, "width": width, "height": height}
+        denoise = job.get("denoise")
+        if denoise is not None and color is not None:
+            import pyoidn
+
+            start = time.perf_counter()
+            shape = (height, width, 3)
+            clean = pyoidn.denoise(
+                np.nan_to_num(pixels, nan=0.0, posinf=65504.0, neginf=0.0).clip(0.0, None),
+                np.clip(albedo.reshape(shape), 0.0, 1.0),
+                normal.reshape(shape),
+                hdr=True,
+                clean_aux=True,
+                quality=denoise["quality"],
+            )
+            seconds["denoise"] = time.perf_counter() - start
+            if denoise.get("keep_noisy"):
+                pixels.tofile(os.path.join(out_dir, "noisy.f32"))
+            np.asarray(clean, dtype=np.float32).tofile(os.path.join(out_dir, "color.f32"))
+    return {
+        "job": job["job"],
+        "ok": True,
+        "seconds": seconds,
+        "width": width,
+        "height": height,
+        "non_finite_pixels": non_finite,
+    }
 
 
 def main():
@@ -139,6 +170,11 @@ def main():
         if not line.strip():
             continue
         job = json.loads(line)
+        fault = job.get("fault")  # injected by tests of crash handling only
+        if fault == "crash":
+            os._exit(3)
+        if fault == "hang":
+            time.sleep(1e6)
         try:
             reply = render(mi, dr, np, job)
         except Exception as error:  # reported to the Rust side, which decides what to do

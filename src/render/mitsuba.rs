@@ -241,18 +241,21 @@ impl Translator<'_> {
 
     fn environment(&mut self, name: &str, to_world: DMat4, environment: &Environment) -> Value {
         match environment {
-            Environment::Map { radiance: Texture::Constant(c) } => json!({"type": "constant", "radiance": rgb(*c)}),
-            Environment::Map { radiance: Texture::Bitmap(bitmap) } => {
+            Environment::Map { radiance: Texture::Constant(c), scale } => {
+                json!({"type": "constant", "radiance": rgb(*c * *scale)})
+            }
+            Environment::Map { radiance: Texture::Bitmap(bitmap), scale } => {
                 let rotation = DMat4::from_mat3(orthonormal_part(DMat3::from_mat4(to_world)));
                 json!({
                     "type": "envmap",
                     "filename": bitmap.file,
+                    "scale": scale,
                     "to_world": matrix(rotation * DMat4::from_rotation_y(std::f64::consts::FRAC_PI_2)),
                 })
             }
-            Environment::Map { radiance: Texture::Checker { on, off, .. } } => {
+            Environment::Map { radiance: Texture::Checker { on, off, .. }, scale } => {
                 self.approximate(name, "a checkered environment is rendered as its average colour");
-                json!({"type": "constant", "radiance": rgb((*on + *off) * 0.5)})
+                json!({"type": "constant", "radiance": rgb((*on + *off) * 0.5 * *scale)})
             }
             Environment::Cap { radiance, cap_angle_deg } => {
                 self.approximate(

@@ -21,12 +21,30 @@ use crate::frame::FrameBuffers;
 use crate::scene::Scene;
 
 /// What to render for one frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Request {
     /// The colour pass, if wanted.
     pub color: Option<ColorPass>,
     /// Whether to compute albedo, normal, depth and id.
     pub auxiliary: bool,
+    /// Denoise the colour with OIDN, guided by the auxiliary buffers (needs both passes).
+    pub denoise: Option<Denoise>,
+    /// Makes the worker crash or hang on this job: for testing crash handling only.
+    pub fault: Option<Fault>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Denoise {
+    /// OIDN's quality preset: "fast", "balanced" or "high".
+    pub quality: &'static str,
+    /// Also return the colour before denoising.
+    pub keep_noisy: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    Crash,
+    Hang,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,6 +60,7 @@ pub struct PassSeconds {
     pub load: f64,
     pub color: Option<f64>,
     pub auxiliary: Option<f64>,
+    pub denoise: Option<f64>,
     /// The whole request seen from Rust: translation, files, worker, reading buffers back.
     pub total: f64,
 }
@@ -51,6 +70,8 @@ pub struct PassSeconds {
 pub struct Rendered {
     pub buffers: FrameBuffers,
     pub seconds: PassSeconds,
+    /// Pixels whose raw colour had a NaN or infinite channel.
+    pub non_finite_pixels: u64,
 }
 
 const WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/mitsuba_worker.py");
@@ -108,7 +129,12 @@ impl Mitsuba {
             "primitive_of_shape": translation.primitive_of_shape,
             "camera": {"position": camera.position.to_array(), "forward": forward.to_array()},
             "color": request.color.map(|c| json!({"spp": c.spp, "seed": c.seed})),
-            "aux": request.auxiliary,
+            "aux": request.auxiliary || request.denoise.is_some(),
+            "denoise": request.denoise.map(|d| json!({"quality": d.quality, "keep_noisy": d.keep_noisy})),
+            "fault": request.fault.map(|f| match f {
+                Fault::Crash => "crash",
+                Fault::Hang => "hang",
+            }),
             "out_dir": out_dir.path(),
         });
         let reply = self.worker.request(&job, self.timeout)?;
@@ -121,8 +147,9 @@ impl Mitsuba {
             load: reply["seconds"]["load"].as_f64().unwrap_or(0.0),
             color: reply["seconds"]["color"].as_f64(),
             auxiliary: reply["seconds"]["aux"].as_f64(),
+            denoise: reply["seconds"]["denoise"].as_f64(),
             total: start.elapsed().as_secs_f64(),
         };
-        Ok(Rendered { buffers, seconds })
+        Ok(Rendered { buffers, seconds, non_finite_pixels: reply["non_finite_pixels"].as_u64().unwrap_or(0) })
     }
 }

@@ -1,0 +1,266 @@
+//! The data contract on disk (`docs/dataset-format.md`): per-sample directories written
+//! atomically with their checksums, rejections, and `finalize`, which rebuilds
+//! `manifest.jsonl`, `rejected.jsonl` and `dataset.json` from what is on disk — so shards
+//! written by many machines into one folder finalize into one dataset.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use serde_json::{json, Value};
+use sha2::{Digest, Sha256};
+
+use crate::frame::{tonemap, FrameBuffers, NO_ID};
+
+/// `samples/` under the output folder.
+pub fn samples_dir(out: &Path) -> PathBuf {
+    out.join("samples")
+}
+
+/// `rejected/` under the output folder: one small JSON file per rejected variant.
+pub fn rejected_dir(out: &Path) -> PathBuf {
+    out.join("rejected")
+}
+
+/// The plan a generate run wrote, which `finalize` reads back.
+pub fn plan_file(out: &Path) -> PathBuf {
+    out.join("plan.json")
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().context("a file needs a folder")?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Writes one sample: its frames, preview and `sample.json` (with the files' checksums) go
+/// into a temporary folder that is renamed into place only when complete.
+pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: Value) -> Result<u64> {
+    let samples = samples_dir(out);
+    let tmp = samples.join(format!(".tmp-{id}"));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp)?;
+    }
+    std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let mut files = serde_json::Map::new();
+    let mut clamped = 0;
+    for (k, frame) in frames.iter().enumerate() {
+        let name = format!("frame_{k}.exr");
+        clamped += frame.write_exr(&tmp.join(&name))?.clamped_pixels;
+        let bytes = std::fs::read(tmp.join(&name))?;
+        files.insert(name, json!({"sha256": sha256_hex(&bytes), "bytes": bytes.len()}));
+    }
+    let preview = contact_sheet(frames);
+    preview.save_with_format(tmp.join("preview.png"), image::ImageFormat::Png)?;
+    let bytes = std::fs::read(tmp.join("preview.png"))?;
+    files.insert("preview.png".into(), json!({"sha256": sha256_hex(&bytes), "bytes": bytes.len()}));
+    meta["stats"]["clamped_pixels"] = json!(clamped);
+    meta["files"] = Value::Object(files);
+    std::fs::write(tmp.join("sample.json"), serde_json::to_vec_pretty(&meta)?)?;
+    let target = samples.join(id);
+    if target.exists() {
+        std::fs::remove_dir_all(&target)?;
+    }
+    std::fs::rename(&tmp, &target).with_context(|| format!("cannot move {} into place", tmp.display()))?;
+    Ok(clamped)
+}
+
+/// Whether `samples/<id>` is complete: its `sample.json` reads and every file matches its
+/// checksum.
+pub fn sample_is_complete(dir: &Path) -> bool {
+    let Ok(text) = std::fs::read(dir.join("sample.json")) else { return false };
+    let Ok(meta) = serde_json::from_slice::<Value>(&text) else { return false };
+    let Some(files) = meta["files"].as_object() else { return false };
+    files.iter().all(|(name, info)| {
+        std::fs::read(dir.join(name)).is_ok_and(|bytes| info["sha256"].as_str() == Some(sha256_hex(&bytes).as_str()))
+    })
+}
+
+/// Records that variant `id` was rejected, with a reason code.
+pub fn write_rejection(out: &Path, id: &str, record: Value) -> Result<()> {
+    write_atomic(&rejected_dir(out).join(format!("{id}.json")), &serde_json::to_vec(&record)?)
+}
+
+/// Whether variant `id` is already done (kept and verified, or rejected). A sample folder
+/// that fails verification is removed so that it is made again.
+pub fn is_done(out: &Path, id: &str) -> Result<bool> {
+    if rejected_dir(out).join(format!("{id}.json")).is_file() {
+        return Ok(true);
+    }
+    let dir = samples_dir(out).join(id);
+    if !dir.exists() {
+        return Ok(false);
+    }
+    if sample_is_complete(&dir) {
+        return Ok(true);
+    }
+    std::fs::remove_dir_all(&dir).with_context(|| format!("cannot remove the incomplete {}", dir.display()))?;
+    Ok(false)
+}
+
+/// Removes temporary folders that a killed run left behind.
+pub fn remove_leftovers(out: &Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(samples_dir(out)) else { return Ok(()) };
+    for entry in entries.flatten() {
+        if entry.file_name().to_string_lossy().starts_with(".tmp-") {
+            std::fs::remove_dir_all(entry.path())?;
+        }
+    }
+    Ok(())
+}
+
+/// Counts of a finalized dataset.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Summary {
+    pub planned: u64,
+    pub accepted: u64,
+    pub rejected: u64,
+    pub rejected_by_reason: BTreeMap<String, u64>,
+}
+
+fn sorted_json_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
+        Ok(entries) => entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "json")).collect(),
+        Err(_) => Vec::new(),
+    };
+    files.sort();
+    Ok(files)
+}
+
+/// Rebuilds `manifest.jsonl`, `rejected.jsonl` and `dataset.json` from the sample folders,
+/// the rejection records and `plan.json`.
+pub fn finalize(out: &Path) -> Result<Summary> {
+    let plan_path = plan_file(out);
+    let plan: Value = serde_json::from_slice(
+        &std::fs::read(&plan_path).with_context(|| format!("{} is missing: is {} a quintet dataset?", plan_path.display(), out.display()))?,
+    )
+    .with_context(|| format!("{} is not valid JSON", plan_path.display()))?;
+    let mut ids: Vec<PathBuf> = match std::fs::read_dir(samples_dir(out)) {
+        Ok(entries) => entries.flatten().map(|e| e.path()).filter(|p| !p.file_name().unwrap().to_string_lossy().starts_with('.')).collect(),
+        Err(_) => Vec::new(),
+    };
+    ids.sort();
+    let mut manifest = String::new();
+    let mut accepted = 0;
+    for dir in &ids {
+        if !sample_is_complete(dir) {
+            bail!("{} is incomplete or corrupt; rerun `quintet generate` with the same options to redo it", dir.display());
+        }
+        let meta: Value = serde_json::from_slice(&std::fs::read(dir.join("sample.json"))?)?;
+        let line = json!({
+            "id": meta["id"], "scene": meta["scene"], "variant": meta["variant"], "split": meta["split"],
+            "path": format!("samples/{}", meta["id"].as_str().unwrap_or_default()),
+            "camera_path": meta["camera_path"],
+        });
+        manifest.push_str(&serde_json::to_string(&line)?);
+        manifest.push('\n');
+        accepted += 1;
+    }
+    let mut rejected_lines = String::new();
+    let mut by_reason: BTreeMap<String, u64> = BTreeMap::new();
+    let rejected_files = sorted_json_files(&rejected_dir(out))?;
+    for file in &rejected_files {
+        let record: Value = serde_json::from_slice(&std::fs::read(file)?)?;
+        *by_reason.entry(record["reason"].as_str().unwrap_or("unknown").to_string()).or_default() += 1;
+        rejected_lines.push_str(&serde_json::to_string(&record)?);
+        rejected_lines.push('\n');
+    }
+    write_atomic(&out.join("manifest.jsonl"), manifest.as_bytes())?;
+    write_atomic(&out.join("rejected.jsonl"), rejected_lines.as_bytes())?;
+    let summary = Summary {
+        planned: plan["planned"].as_u64().unwrap_or(0),
+        accepted,
+        rejected: rejected_files.len() as u64,
+        rejected_by_reason: by_reason,
+    };
+    let card = json!({
+        "format": "quintuplet/1",
+        "generator": {"name": "quintet", "version": env!("CARGO_PKG_VERSION")},
+        "recipe": plan["recipe"],
+        "seed": plan["recipe"]["seed"],
+        "renderer": plan["renderer"],
+        "split": plan["split"],
+        "counts": summary,
+        "conventions": {
+            "flow": "pixels, x right, y down, from this frame to frame J",
+            "depth": "camera z",
+            "pixel_centre": "(x + 0.5, y + 0.5), row 0 at the top",
+            "world_to_camera": "x right, y down, z forward (OpenCV)",
+            "world": "the scene file's own (Tungsten: y up, right-handed)",
+            "visibility": "V = 1 where the point is inside frame J and not occluded there",
+        },
+    });
+    write_atomic(&out.join("dataset.json"), &serde_json::to_vec_pretty(&card)?)?;
+    Ok(summary)
+}
+
+/// The preview: the colour frames, then the middle frame's albedo, depth and its flow to
+/// the last frame, in one strip of tiles at most 256 pixels wide.
+pub fn contact_sheet(frames: &[FrameBuffers]) -> image::RgbImage {
+    let (w, h) = (frames[0].width, frames[0].height);
+    let scale = (256.0 / w as f64).min(1.0);
+    let (tw, th) = (((w as f64 * scale) as u32).max(1), ((h as f64 * scale) as u32).max(1));
+    let middle = &frames[frames.len() / 2];
+    let mut tiles: Vec<Box<dyn Fn(usize) -> [u8; 3] + '_>> = Vec::new();
+    for frame in frames {
+        if let Some(color) = &frame.color {
+            tiles.push(Box::new(move |i| color[i].map(tonemap)));
+        }
+    }
+    if let Some(albedo) = &middle.albedo {
+        tiles.push(Box::new(move |i| albedo[i].map(tonemap)));
+    }
+    if let (Some(depth), Some(id)) = (&middle.depth, &middle.id) {
+        let finite: Vec<f32> = depth.iter().copied().filter(|z| z.is_finite()).collect();
+        let far = finite.iter().copied().fold(0.0f32, f32::max).max(f32::MIN_POSITIVE);
+        tiles.push(Box::new(move |i| {
+            let shade = if id[i] == NO_ID { 0 } else { (255.0 * (1.0 - depth[i] / far).clamp(0.0, 1.0) + 0.5) as u8 };
+            [shade; 3]
+        }));
+    }
+    if let Some(flow) = middle.flows.last() {
+        let largest = flow.xy.iter().map(|f| f[0].hypot(f[1])).fold(0.0f32, f32::max).max(1e-6);
+        tiles.push(Box::new(move |i| flow_colour(flow.xy[i], largest)));
+    }
+    let columns = 4u32;
+    let rows = (tiles.len() as u32).div_ceil(columns);
+    let mut sheet = image::RgbImage::new(tw * columns, th * rows);
+    for (t, tile) in tiles.iter().enumerate() {
+        let (ox, oy) = ((t as u32 % columns) * tw, (t as u32 / columns) * th);
+        for y in 0..th {
+            for x in 0..tw {
+                let sx = ((x as f64 + 0.5) / scale) as u32;
+                let sy = ((y as f64 + 0.5) / scale) as u32;
+                let i = (sy.min(h - 1) * w + sx.min(w - 1)) as usize;
+                sheet.put_pixel(ox + x, oy + y, image::Rgb(tile(i)));
+            }
+        }
+    }
+    sheet
+}
+
+/// A flow vector as a colour: hue from its direction, saturation from its length.
+pub fn flow_colour(flow: [f32; 2], largest: f32) -> [u8; 3] {
+    let magnitude = (flow[0].hypot(flow[1]) / largest).clamp(0.0, 1.0);
+    let hue = (flow[1].atan2(flow[0]) / std::f32::consts::TAU + 1.0).fract() * 6.0;
+    let x = 1.0 - ((hue % 2.0) - 1.0).abs();
+    let (r, g, b) = match hue as u32 {
+        0 => (1.0, x, 0.0),
+        1 => (x, 1.0, 0.0),
+        2 => (0.0, 1.0, x),
+        3 => (0.0, x, 1.0),
+        4 => (x, 0.0, 1.0),
+        _ => (1.0, 0.0, x),
+    };
+    [r, g, b].map(|c: f32| ((1.0 - magnitude * (1.0 - c)) * 255.0 + 0.5) as u8)
+}
