@@ -1,0 +1,385 @@
+"""Reads quintet's quintuplet datasets (docs/dataset-format.md, "quintuplet/1") into numpy.
+
+A dataset directory holds ``manifest.jsonl`` and ``samples/<id>/`` with ``sample.json`` and
+``frame_0.exr`` … ``frame_4.exr``. Three levels of access:
+
+    from quintet.dataset import read_frame, read_quintuplet, QuintupletDataset
+    frame = read_frame("OUT/samples/kitchen-0042/frame_2.exr")
+    frame["color"].shape, frame["flows"][0]["flow"].shape      # (H, W, 3), (H, W, 2)
+    sample = read_quintuplet("OUT/samples/kitchen-0042", verify=True)
+    data = QuintupletDataset("OUT", split="train")             # items: dicts of numpy arrays
+    loader = torch.utils.data.DataLoader(data.as_torch(), batch_size=4)   # CHW tensors
+
+Depth: ``read_frame`` keeps the contract's ``+inf`` (no surface) in ``depth``; dataset items
+replace it by 0 so that arithmetic and batching stay finite, and carry ``depth_valid`` (True where
+a surface was hit) to say which zeros are real. Only numpy is needed to import this module;
+OpenEXR is imported on the first frame read and torch only by ``as_torch``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+FORMAT = "quintuplet/1"
+FRAME_COUNT = 5
+NO_ID = 4294967295  # the `id` channel's value where no surface was hit
+
+# Per-frame buffers: the item key, the EXR channel names (looked up by name, never by position).
+_VECTOR_BUFFERS = {
+    "color": ("R", "G", "B"),
+    "noisy": ("noisy.R", "noisy.G", "noisy.B"),
+    "albedo": ("albedo.R", "albedo.G", "albedo.B"),
+    "normal": ("normal.X", "normal.Y", "normal.Z"),
+}
+_FLOW_CHANNEL = re.compile(r"^flow_to_(\d+)\.([XYV])$")
+ITEM_KEYS = ("color", "noisy", "albedo", "normal", "depth", "id", "flow")
+
+
+class FormatError(ValueError):
+    """A file does not follow the quintuplet/1 contract (version, layout, channels, sizes)."""
+
+
+class ChecksumError(ValueError):
+    """A file's size or sha256 differs from what its sample.json records."""
+
+
+def _open_exr(path: Path) -> Dict[str, np.ndarray]:
+    """Reads every channel of a single-part EXR as its own (H, W) array, keyed by channel name.
+
+    ``separate_channels=True`` matters: by default OpenEXR merges R/G/B (and ``noisy.R/G/B``…)
+    into one (H, W, 3) channel named "RGB" (and "noisy"), which would hide the contract's names.
+    """
+    try:
+        import OpenEXR
+    except ImportError as error:
+        raise ImportError(
+            "reading quintuplet frames needs the OpenEXR package: pip install -r python/requirements-loader.txt"
+        ) from error
+    if not path.is_file():
+        raise FileNotFoundError(f"frame file missing: {path}")
+    exr = OpenEXR.File(str(path), separate_channels=True)
+    if len(exr.parts) != 1:
+        raise FormatError(f"{path}: {len(exr.parts)} parts, the contract has one")
+    origin = exr.header()["dataWindow"][0]
+    if tuple(int(v) for v in origin) != (0, 0):
+        raise FormatError(f"{path}: data window starts at {tuple(origin)}, the contract has (0, 0)")
+    return {name: channel.pixels for name, channel in exr.channels().items()}
+
+
+def _stack(channels: Dict[str, np.ndarray], names: Sequence[str], path: Path) -> Optional[np.ndarray]:
+    """The named channels as one (H, W, len(names)) float32 array; None when all are absent."""
+    present = [name for name in names if name in channels]
+    if not present:
+        return None
+    if len(present) != len(names):
+        missing = sorted(set(names) - set(present))
+        raise FormatError(f"{path}: has {present} but not {missing}")
+    return np.stack([channels[name].astype(np.float32) for name in names], axis=-1)
+
+
+def _flows(channels: Dict[str, np.ndarray], path: Path) -> Dict[int, Dict[str, np.ndarray]]:
+    """Every ``flow_to_J`` group: {J: {"flow": (H, W, 2) float32 pixels, "visible": (H, W) bool}}."""
+    targets = sorted({int(m.group(1)) for m in map(_FLOW_CHANNEL.match, channels) if m})
+    flows = {}
+    for j in targets:
+        names = [f"flow_to_{j}.{axis}" for axis in "XYV"]
+        missing = [name for name in names if name not in channels]
+        if missing:
+            raise FormatError(f"{path}: flow to frame {j} lacks {missing}")
+        flows[j] = {
+            "flow": _stack(channels, names[:2], path),
+            "visible": channels[names[2]] > 0.5,
+        }
+    return flows
+
+
+def read_frame(path) -> Dict[str, object]:
+    """Reads one ``frame_K.exr`` into numpy arrays, returning only the buffers the file has.
+
+    Keys: ``color``, ``noisy``, ``albedo``, ``normal`` (H, W, 3) float32; ``depth`` (H, W) float32
+    with the contract's +inf kept where no surface was hit, and ``depth_valid`` = isfinite(depth);
+    ``id`` (H, W) uint32 (NO_ID for none); ``flows`` {J: {"flow", "visible"}}, empty if none.
+    Channels the contract does not name are ignored.
+    """
+    path = Path(path)
+    channels = _open_exr(path)
+    frame: Dict[str, object] = {}
+    for key, names in _VECTOR_BUFFERS.items():
+        stacked = _stack(channels, names, path)
+        if stacked is not None:
+            frame[key] = stacked
+    if "Z" in channels:
+        frame["depth"] = channels["Z"].astype(np.float32)
+        frame["depth_valid"] = np.isfinite(frame["depth"])
+    if "id" in channels:
+        if channels["id"].dtype != np.uint32:
+            raise FormatError(f"{path}: channel id is {channels['id'].dtype}, the contract has uint")
+        frame["id"] = channels["id"]
+    frame["flows"] = _flows(channels, path)
+    return frame
+
+
+def read_meta(sample_dir) -> Dict[str, object]:
+    """Reads ``sample.json`` and checks that its format is the one this reader knows."""
+    path = Path(sample_dir) / "sample.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"sample.json missing: {path}")
+    meta = json.loads(path.read_text())
+    if meta.get("format") != FORMAT:
+        raise FormatError(f"{path}: format {meta.get('format')!r}, this reader knows {FORMAT!r}")
+    return meta
+
+
+def _sha256(path: Path) -> str:
+    """Hex sha256 of a file, read in 1 MiB blocks so large frames do not sit in memory twice."""
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def verify_files(sample_dir, meta: Dict[str, object]) -> None:
+    """Checks every file listed in ``meta["files"]`` against its recorded size and sha256."""
+    sample_dir = Path(sample_dir)
+    for name, expected in meta.get("files", {}).items():
+        path = sample_dir / name
+        if not path.is_file():
+            raise FileNotFoundError(f"file listed in sample.json missing: {path}")
+        size = path.stat().st_size
+        if size != expected["bytes"]:
+            raise ChecksumError(f"{path}: {size} bytes, sample.json records {expected['bytes']}")
+        actual = _sha256(path)
+        if actual != expected["sha256"]:
+            raise ChecksumError(f"{path}: sha256 {actual}, sample.json records {expected['sha256']}")
+
+
+def _check_resolution(frame: Dict[str, object], meta: Dict[str, object], path: Path) -> None:
+    """Every image of a frame must be (h, w) for sample.json's resolution [w, h]."""
+    width, height = meta["resolution"]
+    for key in ("color", "noisy", "albedo", "normal", "depth", "id"):
+        if key in frame and frame[key].shape[:2] != (height, width):
+            raise FormatError(f"{path}: {key} is {frame[key].shape[:2]}, sample.json says (h, w) = ({height}, {width})")
+
+
+def read_sample_frame(sample_dir, meta: Dict[str, object], index: int) -> Dict[str, object]:
+    """Reads ``frame_<index>.exr`` of a sample and checks its size against ``meta``."""
+    path = Path(sample_dir) / f"frame_{index}.exr"
+    frame = read_frame(path)
+    _check_resolution(frame, meta, path)
+    return frame
+
+
+def read_quintuplet(sample_dir, verify: bool = False) -> Dict[str, object]:
+    """Reads a whole sample: {"meta": sample.json, "frames": [read_frame of frame 0 … 4]}.
+
+    With ``verify=True`` every file listed in sample.json is first checked by size and sha256
+    (ChecksumError names the file), which catches truncated copies and bit rot.
+    """
+    meta = read_meta(sample_dir)
+    if verify:
+        verify_files(sample_dir, meta)
+    frames = [read_sample_frame(sample_dir, meta, k) for k in range(FRAME_COUNT)]
+    return {"meta": meta, "frames": frames}
+
+
+def read_manifest(root) -> List[Dict[str, object]]:
+    """The manifest's entries in file order; each has at least id, scene, split and path."""
+    path = Path(root) / "manifest.jsonl"
+    if not path.is_file():
+        raise FileNotFoundError(f"no manifest.jsonl in {root}: not a quintet dataset directory")
+    entries = []
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        entry = json.loads(line)
+        missing = [key for key in ("id", "scene", "split", "path") if key not in entry]
+        if missing:
+            raise FormatError(f"{path}:{number}: entry lacks {missing}")
+        entries.append(entry)
+    return entries
+
+
+def _frame_item(frames: List[Dict[str, object]], key: str, sample_id: str, indices: Sequence[int]):
+    """One key over the chosen frames, stacked on a leading frame axis; an error if any lacks it."""
+    for frame, index in zip(frames, indices):
+        if key not in frame:
+            raise FormatError(f"sample {sample_id} frame {index} has no {key!r} buffer (the recipe did not write it)")
+    return np.stack([frame[key] for frame in frames])
+
+
+def _flow_items(frames, sample_id: str, indices: Sequence[int]) -> Dict[str, np.ndarray]:
+    """``flow_K_to_J`` (H, W, 2) and ``visible_K_to_J`` (H, W) for each ordered pair of chosen frames."""
+    items = {}
+    for frame, k in zip(frames, indices):
+        for j in indices:
+            if j == k:
+                continue
+            if j not in frame["flows"]:
+                raise FormatError(f"sample {sample_id} frame {k} has no flow_to_{j} channels")
+            items[f"flow_{k}_to_{j}"] = frame["flows"][j]["flow"]
+            items[f"visible_{k}_to_{j}"] = frame["flows"][j]["visible"]
+    return items
+
+
+class QuintupletDataset:
+    """Map-style dataset over ``root/manifest.jsonl``, optionally one split ("train", "eval").
+
+    An item is a dict of numpy arrays for the chosen ``frames`` (default the key frames 0, 2, 4
+    around the middle target), each buffer stacked on a leading frame axis F:
+    ``color``/``noisy``/``albedo``/``normal`` (F, H, W, 3) float32; ``depth`` (F, H, W) float32
+    with +inf (no surface) replaced by 0, always with ``depth_valid`` (F, H, W) bool; ``id``
+    (F, H, W) uint32; for "flow", ``flow_K_to_J`` (H, W, 2) and ``visible_K_to_J`` (H, W) bool
+    between every two chosen frames. Also ``sample`` (its id), ``frames`` (F,) int64 and ``time``
+    (F,) float32 from sample.json. ``transform`` gets the item and returns the item to use.
+    Plain Python (``__len__``/``__getitem__``); ``as_torch()`` gives a torch Dataset of tensors laid
+    out by ``to_chw``.
+    """
+
+    def __init__(
+        self,
+        root,
+        split: Optional[str] = None,
+        frames: Sequence[int] = (0, 2, 4),
+        keys: Sequence[str] = ("color", "albedo", "normal", "depth"),
+        transform: Optional[Callable[[Dict[str, object]], Dict[str, object]]] = None,
+        verify: bool = False,
+    ):
+        self.root = Path(root)
+        self.frames = tuple(int(k) for k in frames)
+        self.keys = tuple(keys)
+        self.transform = transform
+        self.verify = verify
+        _check_choice(self.frames, self.keys)
+        self.card = _read_card(self.root)
+        entries = read_manifest(self.root)
+        if split is not None:
+            _check_split(split, self.card, entries, self.root)
+            entries = [e for e in entries if e["split"] == split]
+        self.entries = entries
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+    def __getitem__(self, i: int) -> Dict[str, object]:
+        entry = self.entries[i]
+        sample_dir = self.root / entry["path"]
+        meta = read_meta(sample_dir)
+        if self.verify:
+            verify_files(sample_dir, meta)
+        loaded = [read_sample_frame(sample_dir, meta, k) for k in self.frames]
+        item = self._item(entry["id"], meta, loaded)
+        return self.transform(item) if self.transform is not None else item
+
+    def _item(self, sample_id: str, meta, loaded) -> Dict[str, object]:
+        """Assembles the item dict from the loaded frames (see the class docstring)."""
+        item: Dict[str, object] = {
+            "sample": sample_id,
+            "frames": np.array(self.frames, dtype=np.int64),
+            "time": np.array([meta["frames"][k]["time"] for k in self.frames], dtype=np.float32),
+        }
+        for key in self.keys:
+            if key == "flow":
+                item.update(_flow_items(loaded, sample_id, self.frames))
+            elif key == "depth":
+                depth = _frame_item(loaded, "depth", sample_id, self.frames)
+                valid = np.isfinite(depth)
+                item["depth"] = np.where(valid, depth, np.float32(0))
+                item["depth_valid"] = valid
+            else:
+                item[key] = _frame_item(loaded, key, sample_id, self.frames)
+        return item
+
+    def as_torch(self):
+        """This dataset as a ``torch.utils.data.Dataset`` of tensors in CHW layout (imports torch)."""
+        return _torch_class()(self)
+
+
+def _check_choice(frames: Sequence[int], keys: Sequence[str]) -> None:
+    """Rejects frame indices outside 0…4 and keys this loader does not produce."""
+    bad_frames = [k for k in frames if not 0 <= k < FRAME_COUNT]
+    if bad_frames or len(set(frames)) != len(frames) or not frames:
+        raise ValueError(f"frames must be distinct indices in 0..{FRAME_COUNT - 1}, got {tuple(frames)}")
+    bad_keys = [key for key in keys if key not in ITEM_KEYS]
+    if bad_keys:
+        raise ValueError(f"unknown keys {bad_keys}; known: {ITEM_KEYS}")
+
+
+def _read_card(root: Path) -> Optional[Dict[str, object]]:
+    """dataset.json when present (the loader needs only the manifest), else None."""
+    path = root / "dataset.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _check_split(split: str, card, entries, root: Path) -> None:
+    """An unknown split name is an error rather than an empty dataset (a typo like "val")."""
+    known = set(card.get("split", {})) if card else set()
+    known |= {e["split"] for e in entries}
+    if split not in known:
+        raise ValueError(f"split {split!r} not in {root}; known splits: {sorted(known)}")
+
+
+# Keys whose last axis is channels, moved to CHW for torch; per-pixel scalars get a channel axis.
+_CHANNELS_LAST = ("color", "noisy", "albedo", "normal", "flow_")
+_SCALAR_IMAGES = ("depth", "depth_valid", "id", "visible_")
+
+
+def to_chw(item: Dict[str, object]) -> Dict[str, object]:
+    """An item with its images in CHW layout: (F, H, W, 3) -> (F, 3, H, W), (F, H, W) -> (F, 1, H, W),
+    (H, W, 2) flows -> (2, H, W), (H, W) visibility -> (1, H, W); uint32 ids become int64 (torch's
+    uint32 supports few operations). Other values are returned as they are.
+    """
+    out = {}
+    for key, value in item.items():
+        if isinstance(value, np.ndarray):
+            if value.dtype == np.uint32:
+                value = value.astype(np.int64)
+            if key.startswith(_CHANNELS_LAST):
+                value = np.moveaxis(value, -1, -3)
+            elif key.startswith(_SCALAR_IMAGES):
+                value = value[..., None, :, :]
+            value = np.ascontiguousarray(value)
+        out[key] = value
+    return out
+
+
+@lru_cache(maxsize=None)
+def _torch_class():
+    """Builds the torch Dataset subclass on first use, so importing this module never loads torch.
+
+    It is published as ``quintet.dataset.TorchQuintupletDataset`` (via ``__getattr__``), so
+    DataLoader workers started by spawn can unpickle it.
+    """
+    import torch
+    import torch.utils.data
+
+    class TorchQuintupletDataset(torch.utils.data.Dataset):
+        """A QuintupletDataset whose items are torch tensors, laid out by ``to_chw``."""
+
+        def __init__(self, dataset: QuintupletDataset):
+            self.dataset = dataset
+
+        def __len__(self) -> int:
+            return len(self.dataset)
+
+        def __getitem__(self, i: int) -> Dict[str, object]:
+            item = to_chw(self.dataset[i])
+            return {k: torch.from_numpy(v) if isinstance(v, np.ndarray) else v for k, v in item.items()}
+
+    TorchQuintupletDataset.__module__ = __name__
+    TorchQuintupletDataset.__qualname__ = "TorchQuintupletDataset"
+    return TorchQuintupletDataset
+
+
+def __getattr__(name: str):
+    """Module attribute ``TorchQuintupletDataset``, created (importing torch) when first asked for."""
+    if name == "TorchQuintupletDataset":
+        return _torch_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
