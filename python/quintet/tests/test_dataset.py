@@ -1,0 +1,317 @@
+"""The quintuplet loader on a small dataset that the tests write themselves per the contract.
+
+Two 8x6 samples: kitchen-0000 (train, keeps noisy.*) and attic-0001 (eval, no noisy.*). Every
+buffer is a known function of (sample, frame, pixel), so the tests check values, not just shapes.
+Needs OpenEXR (python/requirements-loader.txt), else skipped; the torch test also needs torch.
+"""
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+OpenEXR = pytest.importorskip("OpenEXR")
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from quintet.dataset import (  # noqa: E402
+    NO_ID,
+    ChecksumError,
+    FormatError,
+    QuintupletDataset,
+    read_frame,
+    read_quintuplet,
+    to_chw,
+)
+
+W, H = 8, 6
+YY, XX = np.mgrid[0:H, 0:W].astype(np.float32)
+ENV = (YY == 0) | ((XX == W - 1) & (YY == H - 1))  # pixels that see the environment (no surface)
+SAMPLES = [("kitchen-0000", "kitchen", "train", True), ("attic-0001", "attic", "eval", False)]
+
+
+def expected(sample: int, k: int) -> dict:
+    """The buffers of frame k of sample number `sample`, as the contract stores them (pre-cast)."""
+    color = np.stack([k + XX / 8 + sample, YY / 8, np.full_like(XX, 0.5)], axis=-1)
+    albedo = np.where(ENV[..., None], 0, np.stack([np.full_like(XX, 0.25), XX / 8, YY / 8], -1))
+    normal = np.where(ENV[..., None], 0, np.stack([np.zeros_like(XX), np.zeros_like(XX), np.ones_like(XX)], -1))
+    depth = np.where(ENV, np.inf, 1 + k + XX + 0.5 * YY + sample).astype(np.float32)
+    ids = np.where(ENV, np.uint32(NO_ID), (XX + W * YY).astype(np.uint32))  # ints: NO_ID is not a float32
+    flows = {}
+    for j in range(5):
+        if j != k:
+            flow = np.stack([(j - k) * 1.5 + XX * 0.001, np.full_like(XX, -(j - k) * 0.25)], -1)
+            flows[j] = {"flow": flow.astype(np.float32), "visible": XX < W - abs(j - k)}
+    return {"color": color, "noisy": color + 0.125, "albedo": albedo, "normal": normal,
+            "depth": depth, "id": ids, "flows": flows}
+
+
+def exr_channels(buffers: dict, noisy: bool) -> dict:
+    """Contract channel names and types (half / float / uint) for the buffers of one frame."""
+    half = np.float16
+    channels = {}
+    groups = [("", "RGB", "color"), ("albedo.", "RGB", "albedo"), ("normal.", "XYZ", "normal")]
+    if noisy:
+        groups.append(("noisy.", "RGB", "noisy"))
+    for prefix, axes, key in groups:
+        for c, axis in enumerate(axes):
+            channels[prefix + axis] = buffers[key][..., c].astype(half)
+    channels["Z"] = buffers["depth"]
+    channels["id"] = buffers["id"]
+    for j, motion in buffers["flows"].items():
+        channels[f"flow_to_{j}.X"] = np.ascontiguousarray(motion["flow"][..., 0])
+        channels[f"flow_to_{j}.Y"] = np.ascontiguousarray(motion["flow"][..., 1])
+        channels[f"flow_to_{j}.V"] = motion["visible"].astype(half)
+    return channels
+
+
+def write_exr(path: Path, channels: dict, header: dict = None) -> None:
+    """A single-part scanline ZIP EXR, data window at (0, 0)."""
+    head = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage, **(header or {})}
+    OpenEXR.File(head, channels).write(str(path))
+
+
+def file_entry(path: Path) -> dict:
+    data = path.read_bytes()
+    return {"sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
+
+
+def sample_json(number: int, sample_id: str, scene: str, split: str, files: dict) -> dict:
+    """A sample.json with every field of the contract (values small but plausible)."""
+    fx = (W / 2) / np.tan(np.radians(30))
+    camera = {"position": [0, 0, 0], "look_at": [0, 0, 1], "up": [0, 1, 0], "fov_x_deg": 60.0,
+              "world_to_camera": [[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+              "intrinsics": [[fx, 0, W / 2], [0, fx, H / 2], [0, 0, 1]]}
+    identity = np.eye(4).tolist()
+    return {
+        "format": "quintuplet/1", "id": sample_id, "scene": scene, "variant": number, "split": split,
+        "seed": 1234 + number, "resolution": [W, H], "camera_path": "move_camera",
+        "frames": [{"index": k, "time": k / 4, "camera": camera, "object_to_world": {"box-1": identity}}
+                   for k in range(5)],
+        "objects": [{"name": "box-1", "source": "scene", "moving": False}],
+        "randomization": {"fov_x_deg": 60.0},
+        "render": {"backend": "test", "backend_version": "0", "variant": "none", "spp": 1,
+                   "denoiser": None, "seconds_per_frame": [0, 0, 0, 0, 0]},
+        "stats": {"clamped_pixels": 0, "environment_fraction": float(ENV.mean()), "max_flow_px": 6.0},
+        "files": files,
+    }
+
+
+@pytest.fixture
+def root(tmp_path: Path) -> Path:
+    """A dataset directory with the two samples, manifest.jsonl, rejected.jsonl and dataset.json."""
+    manifest = []
+    for number, (sample_id, scene, split, noisy) in enumerate(SAMPLES):
+        sample_dir = tmp_path / "samples" / sample_id
+        sample_dir.mkdir(parents=True)
+        files = {}
+        for k in range(5):
+            path = sample_dir / f"frame_{k}.exr"
+            write_exr(path, exr_channels(expected(number, k), noisy))
+            files[path.name] = file_entry(path)
+        meta = sample_json(number, sample_id, scene, split, files)
+        (sample_dir / "sample.json").write_text(json.dumps(meta, indent=2))
+        manifest.append({"id": sample_id, "scene": scene, "split": split, "path": f"samples/{sample_id}"})
+    (tmp_path / "manifest.jsonl").write_text("".join(json.dumps(e) + "\n" for e in manifest))
+    (tmp_path / "rejected.jsonl").write_text(json.dumps({"id": "attic-0002", "reason": "empty_view"}) + "\n")
+    card = {"seed": 1, "counts": {"planned": 3, "accepted": 2, "rejected": 1},
+            "split": {"train": ["kitchen"], "eval": ["attic"]},
+            "conventions": {"flow": "pixels, x right, y down, from this frame to frame J", "depth": "camera z"}}
+    (tmp_path / "dataset.json").write_text(json.dumps(card))
+    return tmp_path
+
+
+def frame_path(root: Path, sample: int, k: int) -> Path:
+    return root / "samples" / SAMPLES[sample][0] / f"frame_{k}.exr"
+
+
+def test_read_frame_gives_every_buffer_with_contract_shapes_dtypes_and_values(root):
+    frame = read_frame(frame_path(root, 0, 2))
+    want = expected(0, 2)
+    assert set(frame) == {"color", "noisy", "albedo", "normal", "depth", "depth_valid", "id", "flows"}
+    for key in ("color", "noisy", "albedo", "normal"):
+        assert frame[key].shape == (H, W, 3) and frame[key].dtype == np.float32, key
+        np.testing.assert_array_equal(frame[key], want[key].astype(np.float16).astype(np.float32), err_msg=key)
+    assert frame["depth"].shape == (H, W) and frame["depth"].dtype == np.float32
+    np.testing.assert_array_equal(frame["depth"], want["depth"])
+    assert frame["id"].shape == (H, W) and frame["id"].dtype == np.uint32
+    np.testing.assert_array_equal(frame["id"], want["id"])
+    assert frame["id"][0, 0] == NO_ID
+
+
+def test_depth_keeps_inf_and_the_valid_mask_marks_surfaces(root):
+    frame = read_frame(frame_path(root, 1, 0))
+    assert frame["depth_valid"].dtype == bool
+    np.testing.assert_array_equal(frame["depth_valid"], ~ENV)
+    assert np.isposinf(frame["depth"][ENV]).all()
+    assert np.isfinite(frame["depth"][~ENV]).all()
+
+
+def test_flows_go_to_every_other_frame_with_pixels_and_visibility(root):
+    for k in range(5):
+        frame = read_frame(frame_path(root, 0, k))
+        want = expected(0, k)["flows"]
+        assert sorted(frame["flows"]) == [j for j in range(5) if j != k]
+        for j, motion in frame["flows"].items():
+            assert motion["flow"].shape == (H, W, 2) and motion["flow"].dtype == np.float32
+            assert motion["visible"].shape == (H, W) and motion["visible"].dtype == bool
+            np.testing.assert_array_equal(motion["flow"], want[j]["flow"])
+            np.testing.assert_array_equal(motion["visible"], want[j]["visible"])
+
+
+def test_absent_buffers_are_absent_not_zero(root):
+    frame = read_frame(frame_path(root, 1, 3))
+    assert "noisy" not in frame and "color" in frame
+    path = root / "only_depth.exr"
+    write_exr(path, {"Z": expected(0, 0)["depth"]})
+    assert set(read_frame(path)) == {"depth", "depth_valid", "flows"}
+    assert read_frame(path)["flows"] == {}
+
+
+def test_partial_channel_group_and_shifted_data_window_are_format_errors(root):
+    path = root / "partial.exr"
+    write_exr(path, {"R": np.zeros((H, W), np.float16), "G": np.zeros((H, W), np.float16)})
+    with pytest.raises(FormatError, match=r"not \['B'\]"):
+        read_frame(path)
+    write_exr(path, {"Z": np.zeros((H, W), np.float32)},
+              {"dataWindow": (np.array([1, 0], np.int32), np.array([W, H - 1], np.int32))})
+    with pytest.raises(FormatError, match="data window starts at"):
+        read_frame(path)
+
+
+def test_read_quintuplet_reads_meta_and_five_frames(root):
+    sample = read_quintuplet(root / "samples" / "kitchen-0000")
+    assert sample["meta"]["id"] == "kitchen-0000" and sample["meta"]["resolution"] == [W, H]
+    assert len(sample["frames"]) == 5
+    for k, frame in enumerate(sample["frames"]):
+        np.testing.assert_array_equal(frame["depth"], expected(0, k)["depth"])
+
+
+def test_verify_accepts_intact_files_and_names_a_corrupted_one(root):
+    sample_dir = root / "samples" / "attic-0001"
+    assert len(read_quintuplet(sample_dir, verify=True)["frames"]) == 5
+    path = sample_dir / "frame_3.exr"
+    data = bytearray(path.read_bytes())
+    data[-10] ^= 0xFF  # same size, different bytes
+    path.write_bytes(bytes(data))
+    with pytest.raises(ChecksumError, match=r"frame_3\.exr: sha256"):
+        read_quintuplet(sample_dir, verify=True)
+    path.write_bytes(bytes(data[:-1]))
+    with pytest.raises(ChecksumError, match=r"frame_3\.exr: \d+ bytes"):
+        read_quintuplet(sample_dir, verify=True)
+    with pytest.raises(ChecksumError, match="frame_3"):
+        QuintupletDataset(root, split="eval", verify=True)[0]
+
+
+def test_wrong_format_version_is_named(root):
+    meta_path = root / "samples" / "kitchen-0000" / "sample.json"
+    meta = json.loads(meta_path.read_text())
+    meta["format"] = "quintuplet/2"
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(FormatError, match=r"'quintuplet/2', this reader knows 'quintuplet/1'"):
+        read_quintuplet(meta_path.parent)
+
+
+def test_missing_frame_file_is_named(root):
+    frame_path(root, 0, 1).unlink()
+    with pytest.raises(FileNotFoundError, match=r"frame file missing: .*kitchen-0000/frame_1\.exr"):
+        read_quintuplet(root / "samples" / "kitchen-0000")
+    with pytest.raises(FileNotFoundError, match=r"frame_1\.exr"):
+        read_quintuplet(root / "samples" / "kitchen-0000", verify=True)
+
+
+def test_resolution_mismatch_with_sample_json_is_a_format_error(root):
+    meta_path = root / "samples" / "kitchen-0000" / "sample.json"
+    meta = json.loads(meta_path.read_text())
+    meta["resolution"] = [W, H + 1]
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(FormatError, match=r"\(h, w\) = \(7, 8\)"):
+        read_quintuplet(meta_path.parent)
+
+
+def test_missing_manifest_is_a_clear_error(root):
+    (root / "manifest.jsonl").unlink()
+    with pytest.raises(FileNotFoundError, match="no manifest.jsonl in .*not a quintet dataset directory"):
+        QuintupletDataset(root)
+
+
+def test_split_filtering_follows_the_manifest(root):
+    assert [e["id"] for e in QuintupletDataset(root).entries] == ["kitchen-0000", "attic-0001"]
+    assert [e["id"] for e in QuintupletDataset(root, split="train").entries] == ["kitchen-0000"]
+    assert [QuintupletDataset(root, split="eval")[i]["sample"] for i in range(1)] == ["attic-0001"]
+    assert len(QuintupletDataset(root, split="eval")) == 1
+    with pytest.raises(ValueError, match=r"split 'val' not in .*known splits: \['eval', 'train'\]"):
+        QuintupletDataset(root, split="val")
+
+
+def test_dataset_item_stacks_the_chosen_frames_with_depth_zeroed_and_masked(root):
+    item = QuintupletDataset(root, split="train")[0]
+    assert set(item) == {"sample", "frames", "time", "color", "albedo", "normal", "depth", "depth_valid"}
+    assert item["sample"] == "kitchen-0000"
+    np.testing.assert_array_equal(item["frames"], [0, 2, 4])
+    np.testing.assert_array_equal(item["time"], np.array([0, 0.5, 1], np.float32))
+    for key in ("color", "albedo", "normal"):
+        assert item[key].shape == (3, H, W, 3) and item[key].dtype == np.float32, key
+    np.testing.assert_array_equal(item["color"][1], expected(0, 2)["color"])
+    assert item["depth"].shape == item["depth_valid"].shape == (3, H, W)
+    assert np.isfinite(item["depth"]).all()
+    assert (item["depth"][:, ENV] == 0).all()
+    np.testing.assert_array_equal(item["depth"][2][~ENV], expected(0, 4)["depth"][~ENV])
+    np.testing.assert_array_equal(item["depth_valid"], np.broadcast_to(~ENV, (3, H, W)))
+
+
+def test_dataset_optional_keys_flows_and_transform(root):
+    data = QuintupletDataset(root, frames=(1, 3), keys=("noisy", "id", "flow"),
+                             transform=lambda item: {**item, "seen": True})
+    item = data[0]
+    assert item["seen"] and item["noisy"].shape == (2, H, W, 3) and item["id"].dtype == np.uint32
+    assert sorted(k for k in item if k.startswith(("flow_", "visible_"))) == [
+        "flow_1_to_3", "flow_3_to_1", "visible_1_to_3", "visible_3_to_1"]
+    np.testing.assert_array_equal(item["flow_3_to_1"], expected(0, 3)["flows"][1]["flow"])
+    np.testing.assert_array_equal(item["visible_1_to_3"], expected(0, 1)["flows"][3]["visible"])
+    with pytest.raises(FormatError, match=r"sample attic-0001 frame 1 has no 'noisy' buffer"):
+        data[1]
+
+
+def test_bad_frames_or_keys_are_rejected_up_front(root):
+    with pytest.raises(ValueError, match="distinct indices in 0..4"):
+        QuintupletDataset(root, frames=(0, 5))
+    with pytest.raises(ValueError, match=r"unknown keys \['rgb'\]"):
+        QuintupletDataset(root, keys=("rgb",))
+
+
+def test_importing_the_loader_loads_neither_torch_nor_openexr():
+    code = "import sys, quintet.dataset; print('torch' in sys.modules, 'OpenEXR' in sys.modules)"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+
+
+def test_to_chw_moves_channels_first_and_widens_ids(root):
+    item = QuintupletDataset(root, keys=("color", "depth", "id", "flow"))[0]
+    chw = to_chw(item)
+    assert chw["color"].shape == (3, 3, H, W) and chw["color"].flags["C_CONTIGUOUS"]
+    np.testing.assert_array_equal(chw["color"][1, 0], item["color"][1, ..., 0])
+    assert chw["depth"].shape == chw["depth_valid"].shape == chw["id"].shape == (3, 1, H, W)
+    assert chw["id"].dtype == np.int64 and chw["id"][0, 0, 0, 0] == NO_ID
+    assert chw["flow_0_to_2"].shape == (2, H, W) and chw["visible_0_to_2"].shape == (1, H, W)
+    np.testing.assert_array_equal(chw["flow_0_to_2"][1], item["flow_0_to_2"][..., 1])
+    assert chw["sample"] == "kitchen-0000" and chw["time"].shape == (3,)
+
+
+def test_torch_wrapper_gives_chw_tensors(root):
+    torch = pytest.importorskip("torch")
+    data = QuintupletDataset(root, keys=("color", "depth", "id", "flow")).as_torch()
+    assert isinstance(data, torch.utils.data.Dataset) and len(data) == 2
+    item = data[0]
+    assert item["color"].shape == (3, 3, H, W) and item["color"].dtype == torch.float32
+    assert item["depth"].shape == item["depth_valid"].shape == (3, 1, H, W)
+    assert item["depth_valid"].dtype == torch.bool and item["id"].dtype == torch.int64
+    assert item["flow_0_to_2"].shape == (2, H, W) and item["visible_0_to_2"].shape == (1, H, W)
+    batch = next(iter(torch.utils.data.DataLoader(data, batch_size=2)))
+    assert batch["color"].shape == (2, 3, 3, H, W) and batch["sample"] == ["kitchen-0000", "attic-0001"]
