@@ -13,6 +13,16 @@ pub const FEATURE_CHANNELS: usize = 7;
 pub type Features = [f32; FEATURE_CHANNELS];
 /// Per-channel tolerances of [`mismatch`]: albedo, normal / 2, depth feature.
 const TOLERANCES: Features = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.02];
+/// Their reciprocals, so the per-pixel loop multiplies instead of divides.
+const INVERSE_TOLERANCES: Features = {
+    let mut inverse = [0.0; FEATURE_CHANNELS];
+    let mut c = 0;
+    while c < FEATURE_CHANNELS {
+        inverse[c] = 1.0 / TOLERANCES[c];
+        c += 1;
+    }
+    inverse
+};
 
 /// Median finite positive depth of a frame (on a sparse grid), 1 if it sees no surface.
 pub fn depth_scale(frame: &Frame) -> f32 {
@@ -26,6 +36,7 @@ pub fn depth_scale(frame: &Frame) -> f32 {
 }
 
 /// The features of pixel `p` (index y * width + x) of a frame.
+#[inline]
 pub fn features_at(frame: &Frame, p: usize, scale: f32) -> Features {
     let (albedo, normal) = (&frame.albedo.data()[3 * p..3 * p + 3], &frame.normal.data()[3 * p..3 * p + 3]);
     let depth = depth_feature(frame.depth.data()[p], scale);
@@ -47,6 +58,7 @@ pub fn feature_image(frame: &Frame, scale: f32) -> Image {
 }
 
 /// How badly two feature vectors disagree: the sum of absolute differences over tolerance.
+#[inline]
 pub fn mismatch(a: &Features, b: &Features) -> f32 {
-    a.iter().zip(b).zip(TOLERANCES).map(|((a, b), tolerance)| (a - b).abs() / tolerance).sum()
+    a.iter().zip(b).zip(INVERSE_TOLERANCES).map(|((a, b), inverse)| (a - b).abs() * inverse).sum()
 }
