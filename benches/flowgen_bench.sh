@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Benchmark of `quintet flowgen` at 512x384 (docs/benchmarks-flowgen.part.md): samples per second
 # including writing the EXR files, with 1 job and with all cores, median of RUNS runs, plus the
-# plain numpy/scipy implementation (benches/flowgen_numpy.py) from the venv in $VENV.
+# plain numpy/scipy implementation (benches/flowgen_numpy.py) from the venv in $VENV. Each run
+# also reports the CPU time (user + sys) per sample, which other load on the machine disturbs
+# less than the wall time.
 #
 #   VENV=/tmp/fgvenv RUNS=5 COUNT=40 bash benches/flowgen_bench.sh
 set -euo pipefail
@@ -18,15 +20,19 @@ uptime
 
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 
+TIMEFORMAT='%U %S'
 for jobs in 1 $(nproc); do
-  rates=()
+  rates=() cpus=()
   for run in $(seq "$RUNS"); do
     rm -rf "$OUT/set"
-    line=$("$BIN" --out "$OUT/set" --count "$COUNT" --jobs "$jobs" --timings 2>&1 | grep '^timings:')
-    echo "jobs $jobs run $run: $line"
+    { time "$BIN" --out "$OUT/set" --count "$COUNT" --jobs "$jobs" --timings 2>"$OUT/log"; } 2>"$OUT/time"
+    line=$(grep '^timings:' "$OUT/log")
+    cpu=$(awk -v n="$COUNT" '{printf "%.0f", ($1 + $2) * 1000 / n}' "$OUT/time")
+    echo "jobs $jobs run $run: $line; CPU $cpu ms/sample; load $(cut -d' ' -f1 /proc/loadavg)"
     rates+=("$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <<<"$line")")
+    cpus+=("$cpu")
   done
-  echo "jobs $jobs: median $(printf '%s\n' "${rates[@]}" | median) samples/s over $RUNS runs of $COUNT samples"
+  echo "jobs $jobs: median $(printf '%s\n' "${rates[@]}" | median) samples/s, median CPU $(printf '%s\n' "${cpus[@]}" | median) ms/sample, over $RUNS runs of $COUNT samples"
 done
 
 if [ -n "${VENV:-}" ]; then

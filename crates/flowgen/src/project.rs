@@ -13,7 +13,7 @@ use crate::recipe::HoleFillParams;
 /// (and page-fault) them again for every projection.
 #[derive(Debug, Default)]
 pub struct Scratch {
-    acc: Vec<[f32; 3]>,
+    acc: Vec<[f32; 4]>,
     known: Vec<bool>,
 }
 
@@ -21,10 +21,10 @@ pub struct Scratch {
 /// `ProjectFlow(−f)` needs no negated copy of `f`).
 pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams, scratch: &mut Scratch) -> Flow {
     let n = size.len();
-    // Interleaved (Σ w·vx, Σ w·vy, Σ w): one cache line per tap.
+    // Interleaved (Σ w·vx, Σ w·vy, Σ w, unused): one aligned group per tap.
     let acc = &mut scratch.acc;
     acc.clear();
-    acc.resize(n, [0.0; 3]);
+    acc.resize(n, [0.0; 4]);
     for y in 0..size.h {
         for x in 0..size.w {
             let i = y * size.w + x;
@@ -35,7 +35,7 @@ pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams, scrat
     let known = &mut scratch.known;
     known.clear();
     known.extend(acc.iter().map(|a| a[2] > 0.0));
-    let mean_of = |a: &[f32; 3], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
+    let mean_of = |a: &[f32; 4], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
     let mut out =
         Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
@@ -45,7 +45,7 @@ pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams, scrat
 
 /// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)`; taps outside are dropped.
 #[inline]
-fn splat(acc: &mut [[f32; 3]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
+fn splat(acc: &mut [[f32; 4]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
     // Far-away targets are dropped before the integer conversion (which saturates).
     if !(u > -1.0 && v > -1.0 && u < size.w as f32 && v < size.h as f32) {
         return;
@@ -53,10 +53,12 @@ fn splat(acc: &mut [[f32; 3]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
     let (x0, y0) = (floor_i32(u), floor_i32(v));
     let (ax, ay) = (u - x0 as f32, v - y0 as f32);
     let weights = [(1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay];
-    let add = |a: &mut [f32; 3], w: f32| {
-        a[0] += w * vx;
-        a[1] += w * vy;
-        a[2] += w;
+    // Four lanes (the last unused) so that each tap is one vector multiply-add.
+    let value = [vx, vy, 1.0, 0.0];
+    let add = |a: &mut [f32; 4], w: f32| {
+        for (a, v) in a.iter_mut().zip(value) {
+            *a += w * v;
+        }
     };
     let (w, h) = (size.w as i32, size.h as i32);
     if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {

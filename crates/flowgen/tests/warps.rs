@@ -178,3 +178,22 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
     let p = project(&g, 1.0, size, &fill, &mut Default::default());
     assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
 }
+
+#[test]
+fn sparse_mask_warp_equals_the_plain_warp() {
+    use quintet_flowgen::grid::{backwarp, backwarp_sparse, nonzero_bounds};
+    let size = Size { w: 50, h: 40 };
+    let mask: Vec<f32> = (0..size.len())
+        .map(|i| if (10..20).contains(&(i % 50)) && (5..30).contains(&(i / 50)) { 0.5 } else { 0.0 })
+        .collect();
+    let bounds = nonzero_bounds(&mask, size);
+    assert_eq!(bounds, [10, 5, 20, 30]);
+    for (fx, fy) in [(0.0, 0.0), (3.3, -2.7), (-60.0, 10.0), (0.5, 100.0)] {
+        let flow = Flow {
+            x: (0..size.len()).map(|i| fx + (i % 7) as f32 * 0.3).collect(),
+            y: (0..size.len()).map(|i| fy - (i % 5) as f32 * 0.4).collect(),
+        };
+        let window = Window::full(size);
+        assert_eq!(backwarp_sparse(&mask, window, bounds, &flow, size), backwarp(&mask, window, &flow, size));
+    }
+}
