@@ -12,6 +12,39 @@ struct Cli {
     command: Command,
 }
 
+/// Options of `quintet generate`.
+#[derive(clap::Args)]
+struct GenerateArgs {
+    /// Recipe (JSON; see templates/). Without it, the embedded templates/quick.json.
+    #[arg(long)]
+    recipe: Option<PathBuf>,
+    /// Output directory: samples/, manifest.jsonl, rejected.jsonl, dataset.json.
+    #[arg(long, default_value = "out/quick")]
+    out: PathBuf,
+    /// A scene file, or a folder holding one; repeatable. Replaces the recipe's scenes.
+    #[arg(long = "scene")]
+    scenes: Vec<PathBuf>,
+    /// Static variants per scene [default: the recipe's].
+    #[arg(long)]
+    variants: Option<u32>,
+    /// Image size as WIDTHxHEIGHT [default: the recipe's].
+    #[arg(long, value_parser = quintet::commands::parse_resolution)]
+    resolution: Option<(u32, u32)>,
+    /// Samples per pixel of the colour pass [default: the recipe's].
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Master seed [default: the recipe's].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Renderer workers at once.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Generate only shard I of N (variants whose global index ≡ I mod N), e.g. 0/4;
+    /// shards can run anywhere into the same output, then `quintet finalize` joins them.
+    #[arg(long, value_parser = quintet::generate::parse_shard, default_value = "0/1")]
+    shard: (u32, u32),
+}
+
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum Backend {
     /// Mitsuba 3 (through its Python package, in quintet's own environment).
@@ -47,12 +80,32 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Backend::Mitsuba)]
         backend: Backend,
     },
+    /// Generate a quintuplet dataset: randomized variants of each scene, 5 frames each with
+    /// colour, albedo, normal, depth, ids and exact flows, filtered and packaged per the data
+    /// contract. Rerunning the same command resumes where it stopped.
+    Generate(GenerateArgs),
+    /// Rebuild manifest.jsonl, rejected.jsonl and dataset.json of a dataset from its sample
+    /// folders (after shards ran elsewhere into the same output).
+    Finalize {
+        /// The dataset's output directory.
+        out: PathBuf,
+    },
+    /// Every image metric (PSNR, SSIM, SMAPE, FLIP) between a reference and a test image;
+    /// EXR colour is tonemapped by the fixed operator first, PNG is taken as it is.
+    Metrics(quintet_interp::cli::MetricsArgs),
+    /// Interpolate a frame of a quintuplet from two key frames (and, for the aux methods, the
+    /// in-between frame's auxiliary buffers).
+    Interp(quintet_interp::cli::InterpArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { scene } => inspect(&scene),
+        Command::Generate(args) => generate(args),
+        Command::Metrics(args) => quintet_interp::cli::run_metrics(&args),
+        Command::Interp(args) => quintet_interp::cli::run_interp(&args),
+        Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
             render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
         }
@@ -107,4 +160,32 @@ fn render(options: &quintet::commands::RenderOptions) -> anyhow::Result<()> {
     }
     println!("wrote       {} and {}", report.exr.display(), report.png.display());
     Ok(())
+}
+
+fn generate(args: GenerateArgs) -> anyhow::Result<()> {
+    let mut recipe = quintet::recipe::LoadedRecipe::load(args.recipe.as_deref())?;
+    let overrides = quintet::generate::Overrides {
+        scenes: args.scenes,
+        variants: args.variants,
+        resolution: args.resolution,
+        spp: args.spp,
+        seed: args.seed,
+    };
+    overrides.apply(&mut recipe, &std::env::current_dir()?)?;
+    let options = quintet::generate::GenerateOptions { out: args.out.clone(), jobs: args.jobs, shard: args.shard };
+    let summary = quintet::generate::generate(&recipe, &options)?;
+    print_summary(&args.out, &summary);
+    Ok(())
+}
+
+fn print_summary(out: &std::path::Path, summary: &quintet::package::Summary) {
+    let reasons: Vec<String> = summary.rejected_by_reason.iter().map(|(r, n)| format!("{n} {r}")).collect();
+    let reasons = if reasons.is_empty() { String::new() } else { format!(" ({})", reasons.join(", ")) };
+    let _ = emit(&format!(
+        "dataset     {}: {} accepted, {} rejected{reasons}, of {} planned\n",
+        out.display(),
+        summary.accepted,
+        summary.rejected,
+        summary.planned
+    ));
 }

@@ -151,8 +151,9 @@ pub struct Curves {
 /// Light from infinity.
 #[derive(Debug, Clone)]
 pub enum Environment {
-    /// Tungsten's `infinite_sphere`: radiance from a constant or a lat-long map.
-    Map { radiance: Texture },
+    /// Tungsten's `infinite_sphere`: radiance from a constant or a lat-long map, times `scale`
+    /// (1 as loaded; variants change it).
+    Map { radiance: Texture, scale: f64 },
     /// Tungsten's `infinite_sphere_cap`: a uniform cone of directions about the local +Y axis.
     Cap { radiance: DVec3, cap_angle_deg: f64 },
     /// Tungsten's `skydome`: an analytic sky (Hosek–Wilkie).

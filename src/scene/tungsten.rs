@@ -365,6 +365,7 @@ impl Loader {
             }
             "infinite_sphere" => PrimitiveKind::Environment(Environment::Map {
                 radiance: emission.unwrap_or(Texture::Constant(DVec3::ZERO)),
+                scale: 1.0,
             }),
             "infinite_sphere_cap" => {
                 let radiance = match emission {

@@ -1,0 +1,495 @@
+//! `quintet generate`: plan the variants of a recipe (one deterministic shard of them), draw
+//! and filter each, render its frames on a pool of long-lived renderer workers, compute the
+//! exact flows, filter again and package — rendering and the CPU-side work overlapped.
+//! Rerunning resumes: finished and rejected variants are skipped.
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use glam::DMat4;
+use serde_json::{json, Value};
+
+use crate::frame::{FlowBuffer, FrameBuffers, NO_ID};
+use crate::motion::{self, CameraModel, FrameGeometry};
+use crate::package::{self, Summary};
+use crate::recipe::{LoadedRecipe, Recipe, Split};
+use crate::render::{self, ColorPass, Denoise, Fault, Mitsuba, Request};
+use crate::variant::{self, BaseScene, Rejection, Variant};
+
+/// Options of `quintet generate` beyond the recipe.
+#[derive(Debug, Clone)]
+pub struct GenerateOptions {
+    pub out: PathBuf,
+    /// Renderer workers running at once.
+    pub jobs: usize,
+    /// This run's shard `(index, count)`: variants whose global index ≡ index (mod count).
+    pub shard: (u32, u32),
+}
+
+/// One variant to make.
+#[derive(Debug, Clone)]
+struct Planned {
+    scene: usize,
+    variant: u32,
+    id: String,
+    seed: u64,
+}
+
+/// A variant's rendered frames on their way to packaging.
+struct RenderedVariant {
+    planned: Planned,
+    variant: Variant,
+    frames: Vec<FrameBuffers>,
+    seconds_per_frame: Vec<f64>,
+    non_finite_pixels: u64,
+}
+
+/// Where a finished variant went.
+enum Outcome {
+    Accepted,
+    Rejected(&'static str),
+}
+
+struct Shared {
+    recipe: Recipe,
+    scenes: Vec<(BaseScene, Split)>,
+    out: PathBuf,
+    renderer: Value,
+    /// Variant ids with an injected fault (tests of crash handling): `QUINTET_INJECT_FAULT`.
+    faults: Vec<(String, Fault)>,
+    cancelled: AtomicBool,
+}
+
+/// Generates (this shard of) the dataset and finalizes it.
+pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summary> {
+    let (shard, shards) = options.shard;
+    if shards == 0 || shard >= shards {
+        bail!("--shard {shard}/{shards}: the index must be below the count (e.g. 0/4 … 3/4)");
+    }
+    let jobs = options.jobs.max(1);
+    std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
+    package::remove_leftovers(&options.out)?;
+
+    let mut scenes = Vec::new();
+    for (path, split) in recipe.scenes()? {
+        let mut scene = crate::scene::load(&path)?;
+        scene.camera.resolution = (recipe.recipe.resolution[0], recipe.recipe.resolution[1]);
+        scenes.push((BaseScene::new(scene), split));
+    }
+    if scenes.is_empty() {
+        bail!("the recipe names no scenes (`train_scenes`, `eval_scenes`, or --scene)");
+    }
+    let mut names: Vec<&str> = scenes.iter().map(|(s, _)| s.scene.name.as_str()).collect();
+    names.sort();
+    if let Some(pair) = names.windows(2).find(|w| w[0] == w[1]) {
+        bail!("two scenes are both named `{}`; sample ids must be unique (rename a folder)", pair[0]);
+    }
+
+    let variant_choice = render::variant::choose();
+    let renderer = json!({"backend": "mitsuba", "backend_version": mitsuba_version(), "variant": variant_choice.name});
+    let split = json!({
+        "train": scenes.iter().filter(|(_, s)| *s == Split::Train).map(|(b, _)| b.scene.name.clone()).collect::<Vec<_>>(),
+        "eval": scenes.iter().filter(|(_, s)| *s == Split::Eval).map(|(b, _)| b.scene.name.clone()).collect::<Vec<_>>(),
+    });
+    let planned_total = scenes.len() as u64 * u64::from(recipe.recipe.variants_per_scene);
+    let plan = json!({"recipe": recipe.recipe, "planned": planned_total, "renderer": renderer, "split": split});
+    package::write_atomic(&package::plan_file(&options.out), &serde_json::to_vec_pretty(&plan)?)?;
+
+    let mut queue = VecDeque::new();
+    let mut global = 0u64;
+    for (index, (base, _)) in scenes.iter().enumerate() {
+        for v in 0..recipe.recipe.variants_per_scene {
+            let id = format!("{}-{v:04}", base.scene.name);
+            if global % u64::from(shards) == u64::from(shard) && !package::is_done(&options.out, &id)? {
+                let seed = variant::variant_seed(recipe.recipe.seed, &base.scene.name, v);
+                queue.push_back(Planned { scene: index, variant: v, id, seed });
+            }
+            global += 1;
+        }
+    }
+    let todo = queue.len();
+    eprintln!(
+        "quintet: {todo} variant(s) to make in shard {shard}/{shards} ({planned_total} planned in all) with {jobs} worker(s), {}",
+        variant_choice.name
+    );
+    let shared = Arc::new(Shared {
+        recipe: recipe.recipe.clone(),
+        scenes,
+        out: options.out.clone(),
+        renderer,
+        faults: injected_faults(),
+        cancelled: AtomicBool::new(false),
+    });
+    if todo > 0 {
+        run(shared.clone(), queue, jobs)?;
+    }
+    if shared.cancelled.load(Ordering::SeqCst) {
+        bail!("stopped by Ctrl-C; completed samples are kept: rerun the same command to resume");
+    }
+    package::finalize(&options.out)
+}
+
+/// The pinned Mitsuba version, from the embedded requirements.
+fn mitsuba_version() -> String {
+    render::python_env::MITSUBA_REQUIREMENTS
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("mitsuba=="))
+        .unwrap_or("unknown")
+        .to_string()
+}
+
+fn injected_faults() -> Vec<(String, Fault)> {
+    let Ok(spec) = std::env::var("QUINTET_INJECT_FAULT") else { return Vec::new() };
+    spec.split(',')
+        .filter_map(|item| {
+            let (id, kind) = item.split_once('=')?;
+            let fault = match kind {
+                "crash" => Fault::Crash,
+                "hang" => Fault::Hang,
+                _ => return None,
+            };
+            Some((id.to_string(), fault))
+        })
+        .collect()
+}
+
+/// The worker pool and the packager, on a tokio runtime; Ctrl-C stops handing out work.
+fn run(shared: Arc<Shared>, queue: VecDeque<Planned>, jobs: usize) -> Result<()> {
+    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    runtime.block_on(async move {
+        let total = queue.len() as u64;
+        let progress = indicatif::ProgressBar::new(total).with_style(
+            indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} variants, {per_sec}, ETA {eta} {msg}")
+                .expect("valid template"),
+        );
+        let queue = Arc::new(Mutex::new(queue));
+        let (to_packager, mut packaging) = tokio::sync::mpsc::channel::<RenderedVariant>(jobs);
+        let mut workers = tokio::task::JoinSet::new();
+        for _ in 0..jobs {
+            let (queue, shared, to_packager, progress) = (queue.clone(), shared.clone(), to_packager.clone(), progress.clone());
+            workers.spawn(async move { render_loop(queue, shared, to_packager, progress).await });
+        }
+        drop(to_packager);
+        let packager = {
+            let (shared, progress) = (shared.clone(), progress.clone());
+            tokio::spawn(async move {
+                let mut failures = Vec::new();
+                while let Some(rendered) = packaging.recv().await {
+                    let shared = shared.clone();
+                    let id = rendered.planned.id.clone();
+                    match tokio::task::spawn_blocking(move || finish(&shared, rendered)).await {
+                        Ok(Ok(Outcome::Accepted)) => progress.set_message(format!("{id} kept")),
+                        Ok(Ok(Outcome::Rejected(reason))) => progress.set_message(format!("{id} rejected: {reason}")),
+                        Ok(Err(error)) => failures.push(format!("{id}: {error:#}")),
+                        Err(panic) => failures.push(format!("{id}: {panic}")),
+                    }
+                    progress.inc(1);
+                }
+                failures
+            })
+        };
+        let cancel = {
+            let shared = shared.clone();
+            tokio::spawn(async move {
+                if tokio::signal::ctrl_c().await.is_ok() {
+                    shared.cancelled.store(true, Ordering::SeqCst);
+                    eprintln!("\nquintet: stopping after the variants in flight (Ctrl-C again to stop at once)");
+                    if tokio::signal::ctrl_c().await.is_ok() {
+                        std::process::exit(130);
+                    }
+                }
+            })
+        };
+        let mut errors = Vec::new();
+        while let Some(result) = workers.join_next().await {
+            if let Err(error) = result.map_err(anyhow::Error::from).and_then(|r| r) {
+                errors.push(format!("{error:#}"));
+            }
+        }
+        errors.extend(packager.await?);
+        cancel.abort();
+        progress.finish();
+        if !errors.is_empty() {
+            bail!("{} variant(s) failed outside the renderer:\n{}", errors.len(), errors.join("\n"));
+        }
+        Ok(())
+    })
+}
+
+/// One worker slot: takes variants off the queue, draws them, renders their frames, and hands
+/// them to the packager. Rejections before rendering are written here.
+async fn render_loop(
+    queue: Arc<Mutex<VecDeque<Planned>>>,
+    shared: Arc<Shared>,
+    to_packager: tokio::sync::mpsc::Sender<RenderedVariant>,
+    progress: indicatif::ProgressBar,
+) -> Result<()> {
+    let mut backend: Option<Mitsuba> = None;
+    loop {
+        if shared.cancelled.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        let Some(planned) = queue.lock().expect("queue lock").pop_front() else { return Ok(()) };
+        let shared_now = shared.clone();
+        let (slot, result) = tokio::task::spawn_blocking(move || {
+            let mut slot = backend;
+            let result = draw_and_render(&shared_now, &planned, &mut slot);
+            (slot, result.map(|r| (planned, r)))
+        })
+        .await?;
+        backend = slot;
+        match result? {
+            (_, Ok(rendered)) => {
+                if to_packager.send(rendered).await.is_err() {
+                    bail!("the packager stopped");
+                }
+            }
+            (planned, Err(rejection)) => {
+                write_rejection(&shared, &planned, &rejection)?;
+                progress.set_message(format!("{} rejected: {}", planned.id, rejection.reason));
+                progress.inc(1);
+            }
+        }
+    }
+}
+
+fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) -> Result<()> {
+    let scene = &shared.scenes[planned.scene].0.scene.name;
+    package::write_rejection(
+        &shared.out,
+        &planned.id,
+        json!({"id": planned.id, "scene": scene, "variant": planned.variant, "seed": planned.seed,
+               "reason": rejection.reason, "details": rejection.details}),
+    )
+}
+
+/// Draws the variant and renders its frames, restarting a crashed or hung worker and
+/// retrying up to the recipe's limit. `Ok(Err(_))` is a rejection.
+fn draw_and_render(shared: &Shared, planned: &Planned, backend: &mut Option<Mitsuba>) -> Result<Result<RenderedVariant, Rejection>> {
+    let recipe = &shared.recipe;
+    let variant = match variant::draw(&shared.scenes[planned.scene].0, recipe, planned.seed) {
+        Ok(variant) => variant,
+        Err(rejection) => return Ok(Err(rejection)),
+    };
+    let fault = shared.faults.iter().find(|(id, _)| *id == planned.id).map(|(_, f)| *f);
+    let mut last_error = String::new();
+    for _attempt in 0..=recipe.worker.retries {
+        if backend.is_none() {
+            let mut mitsuba = Mitsuba::start()?;
+            mitsuba.timeout = Duration::from_secs_f64(recipe.worker.timeout_s);
+            *backend = Some(mitsuba);
+        }
+        let mitsuba = backend.as_mut().expect("started above");
+        match render_frames(mitsuba, recipe, &variant, planned.seed, fault) {
+            Ok((frames, seconds_per_frame, non_finite_pixels)) => {
+                return Ok(Ok(RenderedVariant { planned: planned.clone(), variant, frames, seconds_per_frame, non_finite_pixels }));
+            }
+            Err(error) => {
+                last_error = format!("{error:#}");
+                *backend = None; // a failed worker is not trusted again: start a fresh one
+            }
+        }
+    }
+    Ok(Err(Rejection { reason: "render_failed", details: last_error }))
+}
+
+fn render_frames(
+    mitsuba: &mut Mitsuba,
+    recipe: &Recipe,
+    variant: &Variant,
+    seed: u64,
+    fault: Option<Fault>,
+) -> Result<(Vec<FrameBuffers>, Vec<f64>, u64)> {
+    let denoise = recipe.denoise.then(|| Denoise { quality: quality_name(&recipe.denoise_quality), keep_noisy: recipe.keep_noisy });
+    let mut frames = Vec::new();
+    let mut seconds = Vec::new();
+    let mut non_finite = 0;
+    for k in 0..variant.frames.len() {
+        let start = Instant::now();
+        let frame_seed = (seed as u32).wrapping_add(k as u32 * 7919);
+        let request = Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
+        let rendered = mitsuba.render(&variant.frame_scene(k), request)?;
+        non_finite += rendered.non_finite_pixels;
+        frames.push(rendered.buffers);
+        seconds.push(start.elapsed().as_secs_f64());
+    }
+    Ok((frames, seconds, non_finite))
+}
+
+fn quality_name(name: &str) -> &'static str {
+    match name {
+        "fast" => "fast",
+        "balanced" => "balanced",
+        _ => "high",
+    }
+}
+
+/// The CPU side of a rendered variant: flows between every pair of frames, the post-render
+/// filters, and the sample on disk (or its rejection).
+fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<Outcome> {
+    let recipe = &shared.recipe;
+    let planned = rendered.planned.clone();
+    let reject = |reason: &'static str, details: String| -> Result<Outcome> {
+        write_rejection(shared, &planned, &Rejection { reason, details })?;
+        Ok(Outcome::Rejected(reason))
+    };
+    if rendered.non_finite_pixels > 0 {
+        return reject("non_finite_color", format!("{} pixels had NaN or infinite colour", rendered.non_finite_pixels));
+    }
+    let (w, h) = (recipe.resolution[0], recipe.resolution[1]);
+    let cameras: Vec<CameraModel> = rendered
+        .variant
+        .frames
+        .iter()
+        .map(|f| CameraModel::look_at(f.camera.position, f.camera.look_at, f.camera.up, f.camera.fov_x_deg, w, h))
+        .collect();
+    let environment: Vec<f64> = rendered
+        .frames
+        .iter()
+        .map(|f| f.id.as_ref().map_or(0.0, |id| id.iter().filter(|&&i| i == NO_ID).count() as f64 / id.len().max(1) as f64))
+        .collect();
+    if let Some(&worst) = environment.iter().max_by(|a, b| a.total_cmp(b)) {
+        if worst > recipe.filters.max_environment_fraction {
+            return reject("mostly_environment", format!("a frame sees the environment in {:.1}% of its pixels", worst * 100.0));
+        }
+    }
+    let mut flows: Vec<Vec<FlowBuffer>> = vec![Vec::new(); rendered.frames.len()];
+    let mut max_flow = 0.0f32;
+    for k in 0..rendered.frames.len() {
+        for j in 0..rendered.frames.len() {
+            if j == k {
+                continue;
+            }
+            let geometry = |i: usize| FrameGeometry {
+                camera: cameras[i].clone(),
+                depth: rendered.frames[i].depth.as_deref().expect("auxiliary buffers were rendered"),
+                id: rendered.frames[i].id.as_deref().expect("auxiliary buffers were rendered"),
+                object_to_world: &rendered.variant.frames[i].object_to_world,
+            };
+            let flow = motion::flow(&geometry(k), &geometry(j))?;
+            max_flow = flow.xy.iter().map(|f| f[0].hypot(f[1])).filter(|m| m.is_finite()).fold(max_flow, f32::max);
+            flows[k].push(FlowBuffer { to: j as u32, xy: flow.xy, visible: flow.visible });
+        }
+    }
+    let last = rendered.frames.len() - 1;
+    let end_to_end = flows[0].iter().find(|f| f.to as usize == last).expect("flow to the last frame");
+    let motion = end_to_end.xy.iter().zip(&end_to_end.visible).filter(|(_, &v)| v > 0.5).map(|(f, _)| f[0].hypot(f[1])).fold(0.0f32, f32::max);
+    if f64::from(motion) < recipe.filters.min_motion_px {
+        return reject("no_motion", format!("the largest visible motion from the first to the last frame is {motion:.3} px"));
+    }
+    for (frame, flows) in rendered.frames.iter_mut().zip(flows) {
+        frame.flows = flows;
+    }
+    let meta = sample_meta(shared, &rendered, &cameras, &environment, max_flow);
+    package::write_sample(&shared.out, &planned.id, &rendered.frames, meta)?;
+    Ok(Outcome::Accepted)
+}
+
+fn matrix_rows(m: &DMat4) -> Value {
+    json!((0..4).map(|r| m.row(r).to_array()).collect::<Vec<_>>())
+}
+
+fn sample_meta(shared: &Shared, rendered: &RenderedVariant, cameras: &[CameraModel], environment: &[f64], max_flow: f32) -> Value {
+    let planned = &rendered.planned;
+    let (base, split) = &shared.scenes[planned.scene];
+    let variant = &rendered.variant;
+    let names: Vec<&str> = variant.objects.iter().map(|o| o.name.as_str()).collect();
+    let frames: Vec<Value> = variant
+        .frames
+        .iter()
+        .zip(cameras)
+        .enumerate()
+        .map(|(k, (pose, camera))| {
+            let objects: serde_json::Map<String, Value> =
+                names.iter().zip(&pose.object_to_world).map(|(name, m)| (name.to_string(), matrix_rows(m))).collect();
+            json!({
+                "index": k,
+                "time": pose.time,
+                "camera": {
+                    "position": pose.camera.position.to_array(),
+                    "look_at": pose.camera.look_at.to_array(),
+                    "up": pose.camera.up.to_array(),
+                    "fov_x_deg": pose.camera.fov_x_deg,
+                    "world_to_camera": matrix_rows(&camera.world_to_camera),
+                    "intrinsics": camera.intrinsics(),
+                },
+                "object_to_world": objects,
+            })
+        })
+        .collect();
+    let recipe = &shared.recipe;
+    json!({
+        "format": "quintuplet/1",
+        "id": planned.id,
+        "scene": base.scene.name,
+        "variant": planned.variant,
+        "split": split.name(),
+        "seed": planned.seed,
+        "resolution": recipe.resolution,
+        "camera_path": variant.camera_path.name(),
+        "frames": frames,
+        "objects": variant.objects.iter().map(|o| json!({"name": o.name, "source": o.source, "moving": o.moving})).collect::<Vec<_>>(),
+        "randomization": variant.randomization,
+        "render": {
+            "backend": shared.renderer["backend"],
+            "backend_version": shared.renderer["backend_version"],
+            "variant": shared.renderer["variant"],
+            "spp": recipe.spp,
+            "denoiser": if recipe.denoise { json!(format!("oidn 2.5.1 ({})", recipe.denoise_quality)) } else { Value::Null },
+            "seconds_per_frame": rendered.seconds_per_frame,
+        },
+        "stats": {
+            "clamped_pixels": 0,
+            "environment_fraction": environment.iter().sum::<f64>() / environment.len().max(1) as f64,
+            "max_flow_px": max_flow,
+        },
+    })
+}
+
+/// Applies `--shard I/N` text.
+pub fn parse_shard(text: &str) -> Result<(u32, u32), String> {
+    let (i, n) = text.split_once('/').ok_or_else(|| format!("`{text}` is not I/N, e.g. 0/4"))?;
+    match (i.trim().parse::<u32>(), n.trim().parse::<u32>()) {
+        (Ok(i), Ok(n)) if n > 0 && i < n => Ok((i, n)),
+        _ => Err(format!("`{text}`: I and N must be whole numbers with I < N, e.g. 0/4")),
+    }
+}
+
+/// The recipe with the command line's overrides applied.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    pub scenes: Vec<PathBuf>,
+    pub variants: Option<u32>,
+    pub resolution: Option<(u32, u32)>,
+    pub spp: Option<u32>,
+    pub seed: Option<u64>,
+}
+
+impl Overrides {
+    pub fn apply(&self, recipe: &mut LoadedRecipe, cwd: &Path) -> Result<()> {
+        if !self.scenes.is_empty() {
+            let r = &mut recipe.recipe;
+            r.train_scenes = self.scenes.iter().map(|p| cwd.join(p)).collect();
+            r.eval_scenes.clear();
+            r.scenes_dir = None;
+        }
+        let r = &mut recipe.recipe;
+        if let Some(v) = self.variants {
+            r.variants_per_scene = v;
+        }
+        if let Some((w, h)) = self.resolution {
+            r.resolution = [w, h];
+        }
+        if let Some(spp) = self.spp {
+            r.spp = spp;
+        }
+        if let Some(seed) = self.seed {
+            r.seed = seed;
+        }
+        r.validate()
+    }
+}

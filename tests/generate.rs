@@ -1,0 +1,397 @@
+//! `quintet generate` end to end with the real Mitsuba at a tiny resolution: every point of
+//! the data contract, exact flows, determinism across --jobs and --shard, resuming after
+//! SIGKILL, and a crashing or hanging worker.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::LazyLock;
+
+use exr::prelude::*;
+use glam::{DMat3, DMat4, DVec3};
+use serde_json::Value;
+
+const SCENES: [&str; 2] = ["living-room", "study"];
+
+/// A small recipe over two shipped scenes.
+fn recipe_file(dir: &Path, variants: u32, extra: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let path = dir.join("recipe.json");
+    let text = format!(
+        r#"{{"name": "test", "train_scenes": ["{}"], "eval_scenes": ["{}"], "variants_per_scene": {variants},
+            "resolution": [64, 40], "spp": 4, "denoise": true, "denoise_quality": "fast", "seed": 7 {extra}}}"#,
+        root.join(SCENES[0]).display(),
+        root.join(SCENES[1]).display()
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn generate(out: &Path, recipe: &Path, args: &[&str]) -> std::process::Output {
+    let output = Command::new(env!("CARGO_BIN_EXE_quintet"))
+        .arg("generate")
+        .arg("--recipe")
+        .arg(recipe)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "generate failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    output
+}
+
+/// One dataset for the tests that only read it.
+static DATASET: LazyLock<(tempfile::TempDir, PathBuf)> = LazyLock::new(|| {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = recipe_file(dir.path(), 3, "");
+    let out = dir.path().join("out");
+    generate(&out, &recipe, &["--jobs", "1"]);
+    (dir, out)
+});
+
+fn json(path: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+fn lines(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+fn sample_dirs(out: &Path) -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(out.join("samples")).unwrap().flatten().map(|e| e.path()).collect();
+    dirs.sort();
+    dirs
+}
+
+/// A frame's channels by name.
+fn channels(path: &Path) -> BTreeMap<String, FlatSamples> {
+    let image = read_all_flat_layers_from_file(path).unwrap();
+    assert_eq!(image.layer_data.len(), 1, "{}: one part", path.display());
+    image.layer_data[0].channel_data.list.iter().map(|c| (c.name.to_string(), c.sample_data.clone())).collect()
+}
+
+fn floats(samples: &FlatSamples) -> Vec<f32> {
+    samples.values_as_f32().collect()
+}
+
+#[test]
+fn the_dataset_follows_the_contract() {
+    let (_dir, out) = &*DATASET;
+    let card = json(&out.join("dataset.json"));
+    let manifest = lines(&out.join("manifest.jsonl"));
+    let rejected = lines(&out.join("rejected.jsonl"));
+    let samples = sample_dirs(out);
+    assert!(!samples.is_empty(), "some samples are kept");
+    assert_eq!(card["format"], "quintuplet/1");
+    assert_eq!(card["counts"]["planned"], 6);
+    assert_eq!(card["counts"]["accepted"].as_u64().unwrap() as usize, samples.len());
+    assert_eq!(card["counts"]["rejected"].as_u64().unwrap() as usize, rejected.len());
+    assert_eq!(samples.len() + rejected.len(), 6, "every planned variant is accounted for");
+    assert_eq!(card["recipe"]["spp"], 4);
+    assert_eq!(card["recipe"]["camera"]["clearance"], 0.02, "defaults are written out");
+    assert_eq!(card["split"]["train"][0], SCENES[0]);
+    assert_eq!(card["split"]["eval"][0], SCENES[1]);
+    assert_eq!(card["conventions"]["flow"], "pixels, x right, y down, from this frame to frame J");
+    assert_eq!(card["conventions"]["depth"], "camera z");
+    for record in &rejected {
+        assert!(record["reason"].is_string() && record["id"].is_string() && record["details"].is_string());
+    }
+    assert_eq!(manifest.len(), samples.len());
+
+    for (dir, line) in samples.iter().zip(&manifest) {
+        let id = dir.file_name().unwrap().to_str().unwrap();
+        assert!(!id.starts_with('.'), "no temporary folder is left: {id}");
+        let (scene, number) = id.rsplit_once('-').unwrap();
+        assert!(SCENES.contains(&scene) && number.len() == 4 && number.parse::<u32>().is_ok(), "{id}");
+        assert_eq!(line["id"], id);
+        assert_eq!(line["path"], format!("samples/{id}"));
+        let meta = json(&dir.join("sample.json"));
+        assert_eq!(meta["format"], "quintuplet/1");
+        assert_eq!(meta["id"], id);
+        assert_eq!(meta["scene"], scene);
+        assert_eq!(meta["split"], if scene == SCENES[0] { "train" } else { "eval" });
+        assert_eq!(meta["resolution"], serde_json::json!([64, 40]));
+        assert!(["move_camera", "move_look_at", "move_both"].contains(&meta["camera_path"].as_str().unwrap()));
+        assert_eq!(meta["render"]["backend"], "mitsuba");
+        assert_eq!(meta["render"]["backend_version"], "3.9.1");
+        assert_eq!(meta["render"]["spp"], 4);
+        assert_eq!(meta["render"]["seconds_per_frame"].as_array().unwrap().len(), 5);
+        for key in ["clamped_pixels", "environment_fraction", "max_flow_px"] {
+            assert!(meta["stats"][key].is_number(), "stats.{key}");
+        }
+        for key in ["camera", "materials", "environment", "emission", "added_objects", "added_lights", "motion"] {
+            assert!(!meta["randomization"][key].is_null(), "randomization.{key}");
+        }
+        let objects = meta["objects"].as_array().unwrap();
+        assert!(objects.iter().all(|o| o["name"].is_string() && ["scene", "added"].contains(&o["source"].as_str().unwrap())));
+        let frames = meta["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), 5);
+        for (k, frame) in frames.iter().enumerate() {
+            assert_eq!(frame["index"], k);
+            assert!((frame["time"].as_f64().unwrap() - k as f64 / 4.0).abs() < 1e-12);
+            assert_eq!(frame["object_to_world"].as_object().unwrap().len(), objects.len());
+            check_camera(&frame["camera"]);
+        }
+        let files = meta["files"].as_object().unwrap();
+        for name in ["frame_0.exr", "frame_1.exr", "frame_2.exr", "frame_3.exr", "frame_4.exr", "preview.png"] {
+            let bytes = std::fs::read(dir.join(name)).unwrap();
+            assert_eq!(files[name]["bytes"], bytes.len(), "{name}");
+            let digest: String = sha2::Digest::finalize(<sha2::Sha256 as sha2::Digest>::new_with_prefix(&bytes)).iter().map(|b| format!("{b:02x}")).collect();
+            assert_eq!(files[name]["sha256"], digest, "{name}");
+        }
+        for k in 0..5 {
+            check_frame(&dir.join(format!("frame_{k}.exr")), k, objects.len());
+        }
+    }
+}
+
+/// The camera block: world_to_camera is the OpenCV-style view of position/look_at/up and the
+/// intrinsics put the look-at point at the image centre.
+fn check_camera(camera: &Value) {
+    let v = |key: &str| DVec3::from_slice(&camera[key].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>());
+    let m = matrix(&camera["world_to_camera"]);
+    let k = camera["intrinsics"].as_array().unwrap();
+    let k = |r: usize, c: usize| k[r][c].as_f64().unwrap();
+    let target = m.transform_point3(v("look_at"));
+    assert!(target.x.abs() < 1e-9 && target.y.abs() < 1e-9 && target.z > 0.0, "the look-at point is straight ahead: {target}");
+    assert!(m.transform_point3(v("position")).length() < 1e-9);
+    let up_in_camera = DMat3::from_mat4(m) * v("up");
+    assert!(up_in_camera.y < 0.0, "world up is image up (camera y points down)");
+    let fov = camera["fov_x_deg"].as_f64().unwrap();
+    assert!((k(0, 0) - 32.0 / (fov.to_radians() / 2.0).tan()).abs() < 1e-9);
+    assert_eq!((k(0, 0), k(0, 2), k(1, 2)), (k(1, 1), 32.0, 20.0));
+}
+
+fn matrix(value: &Value) -> DMat4 {
+    let rows: Vec<f64> = value.as_array().unwrap().iter().flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap())).collect();
+    DMat4::from_cols_array(&rows.try_into().unwrap()).transpose()
+}
+
+fn check_frame(path: &Path, k: usize, object_count: usize) {
+    let meta = exr::meta::MetaData::read_from_file(path, false).unwrap();
+    let header = &meta.headers[0];
+    assert_eq!(meta.headers.len(), 1);
+    assert_eq!(header.compression, Compression::ZIP16, "ZIP compression");
+    assert_eq!(header.blocks, exr::meta::BlockDescription::ScanLines);
+    assert_eq!(header.own_attributes.layer_position, Vec2(0, 0), "data window at (0, 0)");
+    let channels = channels(path);
+    let mut expected: Vec<String> =
+        ["R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y", "normal.Z", "Z", "id"].map(String::from).to_vec();
+    for j in (0..5).filter(|&j| j != k) {
+        expected.extend(["X", "Y", "V"].map(|c| format!("flow_to_{j}.{c}")));
+    }
+    expected.sort();
+    assert_eq!(channels.keys().cloned().collect::<Vec<_>>(), expected, "{}", path.display());
+    for (name, samples) in &channels {
+        let kind = match samples {
+            FlatSamples::F16(_) => "half",
+            FlatSamples::F32(_) => "float",
+            FlatSamples::U32(_) => "uint",
+        };
+        let expected_kind = if name == "id" {
+            "uint"
+        } else if name == "Z" || name.ends_with(".X") && name.starts_with("flow") || name.ends_with(".Y") && name.starts_with("flow") {
+            "float"
+        } else {
+            "half"
+        };
+        assert_eq!(kind, expected_kind, "{name}");
+    }
+    for c in ["R", "G", "B"] {
+        assert!(floats(&channels[c]).iter().all(|v| v.is_finite()), "{c} is finite");
+    }
+    let z = floats(&channels["Z"]);
+    let FlatSamples::U32(id) = &channels["id"] else { unreachable!() };
+    for (z, &id) in z.iter().zip(id) {
+        if id == u32::MAX {
+            assert_eq!(*z, f32::INFINITY, "environment has depth +inf");
+        } else {
+            assert!(z.is_finite() && *z > 0.0 && (id as usize) < object_count, "surface pixel: Z {z}, id {id}");
+        }
+    }
+    for j in (0..5).filter(|&j| j != k) {
+        let v = floats(&channels[&format!("flow_to_{j}.V")]);
+        assert!(v.iter().all(|&v| v == 0.0 || v == 1.0));
+        assert!(floats(&channels[&format!("flow_to_{j}.X")]).iter().all(|f| f.is_finite()));
+    }
+}
+
+/// An independent reprojection from Z, intrinsics and world_to_camera (and each object's
+/// poses) agrees with the stored flows; forward and backward flows agree where visible; and
+/// colour warped by the flow matches much better than with zero flow.
+#[test]
+fn flows_are_exact() {
+    let (_dir, out) = &*DATASET;
+    let (mut static_errors, mut moving_errors, mut round_trip) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut warped_error, mut unwarped_error) = (0.0f64, 0.0f64);
+    for dir in sample_dirs(out) {
+        let meta = json(&dir.join("sample.json"));
+        let names: Vec<String> = meta["objects"].as_array().unwrap().iter().map(|o| o["name"].as_str().unwrap().to_string()).collect();
+        let moving: Vec<bool> = meta["objects"].as_array().unwrap().iter().map(|o| o["moving"].as_bool().unwrap()).collect();
+        let frames: Vec<_> = (0..5).map(|k| channels(&dir.join(format!("frame_{k}.exr")))).collect();
+        let poses = |k: usize| -> (DMat4, DMat3, Vec<DMat4>) {
+            let frame = &meta["frames"][k];
+            let w2c = matrix(&frame["camera"]["world_to_camera"]);
+            let i = frame["camera"]["intrinsics"].as_array().unwrap();
+            let i = DMat3::from_cols_array(&std::array::from_fn(|n| i[n % 3][n / 3].as_f64().unwrap()));
+            (w2c, i, names.iter().map(|n| matrix(&frame["object_to_world"][n])).collect())
+        };
+        let (width, height) = (64usize, 40usize);
+        for (k, j) in [(0usize, 4usize), (2, 0), (2, 4), (4, 1)] {
+            let (w2c_k, intr_k, objects_k) = poses(k);
+            let (w2c_j, intr_j, objects_j) = poses(j);
+            let z = floats(&frames[k]["Z"]);
+            let FlatSamples::U32(id) = &frames[k]["id"] else { unreachable!() };
+            let fx = floats(&frames[k][&format!("flow_to_{j}.X")]);
+            let fy = floats(&frames[k][&format!("flow_to_{j}.Y")]);
+            let v = floats(&frames[k][&format!("flow_to_{j}.V")]);
+            let back_x = floats(&frames[j][&format!("flow_to_{k}.X")]);
+            let back_y = floats(&frames[j][&format!("flow_to_{k}.Y")]);
+            for p in 0..width * height {
+                if !z[p].is_finite() {
+                    continue;
+                }
+                let (u, vv) = ((p % width) as f64 + 0.5, (p / width) as f64 + 0.5);
+                let camera_point = intr_k.inverse() * DVec3::new(u, vv, 1.0) * z[p] as f64;
+                let world = w2c_k.inverse().transform_point3(camera_point);
+                let o = id[p] as usize;
+                let moved = objects_j[o].transform_point3(objects_k[o].inverse().transform_point3(world));
+                let projected = intr_j * w2c_j.transform_point3(moved);
+                let expected = (projected.x / projected.z - u, projected.y / projected.z - vv);
+                let error = (expected.0 - fx[p] as f64).hypot(expected.1 - fy[p] as f64);
+                if moving[o] { moving_errors.push(error) } else { static_errors.push(error) }
+                if v[p] == 1.0 {
+                    let (lx, ly) = (u + fx[p] as f64, vv + fy[p] as f64);
+                    let q = (ly.floor().clamp(0.0, height as f64 - 1.0) as usize) * width + lx.floor().clamp(0.0, width as f64 - 1.0) as usize;
+                    round_trip.push((fx[p] + back_x[q]).hypot(fy[p] + back_y[q]) as f64);
+                    let colour = |frame: &BTreeMap<String, FlatSamples>, q: usize| ["R", "G", "B"].map(|c| floats(&frame[c])[q]);
+                    let a = colour(&frames[k], p);
+                    let b = colour(&frames[j], q);
+                    let c = colour(&frames[j], p);
+                    warped_error += (0..3).map(|i| ((a[i] - b[i]) as f64).abs()).sum::<f64>();
+                    unwarped_error += (0..3).map(|i| ((a[i] - c[i]) as f64).abs()).sum::<f64>();
+                }
+            }
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    let (s, m, r) = (median(&mut static_errors), median(&mut moving_errors), median(&mut round_trip));
+    eprintln!("flow check: median error {s:.2e} px static ({} px), {m:.2e} px moving ({} px); round trip median {r:.3} px; warped/unwarped colour error {:.3}",
+        static_errors.len(), moving_errors.len(), warped_error / unwarped_error.max(1e-9));
+    assert!(s < 0.01, "static geometry: median {s} px");
+    assert!(moving_errors.is_empty() || m < 0.01, "moving objects: median {m} px");
+    assert!(r < 0.5, "forward–backward round trip: median {r} px (nearest-pixel lookup)");
+    assert!(warped_error < 0.7 * unwarped_error, "warping by the flow explains the colour: {warped_error} vs {unwarped_error}");
+}
+
+/// sample.json without its timings, and the auxiliary buffers, of every sample.
+fn fingerprint(out: &Path) -> BTreeMap<String, (Value, Vec<u8>)> {
+    sample_dirs(out)
+        .into_iter()
+        .map(|dir| {
+            let mut meta = json(&dir.join("sample.json"));
+            meta["render"]["seconds_per_frame"] = Value::Null;
+            let files = meta["files"].take();
+            let _ = files;
+            let mut aux = Vec::new();
+            for k in 0..5 {
+                for (name, samples) in channels(&dir.join(format!("frame_{k}.exr"))) {
+                    if !["R", "G", "B"].contains(&name.as_str()) {
+                        aux.extend(name.into_bytes());
+                        aux.extend(floats(&samples).iter().flat_map(|v| v.to_le_bytes()));
+                    }
+                }
+            }
+            (dir.file_name().unwrap().to_string_lossy().into_owned(), (meta, aux))
+        })
+        .collect()
+}
+
+#[test]
+fn jobs_and_shards_give_the_same_samples() {
+    let (_dir, reference) = &*DATASET;
+    let expected = fingerprint(reference);
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = recipe_file(dir.path(), 3, "");
+    let two_jobs = dir.path().join("two-jobs");
+    generate(&two_jobs, &recipe, &["--jobs", "2"]);
+    assert_eq!(fingerprint(&two_jobs), expected, "--jobs 2 gives the same samples as --jobs 1");
+    let sharded = dir.path().join("sharded");
+    generate(&sharded, &recipe, &["--shard", "0/2"]);
+    generate(&sharded, &recipe, &["--shard", "1/2"]);
+    assert_eq!(fingerprint(&sharded), expected, "two shards give the same samples");
+    assert_eq!(lines(&sharded.join("rejected.jsonl")), lines(&reference.join("rejected.jsonl")));
+}
+
+#[test]
+fn killing_and_rerunning_completes_the_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = recipe_file(dir.path(), 3, "");
+    let out = dir.path().join("out");
+    let mut kept: BTreeMap<String, std::time::SystemTime> = BTreeMap::new();
+    for (round, delay_ms) in [900u64, 2300, 1700, 3100, 2600].into_iter().enumerate() {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_quintet"))
+            .args(["generate", "--recipe"])
+            .arg(&recipe)
+            .arg("--out")
+            .arg(&out)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill(); // SIGKILL
+        let _ = child.wait();
+        // What was complete before stays untouched.
+        for (id, modified) in &kept {
+            let now = std::fs::metadata(out.join("samples").join(id).join("sample.json")).unwrap().modified().unwrap();
+            assert_eq!(&now, modified, "round {round}: {id} was not rewritten");
+        }
+        if out.join("samples").exists() {
+            for dir in sample_dirs(&out) {
+                let id = dir.file_name().unwrap().to_string_lossy().into_owned();
+                if !id.starts_with('.') && dir.join("sample.json").is_file() {
+                    kept.entry(id).or_insert_with(|| std::fs::metadata(dir.join("sample.json")).unwrap().modified().unwrap());
+                }
+            }
+        }
+    }
+    generate(&out, &recipe, &[]);
+    for (id, modified) in &kept {
+        let now = std::fs::metadata(out.join("samples").join(id).join("sample.json")).unwrap().modified().unwrap();
+        assert_eq!(&now, modified, "{id} was not rendered again");
+    }
+    let (_dir, reference) = &*DATASET;
+    assert_eq!(fingerprint(&out), fingerprint(reference), "the resumed dataset is the complete one");
+    assert!(sample_dirs(&out).iter().all(|d| !d.file_name().unwrap().to_string_lossy().starts_with('.')));
+}
+
+#[test]
+fn a_crashing_or_hanging_worker_does_not_stop_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = recipe_file(dir.path(), 2, r#", "worker": {"timeout_s": 20, "retries": 1}"#);
+    let out = dir.path().join("out");
+    let output = Command::new(env!("CARGO_BIN_EXE_quintet"))
+        .args(["generate", "--recipe"])
+        .arg(&recipe)
+        .arg("--out")
+        .arg(&out)
+        .env("QUINTET_INJECT_FAULT", "living-room-0000=crash,study-0001=hang")
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let rejected = lines(&out.join("rejected.jsonl"));
+    for id in ["living-room-0000", "study-0001"] {
+        let record = rejected.iter().find(|r| r["id"] == id).unwrap_or_else(|| panic!("{id} is rejected"));
+        assert_eq!(record["reason"], "render_failed", "{record}");
+    }
+    let card = json(&out.join("dataset.json"));
+    assert_eq!(card["counts"]["planned"], 4);
+    let others = card["counts"]["accepted"].as_u64().unwrap() + card["counts"]["rejected"].as_u64().unwrap();
+    assert_eq!(others, 4, "the other variants were still made");
+}
