@@ -6,6 +6,7 @@
 
 pub mod commands;
 pub mod frame;
+pub mod geometry;
 pub mod inspect;
 pub mod render;
 pub mod scene;
