@@ -7,5 +7,6 @@
 pub mod commands;
 pub mod frame;
 pub mod inspect;
+pub mod motion;
 pub mod render;
 pub mod scene;

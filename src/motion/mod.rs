@@ -1,0 +1,16 @@
+//! Exact ground-truth motion between rendered frames: flow and visibility from one frame to
+//! another, computed from each frame's camera, depth and id buffers and every primitive's pose
+//! (the data contract's `flow_to_J.X/Y/V`, `docs/dataset-format.md`).
+//!
+//! Nothing here is estimated: the point seen through a pixel centre is rebuilt from its depth,
+//! moved rigidly with its primitive and projected by the other camera, in f64. Visibility compares
+//! the moved point's depth with the other frame's depth buffer around where it lands.
+
+mod camera;
+mod flow;
+mod frame;
+mod transfer;
+
+pub use camera::CameraModel;
+pub use flow::{flow, Flow, DEPTH_TOLERANCE, MAX_FLOW_PX};
+pub use frame::{FrameGeometry, NO_PRIMITIVE};
