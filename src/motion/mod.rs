@@ -11,6 +11,9 @@ mod flow;
 mod frame;
 mod transfer;
 
+#[cfg(test)]
+mod tests;
+
 pub use camera::CameraModel;
 pub use flow::{flow, Flow, DEPTH_TOLERANCE, MAX_FLOW_PX};
 pub use frame::{FrameGeometry, NO_PRIMITIVE};
