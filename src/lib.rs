@@ -8,5 +8,6 @@ pub mod commands;
 pub mod frame;
 pub mod geometry;
 pub mod inspect;
+pub mod motion;
 pub mod render;
 pub mod scene;
