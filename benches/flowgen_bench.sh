@@ -35,6 +35,15 @@ for jobs in 1 $(nproc); do
   echo "jobs $jobs: median $(printf '%s\n' "${rates[@]}" | median) samples/s, median CPU $(printf '%s\n' "${cpus[@]}" | median) ms/sample, over $RUNS runs of $COUNT samples"
 done
 
+# The stream path (no EXR encoding or files), all cores, to /dev/null.
+rates=()
+for run in $(seq "$RUNS"); do
+  line=$("$BIN" --stream --count "$COUNT" --timings 2>&1 >/dev/null | grep '^timings:')
+  echo "stream run $run: $line"
+  rates+=("$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <<<"$line")")
+done
+echo "stream: median $(printf '%s\n' "${rates[@]}" | median) samples/s over $RUNS runs of $COUNT samples"
+
 if [ -n "${VENV:-}" ]; then
   for run in $(seq "$RUNS"); do
     rm -rf "$OUT/numpy"

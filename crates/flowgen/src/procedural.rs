@@ -3,7 +3,7 @@
 
 use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS};
 use crate::dist::{self, SampleRng};
-use crate::grid::Size;
+use crate::grid::{floor_i32, Size};
 
 /// Draws one procedural static image of `size` (no normals).
 pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
@@ -80,7 +80,7 @@ impl Pattern {
             Pattern::Checkers { dir, cell } => {
                 let u = (x * dir[0] + y * dir[1]) / cell;
                 let v = (y * dir[0] - x * dir[1]) / cell;
-                ((u.floor() + v.floor()).rem_euclid(2.0) as u8) as f32
+                ((floor_i32(u) + floor_i32(v)) & 1) as f32
             }
         }
     }
