@@ -163,14 +163,17 @@ fn run(shared: Arc<Shared>, queue: VecDeque<Planned>, jobs: usize) -> Result<()>
     runtime.block_on(async move {
         let total = queue.len() as u64;
         let progress = indicatif::ProgressBar::new(total).with_style(
-            indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} variants, {per_sec}, ETA {eta} {msg}")
-                .expect("valid template"),
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {pos}/{len} variants, {per_sec}, ETA {eta} {msg}",
+            )
+            .expect("valid template"),
         );
         let queue = Arc::new(Mutex::new(queue));
         let (to_packager, mut packaging) = tokio::sync::mpsc::channel::<RenderedVariant>(jobs);
         let mut workers = tokio::task::JoinSet::new();
         for _ in 0..jobs {
-            let (queue, shared, to_packager, progress) = (queue.clone(), shared.clone(), to_packager.clone(), progress.clone());
+            let (queue, shared, to_packager, progress) =
+                (queue.clone(), shared.clone(), to_packager.clone(), progress.clone());
             workers.spawn(async move { render_loop(queue, shared, to_packager, progress).await });
         }
         drop(to_packager);
@@ -269,7 +272,11 @@ fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) ->
 
 /// Draws the variant and renders its frames, restarting a crashed or hung worker and
 /// retrying up to the recipe's limit. `Ok(Err(_))` is a rejection.
-fn draw_and_render(shared: &Shared, planned: &Planned, backend: &mut Option<Mitsuba>) -> Result<Result<RenderedVariant, Rejection>> {
+fn draw_and_render(
+    shared: &Shared,
+    planned: &Planned,
+    backend: &mut Option<Mitsuba>,
+) -> Result<Result<RenderedVariant, Rejection>> {
     let recipe = &shared.recipe;
     let variant = match variant::draw(&shared.scenes[planned.scene].0, recipe, planned.seed) {
         Ok(variant) => variant,
@@ -286,7 +293,13 @@ fn draw_and_render(shared: &Shared, planned: &Planned, backend: &mut Option<Mits
         let mitsuba = backend.as_mut().expect("started above");
         match render_frames(mitsuba, recipe, &variant, planned.seed, fault) {
             Ok((frames, seconds_per_frame, non_finite_pixels)) => {
-                return Ok(Ok(RenderedVariant { planned: planned.clone(), variant, frames, seconds_per_frame, non_finite_pixels }));
+                return Ok(Ok(RenderedVariant {
+                    planned: planned.clone(),
+                    variant,
+                    frames,
+                    seconds_per_frame,
+                    non_finite_pixels,
+                }));
             }
             Err(error) => {
                 last_error = format!("{error:#}");
@@ -304,14 +317,17 @@ fn render_frames(
     seed: u64,
     fault: Option<Fault>,
 ) -> Result<(Vec<FrameBuffers>, Vec<f64>, u64)> {
-    let denoise = recipe.denoise.then(|| Denoise { quality: quality_name(&recipe.denoise_quality), keep_noisy: recipe.keep_noisy });
+    let denoise = recipe
+        .denoise
+        .then(|| Denoise { quality: quality_name(&recipe.denoise_quality), keep_noisy: recipe.keep_noisy });
     let mut frames = Vec::new();
     let mut seconds = Vec::new();
     let mut non_finite = 0;
     for k in 0..variant.frames.len() {
         let start = Instant::now();
         let frame_seed = (seed as u32).wrapping_add(k as u32 * 7919);
-        let request = Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
+        let request =
+            Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
         let rendered = mitsuba.render(&variant.frame_scene(k), request)?;
         non_finite += rendered.non_finite_pixels;
         frames.push(rendered.buffers);
@@ -346,40 +362,54 @@ fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<Outcome> {
         .frames
         .iter()
         .map(|f| CameraModel::look_at(f.camera.position, f.camera.look_at, f.camera.up, f.camera.fov_x_deg, w, h))
-        .collect();
+        .collect::<Result<_>>()?;
     let environment: Vec<f64> = rendered
         .frames
         .iter()
-        .map(|f| f.id.as_ref().map_or(0.0, |id| id.iter().filter(|&&i| i == NO_ID).count() as f64 / id.len().max(1) as f64))
+        .map(|f| {
+            f.id.as_ref().map_or(0.0, |id| id.iter().filter(|&&i| i == NO_ID).count() as f64 / id.len().max(1) as f64)
+        })
         .collect();
     if let Some(&worst) = environment.iter().max_by(|a, b| a.total_cmp(b)) {
         if worst > recipe.filters.max_environment_fraction {
-            return reject("mostly_environment", format!("a frame sees the environment in {:.1}% of its pixels", worst * 100.0));
+            return reject(
+                "mostly_environment",
+                format!("a frame sees the environment in {:.1}% of its pixels", worst * 100.0),
+            );
         }
     }
-    let mut flows: Vec<Vec<FlowBuffer>> = vec![Vec::new(); rendered.frames.len()];
+    let geometry = |i: usize| FrameGeometry {
+        camera: cameras[i],
+        depth: rendered.frames[i].depth.as_deref().expect("auxiliary buffers were rendered"),
+        id: rendered.frames[i].id.as_deref().expect("auxiliary buffers were rendered"),
+        object_to_world: &rendered.variant.frames[i].object_to_world,
+    };
+    let count = rendered.frames.len();
+    let mut flows: Vec<Vec<FlowBuffer>> = Vec::with_capacity(count);
     let mut max_flow = 0.0f32;
-    for k in 0..rendered.frames.len() {
-        for j in 0..rendered.frames.len() {
-            if j == k {
-                continue;
-            }
-            let geometry = |i: usize| FrameGeometry {
-                camera: cameras[i].clone(),
-                depth: rendered.frames[i].depth.as_deref().expect("auxiliary buffers were rendered"),
-                id: rendered.frames[i].id.as_deref().expect("auxiliary buffers were rendered"),
-                object_to_world: &rendered.variant.frames[i].object_to_world,
-            };
+    for k in 0..count {
+        let mut to_others = Vec::with_capacity(count - 1);
+        for j in (0..count).filter(|&j| j != k) {
             let flow = motion::flow(&geometry(k), &geometry(j))?;
             max_flow = flow.xy.iter().map(|f| f[0].hypot(f[1])).filter(|m| m.is_finite()).fold(max_flow, f32::max);
-            flows[k].push(FlowBuffer { to: j as u32, xy: flow.xy, visible: flow.visible });
+            to_others.push(FlowBuffer { to: j as u32, xy: flow.xy, visible: flow.visible });
         }
+        flows.push(to_others);
     }
     let last = rendered.frames.len() - 1;
     let end_to_end = flows[0].iter().find(|f| f.to as usize == last).expect("flow to the last frame");
-    let motion = end_to_end.xy.iter().zip(&end_to_end.visible).filter(|(_, &v)| v > 0.5).map(|(f, _)| f[0].hypot(f[1])).fold(0.0f32, f32::max);
+    let motion = end_to_end
+        .xy
+        .iter()
+        .zip(&end_to_end.visible)
+        .filter(|(_, &v)| v > 0.5)
+        .map(|(f, _)| f[0].hypot(f[1]))
+        .fold(0.0f32, f32::max);
     if f64::from(motion) < recipe.filters.min_motion_px {
-        return reject("no_motion", format!("the largest visible motion from the first to the last frame is {motion:.3} px"));
+        return reject(
+            "no_motion",
+            format!("the largest visible motion from the first to the last frame is {motion:.3} px"),
+        );
     }
     for (frame, flows) in rendered.frames.iter_mut().zip(flows) {
         frame.flows = flows;
@@ -393,7 +423,13 @@ fn matrix_rows(m: &DMat4) -> Value {
     json!((0..4).map(|r| m.row(r).to_array()).collect::<Vec<_>>())
 }
 
-fn sample_meta(shared: &Shared, rendered: &RenderedVariant, cameras: &[CameraModel], environment: &[f64], max_flow: f32) -> Value {
+fn sample_meta(
+    shared: &Shared,
+    rendered: &RenderedVariant,
+    cameras: &[CameraModel],
+    environment: &[f64],
+    max_flow: f32,
+) -> Value {
     let planned = &rendered.planned;
     let (base, split) = &shared.scenes[planned.scene];
     let variant = &rendered.variant;

@@ -6,8 +6,13 @@
 
 pub mod commands;
 pub mod frame;
+pub mod generate;
 pub mod geometry;
 pub mod inspect;
 pub mod motion;
+pub mod objects;
+pub mod package;
+pub mod recipe;
 pub mod render;
 pub mod scene;
+pub mod variant;

@@ -31,7 +31,16 @@ pub fn mesh(name: &str) -> Option<Mesh> {
                 builder.cuboid(DVec3::new(x, 0.2125, z), DVec3::new(0.02, 0.2125, 0.02));
             }
         }
-        "plate" => builder.lathe(&[DVec2::new(0.0, 0.0), DVec2::new(0.09, 0.0), DVec2::new(0.13, 0.02), DVec2::new(0.14, 0.025), DVec2::new(0.0, 0.012)], 40),
+        "plate" => builder.lathe(
+            &[
+                DVec2::new(0.0, 0.0),
+                DVec2::new(0.09, 0.0),
+                DVec2::new(0.13, 0.02),
+                DVec2::new(0.14, 0.025),
+                DVec2::new(0.0, 0.012),
+            ],
+            40,
+        ),
         "vase" => builder.lathe(
             &[
                 DVec2::new(0.0, 0.0),

@@ -130,7 +130,9 @@ pub struct Summary {
 
 fn sorted_json_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
-        Ok(entries) => entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "json")).collect(),
+        Ok(entries) => {
+            entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "json")).collect()
+        }
         Err(_) => Vec::new(),
     };
     files.sort();
@@ -142,11 +144,16 @@ fn sorted_json_files(dir: &Path) -> Result<Vec<PathBuf>> {
 pub fn finalize(out: &Path) -> Result<Summary> {
     let plan_path = plan_file(out);
     let plan: Value = serde_json::from_slice(
-        &std::fs::read(&plan_path).with_context(|| format!("{} is missing: is {} a quintet dataset?", plan_path.display(), out.display()))?,
+        &std::fs::read(&plan_path)
+            .with_context(|| format!("{} is missing: is {} a quintet dataset?", plan_path.display(), out.display()))?,
     )
     .with_context(|| format!("{} is not valid JSON", plan_path.display()))?;
     let mut ids: Vec<PathBuf> = match std::fs::read_dir(samples_dir(out)) {
-        Ok(entries) => entries.flatten().map(|e| e.path()).filter(|p| !p.file_name().unwrap().to_string_lossy().starts_with('.')).collect(),
+        Ok(entries) => entries
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| !p.file_name().unwrap().to_string_lossy().starts_with('.'))
+            .collect(),
         Err(_) => Vec::new(),
     };
     ids.sort();
@@ -154,7 +161,10 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     let mut accepted = 0;
     for dir in &ids {
         if !sample_is_complete(dir) {
-            bail!("{} is incomplete or corrupt; rerun `quintet generate` with the same options to redo it", dir.display());
+            bail!(
+                "{} is incomplete or corrupt; rerun `quintet generate` with the same options to redo it",
+                dir.display()
+            );
         }
         let meta: Value = serde_json::from_slice(&std::fs::read(dir.join("sample.json"))?)?;
         let line = json!({

@@ -15,8 +15,8 @@ use sha2::{Digest, Sha256};
 use crate::geometry::{self, Bvh, Triangle};
 use crate::recipe::Recipe;
 use crate::scene::{
-    Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, Metal, Primitive, PrimitiveKind, Scene, Shape,
-    Surface, Texture,
+    Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, Metal, Primitive, PrimitiveKind, Scene,
+    Shape, Surface, Texture,
 };
 
 /// Why a variant was not kept, as written to `rejected.jsonl`.
@@ -117,7 +117,7 @@ const ENCLOSURE_DIRECTIONS: usize = 64;
 impl BaseScene {
     pub fn new(scene: Scene) -> BaseScene {
         let triangles = geometry::scene_triangles(&scene);
-        let bvh = Bvh::build(triangles.clone());
+        let bvh = Bvh::for_scene(&scene);
         let size = scene.bounds().diagonal().max(f64::MIN_POSITIVE);
         let camera_enclosure = bvh.enclosure(scene.camera.position, ENCLOSURE_DIRECTIONS);
         BaseScene { scene, triangles: Arc::new(triangles), bvh: Arc::new(bvh), size, camera_enclosure }
@@ -127,7 +127,11 @@ impl BaseScene {
 /// The seed of a variant: a hash of (master seed, scene name, variant index), so that every
 /// variant can be drawn alone, on any machine, in any order.
 pub fn variant_seed(master: u64, scene: &str, index: u32) -> u64 {
-    let digest = Sha256::new().chain_update(master.to_le_bytes()).chain_update(scene.as_bytes()).chain_update(index.to_le_bytes()).finalize();
+    let digest = Sha256::new()
+        .chain_update(master.to_le_bytes())
+        .chain_update(scene.as_bytes())
+        .chain_update(index.to_le_bytes())
+        .finalize();
     u64::from_le_bytes(digest[..8].try_into().expect("8 bytes"))
 }
 
@@ -226,16 +230,20 @@ impl Drawer<'_> {
         self.randomize_materials(&mut scene);
         self.randomize_emission(&mut scene);
         self.randomize_environment(&mut scene);
-        let mut objects: Vec<ObjectInfo> =
-            scene.primitives.iter().map(|p| ObjectInfo { name: p.name.clone(), source: "scene", moving: false }).collect();
+        let mut objects: Vec<ObjectInfo> = scene
+            .primitives
+            .iter()
+            .map(|p| ObjectInfo { name: p.name.clone(), source: "scene", moving: false })
+            .collect();
         let added = self.add_objects(&mut scene);
         self.add_lights(&mut scene);
         for primitive in &scene.primitives[objects.len()..] {
             objects.push(ObjectInfo { name: primitive.name.clone(), source: "added", moving: false });
         }
+        make_names_unique(&mut objects);
 
         let triangles = geometry::scene_triangles(&scene);
-        let bvh = Bvh::build(triangles.clone());
+        let bvh = Bvh::for_scene(&scene);
         let (camera, target) = self.camera(&scene, &triangles, &bvh)?;
         let path = CameraPath::parse(&self.pick(&self.recipe.motion.camera_paths.clone()));
         let look_distance = (camera.look_at - camera.position).length();
@@ -247,7 +255,8 @@ impl Drawer<'_> {
         };
         let moves = self.move_objects(&added);
         for object in &moves {
-            objects[object.primitive].moving = object.start.translation != object.end.translation || object.start.angle_deg != object.end.angle_deg;
+            objects[object.primitive].moving =
+                object.start.translation != object.end.translation || object.start.angle_deg != object.end.angle_deg;
         }
         self.record.insert(
             "motion".into(),
@@ -274,10 +283,20 @@ impl Drawer<'_> {
                 for m in &moves {
                     object_to_world[m.primitive] = m.start.lerp(&m.end, t).matrix();
                 }
-                FramePose { time: t, camera: Camera { position, look_at, up: camera_up(position, look_at), ..camera }, object_to_world }
+                FramePose {
+                    time: t,
+                    camera: Camera { position, look_at, up: camera_up(position, look_at), ..camera },
+                    object_to_world,
+                }
             })
             .collect();
-        let variant = Variant { scene: Scene { camera, ..scene }, camera_path: path, frames, objects, randomization: Value::Null };
+        let variant = Variant {
+            scene: Scene { camera, ..scene },
+            camera_path: path,
+            frames,
+            objects,
+            randomization: Value::Null,
+        };
         self.check_motion(&variant, &bvh, &moves, target)?;
         Ok(Variant { randomization: Value::Object(self.record), ..variant })
     }
@@ -317,13 +336,16 @@ impl Drawer<'_> {
         let mut swaps = Vec::new();
         let kinds: Vec<&'static str> = scene.materials.iter().map(|m| crate::inspect::bsdf_type(&m.bsdf)).collect();
         for (index, primitive) in scene.primitives.iter_mut().enumerate() {
-            let PrimitiveKind::Surface(Surface { material: MaterialSlot::One(material), emission: None, .. }) = &mut primitive.kind else {
+            let PrimitiveKind::Surface(Surface { material: MaterialSlot::One(material), emission: None, .. }) =
+                &mut primitive.kind
+            else {
                 continue;
             };
             if !self.rng.random_bool(self.recipe.materials.swap_probability) {
                 continue;
             }
-            let same_kind: Vec<usize> = (0..kinds.len()).filter(|&m| m != *material && kinds[m] == kinds[*material]).collect();
+            let same_kind: Vec<usize> =
+                (0..kinds.len()).filter(|&m| m != *material && kinds[m] == kinds[*material]).collect();
             if same_kind.is_empty() {
                 continue;
             }
@@ -360,7 +382,9 @@ impl Drawer<'_> {
         let mut record = Vec::new();
         let recipe = self.recipe.environment.clone();
         for (index, primitive) in scene.primitives.iter_mut().enumerate() {
-            let PrimitiveKind::Environment(Environment::Map { radiance, scale }) = &mut primitive.kind else { continue };
+            let PrimitiveKind::Environment(Environment::Map { radiance, scale }) = &mut primitive.kind else {
+                continue;
+            };
             let angle = if recipe.rotate { self.rng.random_range(0.0..360.0) } else { 0.0 };
             primitive.to_world = DMat4::from_rotation_y(f64::to_radians(angle)) * primitive.to_world;
             let intensity = self.uniform(recipe.intensity);
@@ -369,7 +393,12 @@ impl Drawer<'_> {
             if !recipe.maps.is_empty() && self.rng.random_bool(recipe.swap_probability) {
                 let map = recipe.maps[self.rng.random_range(0..recipe.maps.len())].clone();
                 swapped = json!(map);
-                *radiance = Texture::Bitmap(crate::scene::Bitmap { file: map, clamp: false, gamma_correct: false, interpolate: true });
+                *radiance = Texture::Bitmap(crate::scene::Bitmap {
+                    file: map,
+                    clamp: false,
+                    gamma_correct: false,
+                    interpolate: true,
+                });
             }
             record.push(json!({"primitive": index, "rotation_deg": angle, "intensity": intensity, "map": swapped}));
         }
@@ -394,8 +423,8 @@ impl Drawer<'_> {
                     angle_deg: self.rng.random_range(0.0..360.0),
                     scale: self.rng.random_range(0.5..1.0) * size / 7.0,
                 };
-                let triangles = geometry::mesh_triangles(&mesh, pose.matrix(), primitive as u32);
-                let others = Bvh::build(placed_triangles.clone());
+                let triangles = mesh_triangles(&mesh, pose.matrix(), primitive as u32);
+                let others = Bvh::new(placed_triangles.clone());
                 if self.base.bvh.overlaps(&triangles, |_| false) || others.overlaps(&triangles, |_| false) {
                     continue;
                 }
@@ -429,22 +458,35 @@ impl Drawer<'_> {
     fn surface_point_facing_up(&mut self) -> Option<DVec3> {
         let start = self.point_in_bounds(0.0);
         let hit = self.base.bvh.intersect(start, DVec3::NEG_Y, f64::INFINITY)?;
-        let triangle = &self.base.triangles[hit.triangle_index];
-        let [a, b, c] = triangle.vertices;
-        let normal = (b - a).cross(c - a).normalize_or_zero();
-        (normal.y.abs() > 0.9).then(|| start + DVec3::NEG_Y * hit.t)
+        (hit.normal.y.abs() > 0.9).then(|| start + DVec3::NEG_Y * hit.t)
     }
 
     fn random_material(&mut self, scene: &mut Scene) -> usize {
-        let albedo = Texture::Constant(DVec3::new(self.rng.random_range(0.05..0.9), self.rng.random_range(0.05..0.9), self.rng.random_range(0.05..0.9)));
+        let albedo = Texture::Constant(DVec3::new(
+            self.rng.random_range(0.05..0.9),
+            self.rng.random_range(0.05..0.9),
+            self.rng.random_range(0.05..0.9),
+        ));
         let roughness = Texture::Constant(DVec3::splat(self.rng.random_range(0.02..0.5)));
         let bsdf = match self.rng.random_range(0..3) {
             0 => Bsdf::Lambert { albedo },
-            1 => Bsdf::RoughPlastic { albedo, ior: 1.5, distribution: Distribution::Ggx, roughness, thickness: 1.0, sigma_a: DVec3::ZERO },
+            1 => Bsdf::RoughPlastic {
+                albedo,
+                ior: 1.5,
+                distribution: Distribution::Ggx,
+                roughness,
+                thickness: 1.0,
+                sigma_a: DVec3::ZERO,
+            },
             _ => {
                 let metals = ["Au", "Cu", "Al", "Cr", "Ag"];
                 let metal = Metal::Named(metals[self.rng.random_range(0..metals.len())].into());
-                Bsdf::RoughConductor { albedo: Texture::Constant(DVec3::ONE), metal, distribution: Distribution::Ggx, roughness }
+                Bsdf::RoughConductor {
+                    albedo: Texture::Constant(DVec3::ONE),
+                    metal,
+                    distribution: Distribution::Ggx,
+                    roughness,
+                }
             }
         };
         scene.materials.push(Material { name: format!("added-{}", scene.materials.len()), bsdf, bump: None });
@@ -462,7 +504,11 @@ impl Drawer<'_> {
                     continue;
                 }
                 let intensity = self.uniform(self.recipe.lights.added_intensity) * (size / 4.0).powi(2);
-                let tint = DVec3::new(self.rng.random_range(0.8..1.0), self.rng.random_range(0.8..1.0), self.rng.random_range(0.8..1.0));
+                let tint = DVec3::new(
+                    self.rng.random_range(0.8..1.0),
+                    self.rng.random_range(0.8..1.0),
+                    self.rng.random_range(0.8..1.0),
+                );
                 scene.primitives.push(Primitive {
                     name: format!("light-{k}"),
                     to_world: DMat4::from_translation(p),
@@ -477,7 +523,12 @@ impl Drawer<'_> {
 
     /// A camera in free space aimed at a visible point on a random object. Returns the
     /// camera and the aimed-at surface point.
-    fn camera(&mut self, scene: &Scene, triangles: &[Triangle], bvh: &Bvh) -> Result<(Camera, (usize, DVec3)), Rejection> {
+    fn camera(
+        &mut self,
+        scene: &Scene,
+        triangles: &[Triangle],
+        bvh: &Bvh,
+    ) -> Result<(Camera, (usize, DVec3)), Rejection> {
         let size = self.base.size;
         let clearance = self.recipe.camera.clearance * size;
         let surfaces: Vec<usize> = scene.surfaces().map(|(i, _, _)| i).collect();
@@ -527,7 +578,10 @@ impl Drawer<'_> {
             );
             return Ok((camera, (object, target)));
         }
-        Err(reject("no_camera", format!("no free camera position with a visible object in {} attempts", self.recipe.camera.attempts)))
+        Err(reject(
+            "no_camera",
+            format!("no free camera position with a visible object in {} attempts", self.recipe.camera.attempts),
+        ))
     }
 
     fn move_objects(&mut self, added: &[(usize, ObjectPose)]) -> Vec<AddedObject> {
@@ -549,7 +603,13 @@ impl Drawer<'_> {
     }
 
     /// The pre-render filters: camera path, clearance, look-at visibility, interpenetration.
-    fn check_motion(&self, variant: &Variant, bvh: &Bvh, moves: &[AddedObject], target: (usize, DVec3)) -> Result<(), Rejection> {
+    fn check_motion(
+        &self,
+        variant: &Variant,
+        bvh: &Bvh,
+        moves: &[AddedObject],
+        target: (usize, DVec3),
+    ) -> Result<(), Rejection> {
         let first = &variant.frames[0];
         let last = variant.frames.last().expect("at least two frames");
         if first.camera.position != last.camera.position && bvh.occluded(first.camera.position, last.camera.position) {
@@ -560,7 +620,10 @@ impl Drawer<'_> {
         for i in 0..=checks {
             let p = first.camera.position.lerp(last.camera.position, i as f64 / checks as f64);
             if let Some(d) = bvh.nearest_distance(p, clearance) {
-                return Err(reject("camera_clearance", format!("the camera comes within {d:.4} of a surface (clearance {clearance:.4})")));
+                return Err(reject(
+                    "camera_clearance",
+                    format!("the camera comes within {d:.4} of a surface (clearance {clearance:.4})"),
+                ));
             }
         }
         let (object, point) = target;
@@ -568,29 +631,51 @@ impl Drawer<'_> {
             let local = variant.scene.primitives[object].to_world.inverse().transform_point3(point);
             let seen = pose.object_to_world[object].transform_point3(local);
             if bvh.occluded(pose.camera.position, seen) {
-                return Err(reject("look_at_hidden", format!("the look-at object `{}` is hidden at t = {}", variant.objects[object].name, pose.time)));
+                return Err(reject(
+                    "look_at_hidden",
+                    format!("the look-at object `{}` is hidden at t = {}", variant.objects[object].name, pose.time),
+                ));
             }
         }
         for m in moves {
-            let Shape::Mesh { mesh, .. } = (match &variant.scene.primitives[m.primitive].kind {
-                PrimitiveKind::Surface(s) => &s.shape,
-                _ => continue,
-            }) else {
-                continue;
-            };
             for pose in &variant.frames {
-                let triangles = geometry::mesh_triangles(mesh, pose.object_to_world[m.primitive], m.primitive as u32);
+                let triangles =
+                    geometry::primitive_triangles(&variant.scene, m.primitive, pose.object_to_world[m.primitive]);
                 let own = m.primitive as u32;
                 if bvh.overlaps(&triangles, |p| p == own) {
                     return Err(reject(
                         "object_interpenetration",
-                        format!("`{}` passes through other geometry at t = {}", variant.objects[m.primitive].name, pose.time),
+                        format!(
+                            "`{}` passes through other geometry at t = {}",
+                            variant.objects[m.primitive].name, pose.time
+                        ),
                     ));
                 }
             }
         }
         Ok(())
     }
+}
+
+/// Suffixes `#index` to names that occur more than once, so that `object_to_world` can be
+/// keyed by name.
+fn make_names_unique(objects: &mut [ObjectInfo]) {
+    let mut counts = std::collections::BTreeMap::new();
+    for object in objects.iter() {
+        *counts.entry(object.name.clone()).or_insert(0) += 1;
+    }
+    for (index, object) in objects.iter_mut().enumerate() {
+        if counts[&object.name] > 1 {
+            object.name = format!("{}#{index}", object.name);
+        }
+    }
+}
+
+/// A mesh's triangles under `to_world`, for testing a placement before the object exists.
+fn mesh_triangles(mesh: &crate::scene::mesh::Mesh, to_world: DMat4, primitive: u32) -> Vec<Triangle> {
+    let world: Vec<DVec3> =
+        mesh.positions.iter().map(|p| to_world.transform_point3(DVec3::from(p.map(f64::from)))).collect();
+    mesh.triangles.iter().map(|t| Triangle { vertices: t.map(|v| world[v as usize]), primitive }).collect()
 }
 
 /// World up, unless the view is (nearly) vertical, where world z serves instead.

@@ -126,7 +126,9 @@ fn the_dataset_follows_the_contract() {
             assert!(!meta["randomization"][key].is_null(), "randomization.{key}");
         }
         let objects = meta["objects"].as_array().unwrap();
-        assert!(objects.iter().all(|o| o["name"].is_string() && ["scene", "added"].contains(&o["source"].as_str().unwrap())));
+        assert!(objects
+            .iter()
+            .all(|o| o["name"].is_string() && ["scene", "added"].contains(&o["source"].as_str().unwrap())));
         let frames = meta["frames"].as_array().unwrap();
         assert_eq!(frames.len(), 5);
         for (k, frame) in frames.iter().enumerate() {
@@ -139,7 +141,10 @@ fn the_dataset_follows_the_contract() {
         for name in ["frame_0.exr", "frame_1.exr", "frame_2.exr", "frame_3.exr", "frame_4.exr", "preview.png"] {
             let bytes = std::fs::read(dir.join(name)).unwrap();
             assert_eq!(files[name]["bytes"], bytes.len(), "{name}");
-            let digest: String = sha2::Digest::finalize(<sha2::Sha256 as sha2::Digest>::new_with_prefix(&bytes)).iter().map(|b| format!("{b:02x}")).collect();
+            let digest: String = sha2::Digest::finalize(<sha2::Sha256 as sha2::Digest>::new_with_prefix(&bytes))
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
             assert_eq!(files[name]["sha256"], digest, "{name}");
         }
         for k in 0..5 {
@@ -151,12 +156,17 @@ fn the_dataset_follows_the_contract() {
 /// The camera block: world_to_camera is the OpenCV-style view of position/look_at/up and the
 /// intrinsics put the look-at point at the image centre.
 fn check_camera(camera: &Value) {
-    let v = |key: &str| DVec3::from_slice(&camera[key].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>());
+    let v = |key: &str| {
+        DVec3::from_slice(&camera[key].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>())
+    };
     let m = matrix(&camera["world_to_camera"]);
     let k = camera["intrinsics"].as_array().unwrap();
     let k = |r: usize, c: usize| k[r][c].as_f64().unwrap();
     let target = m.transform_point3(v("look_at"));
-    assert!(target.x.abs() < 1e-9 && target.y.abs() < 1e-9 && target.z > 0.0, "the look-at point is straight ahead: {target}");
+    assert!(
+        target.x.abs() < 1e-9 && target.y.abs() < 1e-9 && target.z > 0.0,
+        "the look-at point is straight ahead: {target}"
+    );
     assert!(m.transform_point3(v("position")).length() < 1e-9);
     let up_in_camera = DMat3::from_mat4(m) * v("up");
     assert!(up_in_camera.y < 0.0, "world up is image up (camera y points down)");
@@ -166,7 +176,12 @@ fn check_camera(camera: &Value) {
 }
 
 fn matrix(value: &Value) -> DMat4 {
-    let rows: Vec<f64> = value.as_array().unwrap().iter().flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap())).collect();
+    let rows: Vec<f64> = value
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+        .collect();
     DMat4::from_cols_array(&rows.try_into().unwrap()).transpose()
 }
 
@@ -179,7 +194,9 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
     assert_eq!(header.own_attributes.layer_position, Vec2(0, 0), "data window at (0, 0)");
     let channels = channels(path);
     let mut expected: Vec<String> =
-        ["R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y", "normal.Z", "Z", "id"].map(String::from).to_vec();
+        ["R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y", "normal.Z", "Z", "id"]
+            .map(String::from)
+            .to_vec();
     for j in (0..5).filter(|&j| j != k) {
         expected.extend(["X", "Y", "V"].map(|c| format!("flow_to_{j}.{c}")));
     }
@@ -193,7 +210,10 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
         };
         let expected_kind = if name == "id" {
             "uint"
-        } else if name == "Z" || name.ends_with(".X") && name.starts_with("flow") || name.ends_with(".Y") && name.starts_with("flow") {
+        } else if name == "Z"
+            || name.ends_with(".X") && name.starts_with("flow")
+            || name.ends_with(".Y") && name.starts_with("flow")
+        {
             "float"
         } else {
             "half"
@@ -229,8 +249,10 @@ fn flows_are_exact() {
     let (mut warped_error, mut unwarped_error) = (0.0f64, 0.0f64);
     for dir in sample_dirs(out) {
         let meta = json(&dir.join("sample.json"));
-        let names: Vec<String> = meta["objects"].as_array().unwrap().iter().map(|o| o["name"].as_str().unwrap().to_string()).collect();
-        let moving: Vec<bool> = meta["objects"].as_array().unwrap().iter().map(|o| o["moving"].as_bool().unwrap()).collect();
+        let names: Vec<String> =
+            meta["objects"].as_array().unwrap().iter().map(|o| o["name"].as_str().unwrap().to_string()).collect();
+        let moving: Vec<bool> =
+            meta["objects"].as_array().unwrap().iter().map(|o| o["moving"].as_bool().unwrap()).collect();
         let frames: Vec<_> = (0..5).map(|k| channels(&dir.join(format!("frame_{k}.exr")))).collect();
         let poses = |k: usize| -> (DMat4, DMat3, Vec<DMat4>) {
             let frame = &meta["frames"][k];
@@ -262,12 +284,18 @@ fn flows_are_exact() {
                 let projected = intr_j * w2c_j.transform_point3(moved);
                 let expected = (projected.x / projected.z - u, projected.y / projected.z - vv);
                 let error = (expected.0 - fx[p] as f64).hypot(expected.1 - fy[p] as f64);
-                if moving[o] { moving_errors.push(error) } else { static_errors.push(error) }
+                if moving[o] {
+                    moving_errors.push(error)
+                } else {
+                    static_errors.push(error)
+                }
                 if v[p] == 1.0 {
                     let (lx, ly) = (u + fx[p] as f64, vv + fy[p] as f64);
-                    let q = (ly.floor().clamp(0.0, height as f64 - 1.0) as usize) * width + lx.floor().clamp(0.0, width as f64 - 1.0) as usize;
+                    let q = (ly.floor().clamp(0.0, height as f64 - 1.0) as usize) * width
+                        + lx.floor().clamp(0.0, width as f64 - 1.0) as usize;
                     round_trip.push((fx[p] + back_x[q]).hypot(fy[p] + back_y[q]) as f64);
-                    let colour = |frame: &BTreeMap<String, FlatSamples>, q: usize| ["R", "G", "B"].map(|c| floats(&frame[c])[q]);
+                    let colour =
+                        |frame: &BTreeMap<String, FlatSamples>, q: usize| ["R", "G", "B"].map(|c| floats(&frame[c])[q]);
                     let a = colour(&frames[k], p);
                     let b = colour(&frames[j], q);
                     let c = colour(&frames[j], p);
@@ -287,7 +315,10 @@ fn flows_are_exact() {
     assert!(s < 0.01, "static geometry: median {s} px");
     assert!(moving_errors.is_empty() || m < 0.01, "moving objects: median {m} px");
     assert!(r < 0.5, "forward–backward round trip: median {r} px (nearest-pixel lookup)");
-    assert!(warped_error < 0.7 * unwarped_error, "warping by the flow explains the colour: {warped_error} vs {unwarped_error}");
+    assert!(
+        warped_error < 0.7 * unwarped_error,
+        "warping by the flow explains the colour: {warped_error} vs {unwarped_error}"
+    );
 }
 
 /// sample.json without its timings, and the auxiliary buffers, of every sample.
@@ -356,7 +387,8 @@ fn killing_and_rerunning_completes_the_dataset() {
             for dir in sample_dirs(&out) {
                 let id = dir.file_name().unwrap().to_string_lossy().into_owned();
                 if !id.starts_with('.') && dir.join("sample.json").is_file() {
-                    kept.entry(id).or_insert_with(|| std::fs::metadata(dir.join("sample.json")).unwrap().modified().unwrap());
+                    kept.entry(id)
+                        .or_insert_with(|| std::fs::metadata(dir.join("sample.json")).unwrap().modified().unwrap());
                 }
             }
         }
