@@ -3,7 +3,6 @@
 
 use anyhow::{bail, ensure, Context, Result};
 use glam::DMat4;
-use rayon::prelude::*;
 
 use super::camera::{check_affine, CameraModel};
 
@@ -47,10 +46,11 @@ impl FrameGeometry<'_> {
             check_affine(pose, &format!("frame {name}: object_to_world of primitive {i}"))?;
         }
         let primitives = self.object_to_world.len();
-        let bad = (0..pixels).into_par_iter().find_first(|&p| {
-            let z = self.depth[p];
-            z != f32::INFINITY && !(z >= 0.0 && z.is_finite() && (self.id[p] as usize) < primitives)
-        });
+        let bad = self
+            .depth
+            .iter()
+            .zip(self.id)
+            .position(|(&z, &id)| z != f32::INFINITY && !(z >= 0.0 && z.is_finite() && (id as usize) < primitives));
         if let Some(p) = bad {
             bail!(
                 "frame {name}: pixel ({}, {}) has depth {} and id {}; a surface pixel needs a finite depth ≥ 0 \

@@ -3,7 +3,6 @@
 
 use anyhow::{bail, Result};
 use glam::DAffine3;
-use rayon::prelude::*;
 
 use super::camera::try_inverse;
 use super::frame::FrameGeometry;
@@ -61,18 +60,19 @@ impl Transfers {
             })
             .collect::<Vec<_>>();
 
-        if let Some(p) = (0..from.pixel_count())
-            .into_par_iter()
-            .find_first(|&p| from.depth[p] != f32::INFINITY && primitives[from.id[p] as usize].is_none())
-        {
-            let width = from.camera.width as usize;
-            bail!(
-                "frame K sees primitive {} at pixel ({}, {}) but its pose there is singular (or its motion \
-                 overflows), so the motion of its points is undefined",
-                from.id[p],
-                p % width,
-                p / width
-            );
+        // Only a primitive that frame K shows needs a defined motion; most flows have none undefined.
+        if primitives.iter().any(Option::is_none) {
+            let undefined = |p: &usize| from.depth[*p] != f32::INFINITY && primitives[from.id[*p] as usize].is_none();
+            if let Some(p) = (0..from.pixel_count()).find(undefined) {
+                let width = from.camera.width as usize;
+                bail!(
+                    "frame K sees primitive {} at pixel ({}, {}) but its pose there is singular (or its motion \
+                     overflows), so the motion of its points is undefined",
+                    from.id[p],
+                    p % width,
+                    p / width
+                );
+            }
         }
         Ok(Transfers { environment, primitives })
     }

@@ -151,7 +151,7 @@ fn zero_motion_gives_exactly_zero_flow_and_full_visibility() {
     let scene = Scene::standard();
     for (w, h) in [(96, 64), (7, 3), (1, 1)] {
         let k = frame_k(&scene, w, h);
-        let flow = compute(&k, &k.clone());
+        let flow = compute(&k, &k);
         assert!(flow.xy.iter().all(|xy| *xy == [0.0, 0.0]));
         assert!(flow.visible.iter().all(|v| *v == 1.0));
     }
