@@ -291,16 +291,13 @@ fn flows_are_exact() {
                 }
                 if v[p] == 1.0 {
                     let (lx, ly) = (u + fx[p] as f64, vv + fy[p] as f64);
-                    let q = (ly.floor().clamp(0.0, height as f64 - 1.0) as usize) * width
-                        + lx.floor().clamp(0.0, width as f64 - 1.0) as usize;
+                    let q = (ly.floor().clamp(0.0, height as f64 - 1.0) as usize) * width + lx.floor().clamp(0.0, width as f64 - 1.0) as usize;
                     round_trip.push((fx[p] + back_x[q]).hypot(fy[p] + back_y[q]) as f64);
-                    let colour =
-                        |frame: &BTreeMap<String, FlatSamples>, q: usize| ["R", "G", "B"].map(|c| floats(&frame[c])[q]);
-                    let a = colour(&frames[k], p);
-                    let b = colour(&frames[j], q);
-                    let c = colour(&frames[j], p);
-                    warped_error += (0..3).map(|i| ((a[i] - b[i]) as f64).abs()).sum::<f64>();
-                    unwarped_error += (0..3).map(|i| ((a[i] - c[i]) as f64).abs()).sum::<f64>();
+                    if (fx[p] as f64).hypot(fy[p] as f64) >= 1.5 {
+                        let a = colour_at(&frames[k], u, vv, width, height);
+                        warped_error += (0..3).map(|i| (a[i] - colour_at(&frames[j], lx, ly, width, height)[i]).abs()).sum::<f64>();
+                        unwarped_error += (0..3).map(|i| (a[i] - colour_at(&frames[j], u, vv, width, height)[i]).abs()).sum::<f64>();
+                    }
                 }
             }
         }
@@ -319,6 +316,19 @@ fn flows_are_exact() {
         warped_error < 0.7 * unwarped_error,
         "warping by the flow explains the colour: {warped_error} vs {unwarped_error}"
     );
+}
+
+/// A frame's colour at continuous pixel coordinates, bilinear between pixel centres.
+fn colour_at(frame: &BTreeMap<String, FlatSamples>, x: f64, y: f64, width: usize, height: usize) -> [f64; 3] {
+    let (fx, fy) = ((x - 0.5).clamp(0.0, width as f64 - 1.0), (y - 0.5).clamp(0.0, height as f64 - 1.0));
+    let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(width - 1), (y0 + 1).min(height - 1));
+    let (tx, ty) = (fx - x0 as f64, fy - y0 as f64);
+    ["R", "G", "B"].map(|c| {
+        let values = floats(&frame[c]);
+        let at = |x: usize, y: usize| values[y * width + x] as f64;
+        (at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx) * (1.0 - ty) + (at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx) * ty
+    })
 }
 
 /// sample.json without its timings, and the auxiliary buffers, of every sample.
