@@ -245,3 +245,73 @@ fn real_scenes_bound_like_the_scene_and_cornell_box_encloses() {
         assert!(clearance > 0.0 && clearance.is_finite());
     }
 }
+
+/// Timings over the spaceship scene; run in release:
+/// `cargo test --release --test geometry -- --ignored --nocapture`.
+#[test]
+#[ignore = "benchmark, release only"]
+fn benchmark_spaceship() {
+    use std::time::Instant;
+    let Some(path) = common::shared_scene("spaceship/scene.json") else { return };
+    let scene = scene::load(&path).unwrap();
+    let start = Instant::now();
+    let triangles = scene_triangles(&scene);
+    let centroids: Vec<DVec3> =
+        triangles.iter().map(|t| (t.vertices[0] + t.vertices[1] + t.vertices[2]) / 3.0).collect();
+    let tessellated = start.elapsed();
+    let count = triangles.len();
+    let start = Instant::now();
+    let bvh = Bvh::new(triangles);
+    let built = start.elapsed();
+    println!(
+        "{count} triangles, diagonal {:.1}: tessellation {tessellated:.2?}, BVH build {built:.2?}",
+        bvh.bounds().diagonal()
+    );
+
+    // Deterministic pseudo-random points in the bounds and directions (splitmix64).
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) as f64 / u64::MAX as f64
+    };
+    let bounds = bvh.bounds();
+    let mut point = || bounds.min + (bounds.max - bounds.min) * DVec3::new(uniform(), uniform(), uniform());
+    let rays: Vec<(DVec3, DVec3)> = (0..1_000_000).map(|_| (point(), point() - point())).collect();
+
+    let start = Instant::now();
+    let hits = rays.iter().filter(|(o, d)| bvh.intersect(*o, *d, f64::INFINITY).is_some()).count();
+    println!("1M closest-hit rays: {:.2?} ({hits} hit)", start.elapsed());
+    let camera = scene.camera.position;
+    let start = Instant::now();
+    let from_camera = (0..1_000_000)
+        .filter(|&i| bvh.intersect(camera, centroids[i * 7919 % centroids.len()] - camera, f64::INFINITY).is_some())
+        .count();
+    println!("1M rays from the camera towards triangle centroids: {:.2?} ({from_camera} hit)", start.elapsed());
+    let start = Instant::now();
+    let blocked = rays.iter().filter(|(o, d)| bvh.occluded(*o, *o + *d)).count();
+    println!("1M occlusion segments: {:.2?} ({blocked} occluded)", start.elapsed());
+    let start = Instant::now();
+    let near: f64 = rays[..100_000].iter().filter_map(|(o, _)| bvh.nearest_distance(*o, f64::INFINITY)).sum();
+    println!("100k nearest distances: {:.2?} (mean {:.4})", start.elapsed(), near / 1e5);
+    let start = Instant::now();
+    let enclosure = bvh.enclosure(scene.camera.position, 1024);
+    println!("enclosure at the camera, 1024 directions: {:.2?} ({enclosure})", start.elapsed());
+    let object = primitive_triangles(&scene, 1, scene.primitives[1].to_world);
+    let object_center = object.iter().flat_map(|t| t.vertices).sum::<DVec3>() / (3 * object.len()) as f64;
+    let start = Instant::now();
+    let moved = (0..2000).filter(|&i| {
+        let offset = centroids[i * 104_729 % centroids.len()] - object_center;
+        let pose = DMat4::from_translation(offset) * scene.primitives[1].to_world;
+        bvh.overlaps(&primitive_triangles(&scene, 1, pose), |p| p == 1)
+    });
+    let overlapping = moved.count();
+    println!(
+        "2000 overlap tests of primitive 1 ({}, {} triangles) centred on random triangles: {:.2?} ({overlapping} overlap)",
+        scene.primitives[1].name,
+        object.len(),
+        start.elapsed()
+    );
+}
