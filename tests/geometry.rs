@@ -7,8 +7,7 @@ use glam::{DMat4, DVec3};
 use quintet::geometry::{primitive_triangles, scene_triangles, Bvh, CIRCLE_SEGMENTS};
 use quintet::scene::{self, Scene};
 
-/// A scene of `primitives` (JSON objects, comma-separated) with every length multiplied by `s`
-/// through `{s}`-free JSON: callers format their numbers already scaled.
+/// A scene of `primitives` (JSON objects, comma-separated) and nothing else.
 fn load(primitives: &str) -> Scene {
     let (_dir, path) = common::write_scene(&format!(r#"{{"primitives": [{primitives}]}}"#));
     scene::load(&path).unwrap()
@@ -41,7 +40,7 @@ fn room(s: f64) -> Scene {
 }
 
 fn close(a: f64, b: f64, relative: f64) -> bool {
-    (a - b).abs() <= relative * b.abs().max(1e-300)
+    (a - b).abs() <= relative * b.abs()
 }
 
 #[test]
