@@ -14,6 +14,9 @@ use glam::{DMat3, DMat4, DVec3};
 use serde_json::Value;
 
 const SCENES: [&str; 2] = ["living-room", "study"];
+/// The test datasets' resolution.
+const W: usize = 128;
+const H: usize = 80;
 
 /// A small recipe over two shipped scenes.
 fn recipe_file(dir: &Path, variants: u32, extra: &str) -> PathBuf {
@@ -21,7 +24,7 @@ fn recipe_file(dir: &Path, variants: u32, extra: &str) -> PathBuf {
     let path = dir.join("recipe.json");
     let text = format!(
         r#"{{"name": "test", "train_scenes": ["{}"], "eval_scenes": ["{}"], "variants_per_scene": {variants},
-            "resolution": [64, 40], "spp": 4, "denoise": true, "denoise_quality": "fast", "seed": 7 {extra}}}"#,
+            "resolution": [{W}, {H}], "spp": 32, "denoise": true, "denoise_quality": "balanced", "seed": 7 {extra}}}"#,
         root.join(SCENES[0]).display(),
         root.join(SCENES[1]).display()
     );
@@ -90,7 +93,7 @@ fn the_dataset_follows_the_contract() {
     assert_eq!(card["counts"]["accepted"].as_u64().unwrap() as usize, samples.len());
     assert_eq!(card["counts"]["rejected"].as_u64().unwrap() as usize, rejected.len());
     assert_eq!(samples.len() + rejected.len(), 6, "every planned variant is accounted for");
-    assert_eq!(card["recipe"]["spp"], 4);
+    assert_eq!(card["recipe"]["spp"], 32);
     assert_eq!(card["recipe"]["camera"]["clearance"], 0.02, "defaults are written out");
     assert_eq!(card["split"]["train"][0], SCENES[0]);
     assert_eq!(card["split"]["eval"][0], SCENES[1]);
@@ -113,11 +116,11 @@ fn the_dataset_follows_the_contract() {
         assert_eq!(meta["id"], id);
         assert_eq!(meta["scene"], scene);
         assert_eq!(meta["split"], if scene == SCENES[0] { "train" } else { "eval" });
-        assert_eq!(meta["resolution"], serde_json::json!([64, 40]));
+        assert_eq!(meta["resolution"], serde_json::json!([W, H]));
         assert!(["move_camera", "move_look_at", "move_both"].contains(&meta["camera_path"].as_str().unwrap()));
         assert_eq!(meta["render"]["backend"], "mitsuba");
         assert_eq!(meta["render"]["backend_version"], "3.9.1");
-        assert_eq!(meta["render"]["spp"], 4);
+        assert_eq!(meta["render"]["spp"], 32);
         assert_eq!(meta["render"]["seconds_per_frame"].as_array().unwrap().len(), 5);
         for key in ["clamped_pixels", "environment_fraction", "max_flow_px"] {
             assert!(meta["stats"][key].is_number(), "stats.{key}");
@@ -171,8 +174,8 @@ fn check_camera(camera: &Value) {
     let up_in_camera = DMat3::from_mat4(m) * v("up");
     assert!(up_in_camera.y < 0.0, "world up is image up (camera y points down)");
     let fov = camera["fov_x_deg"].as_f64().unwrap();
-    assert!((k(0, 0) - 32.0 / (fov.to_radians() / 2.0).tan()).abs() < 1e-9);
-    assert_eq!((k(0, 0), k(0, 2), k(1, 2)), (k(1, 1), 32.0, 20.0));
+    assert!((k(0, 0) - (W as f64 / 2.0) / (fov.to_radians() / 2.0).tan()).abs() < 1e-9);
+    assert_eq!((k(0, 0), k(0, 2), k(1, 2)), (k(1, 1), W as f64 / 2.0, H as f64 / 2.0));
 }
 
 fn matrix(value: &Value) -> DMat4 {
@@ -246,8 +249,9 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
 fn flows_are_exact() {
     let (_dir, out) = &*DATASET;
     let (mut static_errors, mut moving_errors, mut round_trip) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut warped_error, mut unwarped_error) = (0.0f64, 0.0f64);
+    let mut colour_ratios = Vec::new();
     for dir in sample_dirs(out) {
+        let (mut warped_error, mut unwarped_error) = (0.0f64, 0.0f64);
         let meta = json(&dir.join("sample.json"));
         let names: Vec<String> =
             meta["objects"].as_array().unwrap().iter().map(|o| o["name"].as_str().unwrap().to_string()).collect();
@@ -261,7 +265,7 @@ fn flows_are_exact() {
             let i = DMat3::from_cols_array(&std::array::from_fn(|n| i[n % 3][n / 3].as_f64().unwrap()));
             (w2c, i, names.iter().map(|n| matrix(&frame["object_to_world"][n])).collect())
         };
-        let (width, height) = (64usize, 40usize);
+        let (width, height) = (W, H);
         for (k, j) in [(0usize, 4usize), (2, 0), (2, 4), (4, 1)] {
             let (w2c_k, intr_k, objects_k) = poses(k);
             let (w2c_j, intr_j, objects_j) = poses(j);
@@ -291,15 +295,21 @@ fn flows_are_exact() {
                 }
                 if v[p] == 1.0 {
                     let (lx, ly) = (u + fx[p] as f64, vv + fy[p] as f64);
-                    let q = (ly.floor().clamp(0.0, height as f64 - 1.0) as usize) * width + lx.floor().clamp(0.0, width as f64 - 1.0) as usize;
+                    let q = (ly.floor().clamp(0.0, height as f64 - 1.0) as usize) * width
+                        + lx.floor().clamp(0.0, width as f64 - 1.0) as usize;
                     round_trip.push((fx[p] + back_x[q]).hypot(fy[p] + back_y[q]) as f64);
                     if (fx[p] as f64).hypot(fy[p] as f64) >= 1.5 {
                         let a = colour_at(&frames[k], u, vv, width, height);
-                        warped_error += (0..3).map(|i| (a[i] - colour_at(&frames[j], lx, ly, width, height)[i]).abs()).sum::<f64>();
-                        unwarped_error += (0..3).map(|i| (a[i] - colour_at(&frames[j], u, vv, width, height)[i]).abs()).sum::<f64>();
+                        warped_error +=
+                            (0..3).map(|i| (a[i] - colour_at(&frames[j], lx, ly, width, height)[i]).abs()).sum::<f64>();
+                        unwarped_error +=
+                            (0..3).map(|i| (a[i] - colour_at(&frames[j], u, vv, width, height)[i]).abs()).sum::<f64>();
                     }
                 }
             }
+        }
+        if unwarped_error > 0.0 {
+            colour_ratios.push(warped_error / unwarped_error);
         }
     }
     let median = |v: &mut Vec<f64>| {
@@ -307,15 +317,17 @@ fn flows_are_exact() {
         v.get(v.len() / 2).copied().unwrap_or(0.0)
     };
     let (s, m, r) = (median(&mut static_errors), median(&mut moving_errors), median(&mut round_trip));
-    eprintln!("flow check: median error {s:.2e} px static ({} px), {m:.2e} px moving ({} px); round trip median {r:.3} px; warped/unwarped colour error {:.3}",
-        static_errors.len(), moving_errors.len(), warped_error / unwarped_error.max(1e-9));
+    eprintln!(
+        "flow check: median error {s:.2e} px static ({} px), {m:.2e} px moving ({} px); round trip median {r:.3} px; \
+         warped/unwarped colour error per sample {colour_ratios:.3?}",
+        static_errors.len(),
+        moving_errors.len()
+    );
+    let colour = median(&mut colour_ratios);
     assert!(s < 0.01, "static geometry: median {s} px");
     assert!(moving_errors.is_empty() || m < 0.01, "moving objects: median {m} px");
     assert!(r < 0.5, "forward–backward round trip: median {r} px (nearest-pixel lookup)");
-    assert!(
-        warped_error < 0.7 * unwarped_error,
-        "warping by the flow explains the colour: {warped_error} vs {unwarped_error}"
-    );
+    assert!(colour < 0.6, "warping by the flow explains the colour: median ratio {colour} of warped to unwarped error");
 }
 
 /// A frame's colour at continuous pixel coordinates, bilinear between pixel centres.

@@ -146,7 +146,7 @@ impl Translator<'_> {
             "far_clip": far_clip,
             "fov_axis": "x",
             "to_world": matrix(camera_to_world(camera)),
-            "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb", "rfilter": {"type": "gaussian"}},
+            "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb", "rfilter": {"type": "box"}},
         });
         match camera.lens {
             Lens::Pinhole => sensor["type"] = json!("perspective"),
