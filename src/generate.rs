@@ -62,6 +62,8 @@ struct Shared {
     /// Variant ids with an injected fault (tests of crash handling): `QUINTET_INJECT_FAULT`.
     faults: Vec<(String, Fault)>,
     cancelled: AtomicBool,
+    /// Seconds the renderer workers spent on jobs (scene build, colour, auxiliary, denoise).
+    renderer_seconds: Mutex<f64>,
 }
 
 /// Generates (this shard of) the dataset and finalizes it.
@@ -123,9 +125,18 @@ pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summ
         renderer,
         faults: injected_faults(),
         cancelled: AtomicBool::new(false),
+        renderer_seconds: Mutex::new(0.0),
     });
+    let start = Instant::now();
     if todo > 0 {
         run(shared.clone(), queue, jobs)?;
+        let wall = start.elapsed().as_secs_f64();
+        let busy = *shared.renderer_seconds.lock().expect("timing lock");
+        let outside = 100.0 * (1.0 - busy / (wall * jobs as f64)).max(0.0);
+        eprintln!(
+            "quintet: {todo} variant(s) in {wall:.1} s wall; renderer busy {busy:.1} s over {jobs} worker(s): \
+             {outside:.1}% of worker time outside the renderer"
+        );
     }
     if shared.cancelled.load(Ordering::SeqCst) {
         bail!("stopped by Ctrl-C; completed samples are kept: rerun the same command to resume");
@@ -291,7 +302,7 @@ fn draw_and_render(
             *backend = Some(mitsuba);
         }
         let mitsuba = backend.as_mut().expect("started above");
-        match render_frames(mitsuba, recipe, &variant, planned.seed, fault) {
+        match render_frames(mitsuba, recipe, &variant, planned.seed, fault, &shared.renderer_seconds) {
             Ok((frames, seconds_per_frame, non_finite_pixels)) => {
                 return Ok(Ok(RenderedVariant {
                     planned: planned.clone(),
@@ -316,6 +327,7 @@ fn render_frames(
     variant: &Variant,
     seed: u64,
     fault: Option<Fault>,
+    renderer_seconds: &Mutex<f64>,
 ) -> Result<(Vec<FrameBuffers>, Vec<f64>, u64)> {
     let denoise = recipe
         .denoise
@@ -330,6 +342,9 @@ fn render_frames(
             Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
         let rendered = mitsuba.render(&variant.frame_scene(k), request)?;
         non_finite += rendered.non_finite_pixels;
+        let s = rendered.seconds;
+        *renderer_seconds.lock().expect("timing lock") +=
+            s.load + s.color.unwrap_or(0.0) + s.auxiliary.unwrap_or(0.0) + s.denoise.unwrap_or(0.0);
         frames.push(rendered.buffers);
         seconds.push(start.elapsed().as_secs_f64());
     }
