@@ -55,8 +55,8 @@ pub fn mesh(name: &str) -> Option<Mesh> {
             32,
         ),
         "teapot" => {
-            let mut body = circle_profile(0.12, 0.11, 16);
-            body.extend([DVec2::new(0.05, 0.24), DVec2::new(0.015, 0.27), DVec2::new(0.0, 0.27)]);
+            let mut body = circle_profile(0.12, 0.12, 16);
+            body.extend([DVec2::new(0.05, 0.25), DVec2::new(0.015, 0.28), DVec2::new(0.0, 0.28)]);
             builder.lathe(&body, 32);
             builder.cuboid(DVec3::new(0.16, 0.14, 0.0), DVec3::new(0.05, 0.015, 0.015));
             builder.cuboid(DVec3::new(-0.14, 0.12, 0.0), DVec3::new(0.02, 0.05, 0.012));

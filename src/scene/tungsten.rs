@@ -122,7 +122,7 @@ impl Loader {
         let camera_medium = root.with("camera", |c| c.with("medium", |m| self.medium_ref(m)))?.flatten();
         let camera = root.with("camera", camera)?.map_or_else(default_camera, Ok)?;
         let render = RenderSettings {
-            spp: root.with("renderer", |r| r.get_or("spp", 32, positive_u32))?.unwrap_or(32),
+            spp: root.with("renderer", |r| r.get_or("spp", 32, |n| whole_number(n, 1)))?.unwrap_or(32),
             max_bounces: root.with("integrator", |i| self.integrator(i))?.unwrap_or(Some(64)),
         };
         let media = std::mem::take(&mut self.media);
@@ -144,7 +144,7 @@ impl Loader {
         if !["path_tracer", "path_trace"].contains(&kind.as_str()) {
             self.approximate(&node, "integrator", format!("`{kind}` is rendered with a path tracer"));
         }
-        Ok(Some(node.get_or("max_bounces", 64, non_negative_u32)?))
+        Ok(Some(node.get_or("max_bounces", 64, |n| whole_number(n, 0))?))
     }
 
     fn push_material(&mut self, material: Material) -> usize {
@@ -642,21 +642,13 @@ fn medium(node: Node<'_>) -> Result<Medium, Error> {
     })
 }
 
-fn positive_u32(node: Node<'_>) -> Result<u32, Error> {
+/// A whole number of at least `min` that fits a u32.
+fn whole_number(node: Node<'_>, min: u32) -> Result<u32, Error> {
     let n = node.as_finite()?;
-    if n >= 1.0 && n <= u32::MAX as f64 && n.fract() == 0.0 {
+    if n >= f64::from(min) && n <= f64::from(u32::MAX) && n.fract() == 0.0 {
         Ok(n as u32)
     } else {
-        Err(node.error("expected a whole number of at least 1"))
-    }
-}
-
-fn non_negative_u32(node: Node<'_>) -> Result<u32, Error> {
-    let n = node.as_finite()?;
-    if n >= 0.0 && n <= u32::MAX as f64 && n.fract() == 0.0 {
-        Ok(n as u32)
-    } else {
-        Err(node.error("expected a whole number of at least 0"))
+        Err(node.error(format!("expected a whole number of at least {min}")))
     }
 }
 
