@@ -37,30 +37,13 @@ fn parse_object(node: Node<'_>) -> Result<DMat4, Error> {
         }
     }
     let position = node.vec3_or("position", DVec3::ZERO)?;
-    let mut x = DVec3::X;
-    let mut y = DVec3::Y;
-    let mut z = DVec3::Z;
-    let mut explicit = Explicit { x: false, y: false, z: false };
-    if let Some(target) = node.with("look_at", |n| n.as_vec3())? {
-        z = target - position;
-        explicit.z = true;
-    }
-    if let Some(up) = node.with("up", |n| n.as_vec3())? {
-        y = up;
-        explicit.y = true;
-    }
-    if let Some(axis) = node.with("x_axis", |n| n.as_vec3())? {
-        x = axis;
-        explicit.x = true;
-    }
-    if let Some(axis) = node.with("y_axis", |n| n.as_vec3())? {
-        y = axis;
-        explicit.y = true;
-    }
-    if let Some(axis) = node.with("z_axis", |n| n.as_vec3())? {
-        z = axis;
-        explicit.z = true;
-    }
+    let axis = |key: &str| node.with(key, |n| n.as_vec3());
+    // Explicit axes override `up` and `look_at`, as in Tungsten.
+    let x_axis = axis("x_axis")?;
+    let y_axis = axis("y_axis")?.or(axis("up")?);
+    let z_axis = axis("z_axis")?.or(axis("look_at")?.map(|target| target - position));
+    let explicit = Explicit { x: x_axis.is_some(), y: y_axis.is_some(), z: z_axis.is_some() };
+    let (x, y, z) = (x_axis.unwrap_or(DVec3::X), y_axis.unwrap_or(DVec3::Y), z_axis.unwrap_or(DVec3::Z));
     for (name, axis, is_explicit) in [("x", x, explicit.x), ("y", y, explicit.y), ("z", z, explicit.z)] {
         if is_explicit && (axis.length_squared() == 0.0 || !axis.is_finite()) {
             let what =
