@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod display;
+pub mod eval;
 pub mod exr_io;
 pub mod flow;
 pub mod image;

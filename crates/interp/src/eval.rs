@@ -1,0 +1,456 @@
+//! `quintet eval`: every interpolation method on every quintuplet of a dataset split, scored
+//! against the rendered in-between frames, written as `report.json`, `report.md` and one
+//! picture per sample.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, ensure, Context, Result};
+use serde::Deserialize;
+use serde_json::{json, Value};
+
+use crate::image::Image;
+use crate::methods::Method;
+use crate::metrics::Metrics;
+use crate::quintuplet::Quintuplet;
+use crate::tonemap::{tonemap, TONEMAP_NAME};
+
+/// The key frames every in-between frame is interpolated from.
+pub const KEYS: [usize; 2] = [0, 4];
+
+/// The split value that selects every sample of the manifest.
+pub const ALL_SPLITS: &str = "all";
+
+/// Which in-between frames are interpolated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Frames {
+    /// Frame 2 only.
+    Middle,
+    /// Frames 1, 2 and 3.
+    All,
+}
+
+impl Frames {
+    /// The frame numbers.
+    pub fn indices(self) -> Vec<usize> {
+        match self {
+            Frames::Middle => vec![2],
+            Frames::All => vec![1, 2, 3],
+        }
+    }
+}
+
+/// What to evaluate and where to write the report.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// The dataset directory (holding `manifest.jsonl`).
+    pub dataset: PathBuf,
+    /// The report directory (created if needed).
+    pub out: PathBuf,
+    /// The methods; evaluated and reported cheapest first whatever the order given.
+    pub methods: Vec<Method>,
+    /// A split name of the manifest, or [`ALL_SPLITS`].
+    pub split: String,
+    /// The in-between frames.
+    pub frames: Frames,
+}
+
+/// One line of `manifest.jsonl` (other fields ignored).
+#[derive(Debug, Clone, Deserialize)]
+pub struct ManifestEntry {
+    /// Sample id, e.g. `kitchen-0042`.
+    pub id: String,
+    /// Scene name.
+    pub scene: String,
+    /// `train` or `eval`.
+    pub split: String,
+    /// Sample directory relative to the dataset, e.g. `samples/kitchen-0042`.
+    pub path: String,
+}
+
+/// Mean scores of one method over every evaluated frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Mean PSNR over the frames with finite PSNR; `inf` when every frame was exact.
+    pub psnr: f64,
+    /// How many frames had infinite PSNR (identical images) and were left out of the mean.
+    pub psnr_infinite: usize,
+    /// Mean SSIM.
+    pub ssim: f64,
+    /// Mean ꟻLIP.
+    pub flip: f64,
+    /// Mean SMAPE.
+    pub smape: f64,
+    /// Mean wall time of the interpolation, seconds per frame.
+    pub seconds_per_frame: f64,
+}
+
+/// What [`run`] wrote.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The methods, cheapest first, with their summaries.
+    pub methods: Vec<(Method, Summary)>,
+    /// Samples evaluated.
+    pub samples: usize,
+    /// The in-between frames of every sample.
+    pub frames: Vec<usize>,
+    /// The Markdown report (also written to `report.md`).
+    pub markdown: String,
+}
+
+/// Reads `DATASET/manifest.jsonl`.
+pub fn read_manifest(dataset: &Path) -> Result<Vec<ManifestEntry>> {
+    let path = dataset.join("manifest.jsonl");
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!("cannot read {}; is {} a quintet dataset (see `quintet generate`)?", path.display(), dataset.display())
+    })?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(number, line)| {
+            serde_json::from_str(line)
+                .with_context(|| format!("{} line {}: not a manifest entry", path.display(), number + 1))
+        })
+        .collect()
+}
+
+/// The entries of `split` ([`ALL_SPLITS`]: every entry); fails when there are none, naming the
+/// splits the manifest has.
+pub fn select_split(entries: Vec<ManifestEntry>, split: &str, manifest: &Path) -> Result<Vec<ManifestEntry>> {
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for entry in &entries {
+        *counts.entry(entry.split.clone()).or_default() += 1;
+    }
+    let selected: Vec<_> = entries.into_iter().filter(|e| split == ALL_SPLITS || e.split == split).collect();
+    if selected.is_empty() {
+        if counts.is_empty() {
+            bail!("{} lists no samples", manifest.display());
+        }
+        let present: Vec<String> = counts.iter().map(|(name, n)| format!("{name} ({n})")).collect();
+        bail!(
+            "split `{split}` has no samples in {}; splits present: {} (or `--split {ALL_SPLITS}`)",
+            manifest.display(),
+            present.join(", ")
+        );
+    }
+    Ok(selected)
+}
+
+/// The methods cheapest first, each once.
+pub fn cheapest_first(methods: &[Method]) -> Vec<Method> {
+    Method::ALL.into_iter().filter(|m| methods.contains(m)).collect()
+}
+
+/// One method's scores on one frame.
+#[derive(Debug, Clone, Copy)]
+struct Score {
+    metrics: Metrics,
+    seconds: f64,
+}
+
+/// Runs the evaluation and writes `report.json`, `report.md` and `pictures/<id>.png` under
+/// `options.out`; `progress` gets one line per sample.
+pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Report> {
+    let methods = cheapest_first(&options.methods);
+    ensure!(!methods.is_empty(), "no methods to evaluate");
+    let manifest = options.dataset.join("manifest.jsonl");
+    let entries = select_split(read_manifest(&options.dataset)?, &options.split, &manifest)?;
+    let frames = options.frames.indices();
+    let pictures = options.out.join("pictures");
+    std::fs::create_dir_all(&pictures).with_context(|| format!("cannot create {}", pictures.display()))?;
+
+    // scores[method][n]: every (sample, frame) in order.
+    let mut scores: Vec<Vec<Score>> = vec![Vec::new(); methods.len()];
+    let mut per_sample = Vec::new();
+    for (number, entry) in entries.iter().enumerate() {
+        let dir = options.dataset.join(&entry.path);
+        let quintuplet =
+            Quintuplet::load(&dir).with_context(|| format!("sample {} of {}", entry.id, manifest.display()))?;
+        let keys_display = KEYS.map(|k| tonemap(&quintuplet.frame(k).color));
+        let mut rows = Vec::new();
+        let mut frame_reports = Vec::new();
+        let mut sample_scores: Vec<Vec<Score>> = vec![Vec::new(); methods.len()];
+        for &k in &frames {
+            let reference = tonemap(&quintuplet.frame(k).color);
+            let mut results = Vec::new();
+            let mut frame_methods = serde_json::Map::new();
+            for (m, &method) in methods.iter().enumerate() {
+                let (color, seconds) = method
+                    .run(&quintuplet, KEYS, k)
+                    .with_context(|| format!("{method} on frame {k} of sample {}", entry.id))?;
+                let display = tonemap(&color);
+                let metrics = Metrics::compute(&reference, &display)?;
+                ensure!(
+                    [metrics.psnr, metrics.ssim, metrics.smape, metrics.flip].iter().all(|v| !v.is_nan()),
+                    "{method} on frame {k} of sample {}: a metric is NaN ({metrics:?})",
+                    entry.id
+                );
+                let score = Score { metrics, seconds };
+                scores[m].push(score);
+                sample_scores[m].push(score);
+                frame_methods.insert(method.name().to_owned(), score_json(&score));
+                let error = error_map(&reference, &display);
+                results.push((display, error));
+            }
+            frame_reports.push(json!({"frame": k, "methods": frame_methods}));
+            rows.push((reference, results));
+        }
+        write_picture(&pictures.join(format!("{}.png", entry.id)), &keys_display, &rows)?;
+        let means: Vec<Summary> = sample_scores.iter().map(|s| summarize(s)).collect();
+        per_sample.push(json!({
+            "id": entry.id,
+            "scene": entry.scene,
+            "split": entry.split,
+            "methods": methods_json(&methods, &means),
+            "frames": frame_reports,
+        }));
+        let line: Vec<String> =
+            methods.iter().zip(&means).map(|(m, s)| format!("{m} {} dB", format_psnr(s.psnr))).collect();
+        progress(&format!("eval [{}/{}] {}: {}", number + 1, entries.len(), entry.id, line.join(", ")));
+    }
+
+    let summaries: Vec<Summary> = scores.iter().map(|s| summarize(s)).collect();
+    let evaluated = entries.len() * frames.len();
+    let report_json = json!({
+        "dataset": options.dataset.display().to_string(),
+        "split": options.split,
+        "keys": KEYS,
+        "methods": methods_json(&methods, &summaries),
+        "psnr_mean": "mean over the frames with finite PSNR: frames where a method's result equals the reference \
+                      (PSNR inf) are left out and counted in psnr_infinite_frames; \"inf\" only if every frame was",
+        "evaluated_frames": evaluated,
+        "tonemap": TONEMAP_NAME,
+        "samples": entries.len(),
+        "frames": frames,
+        "per_sample": per_sample,
+    });
+    let json_path = options.out.join("report.json");
+    std::fs::write(&json_path, serde_json::to_string_pretty(&report_json)? + "\n")
+        .with_context(|| format!("cannot write {}", json_path.display()))?;
+
+    let with_summaries: Vec<(Method, Summary)> = methods.into_iter().zip(summaries).collect();
+    let markdown = markdown(options, &with_summaries, entries.len(), &frames);
+    let md_path = options.out.join("report.md");
+    std::fs::write(&md_path, &markdown).with_context(|| format!("cannot write {}", md_path.display()))?;
+    Ok(Report { methods: with_summaries, samples: entries.len(), frames, markdown })
+}
+
+/// Means over frames; PSNR over the finite values only.
+fn summarize(scores: &[Score]) -> Summary {
+    let mean =
+        |values: Vec<f64>| if values.is_empty() { 0.0 } else { values.iter().sum::<f64>() / values.len() as f64 };
+    let finite: Vec<f64> = scores.iter().map(|s| s.metrics.psnr).filter(|p| p.is_finite()).collect();
+    let psnr_infinite = scores.len() - finite.len();
+    let psnr = if finite.is_empty() { f64::INFINITY } else { mean(finite) };
+    Summary {
+        psnr,
+        psnr_infinite,
+        ssim: mean(scores.iter().map(|s| s.metrics.ssim).collect()),
+        flip: mean(scores.iter().map(|s| s.metrics.flip).collect()),
+        smape: mean(scores.iter().map(|s| s.metrics.smape).collect()),
+        seconds_per_frame: mean(scores.iter().map(|s| s.seconds).collect()),
+    }
+}
+
+fn psnr_json(psnr: f64) -> Value {
+    if psnr.is_infinite() {
+        Value::from("inf")
+    } else {
+        Value::from(psnr)
+    }
+}
+
+fn score_json(score: &Score) -> Value {
+    let m = &score.metrics;
+    json!({"psnr": psnr_json(m.psnr), "ssim": m.ssim, "flip": m.flip, "smape": m.smape, "seconds": score.seconds})
+}
+
+fn methods_json(methods: &[Method], summaries: &[Summary]) -> Value {
+    let map: serde_json::Map<String, Value> = methods
+        .iter()
+        .zip(summaries)
+        .map(|(method, s)| {
+            let value = json!({
+                "psnr": psnr_json(s.psnr),
+                "psnr_infinite_frames": s.psnr_infinite,
+                "ssim": s.ssim,
+                "flip": s.flip,
+                "smape": s.smape,
+                "seconds_per_frame": s.seconds_per_frame,
+            });
+            (method.name().to_owned(), value)
+        })
+        .collect();
+    Value::Object(map)
+}
+
+fn format_psnr(psnr: f64) -> String {
+    if psnr.is_infinite() {
+        "inf".to_owned()
+    } else {
+        format!("{psnr:.2}")
+    }
+}
+
+/// The report: the table, cheapest method first, and what ordering the numbers show.
+fn markdown(options: &EvalOptions, methods: &[(Method, Summary)], samples: usize, frames: &[usize]) -> String {
+    let frame_list: Vec<String> = frames.iter().map(usize::to_string).collect();
+    let mut text = String::new();
+    let _ = writeln!(text, "# Interpolation of {}\n", options.dataset.display());
+    let _ = writeln!(
+        text,
+        "Split `{}`: {samples} sample{}; frame{} {} interpolated from key frames {} and {}. Metrics on colour \
+         tonemapped by {TONEMAP_NAME}; means over every evaluated frame (PSNR: over the frames with finite \
+         PSNR). Methods cheapest first.\n",
+        options.split,
+        if samples == 1 { "" } else { "s" },
+        if frames.len() == 1 { "" } else { "s" },
+        frame_list.join(", "),
+        KEYS[0],
+        KEYS[1]
+    );
+    text.push_str(&table(methods));
+    text.push('\n');
+    for (method, summary) in methods.iter().filter(|(_, s)| s.psnr_infinite > 0) {
+        let _ = writeln!(
+            text,
+            "{method}: {} frame(s) matched the reference exactly (PSNR inf) and are left out of its mean PSNR.\n",
+            summary.psnr_infinite
+        );
+    }
+    text.push_str(&ordering_sentence(methods));
+    text.push_str("\n\n");
+    text.push_str(
+        "Pictures (`pictures/<id>.png`): the top row holds the key frames; then one row per in-between frame: \
+         the rendered reference, then for each method (in the table's order) its result and its error map \
+         (|result − reference| × 4 on tonemapped colour).\n",
+    );
+    text
+}
+
+/// The Markdown table alone.
+pub fn table(methods: &[(Method, Summary)]) -> String {
+    let mut text = String::from("| method | PSNR (dB) ↑ | SSIM ↑ | ꟻLIP ↓ | SMAPE ↓ | seconds per frame |\n");
+    text.push_str("| --- | ---: | ---: | ---: | ---: | ---: |\n");
+    for (method, s) in methods {
+        let _ = writeln!(
+            text,
+            "| {method} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            format_psnr(s.psnr),
+            s.ssim,
+            s.flip,
+            s.smape,
+            s.seconds_per_frame
+        );
+    }
+    text
+}
+
+/// States the PSNR ordering found and whether the expected aux-mv > color-flow > blend holds.
+pub fn ordering_sentence(methods: &[(Method, Summary)]) -> String {
+    let mut ranked: Vec<&(Method, Summary)> = methods.iter().collect();
+    ranked.sort_by(|a, b| b.1.psnr.total_cmp(&a.1.psnr));
+    let mut text = String::from("By mean PSNR, ");
+    if let [(only, _)] = ranked.as_slice() {
+        let _ = write!(text, "only {only} was evaluated.");
+    } else {
+        for (i, pair) in ranked.windows(2).enumerate() {
+            let ((better, a), (worse, b)) = (pair[0], pair[1]);
+            let difference = a.psnr - b.psnr;
+            let gap =
+                if difference.is_nan() { "an undefined margin".to_owned() } else { format!("{difference:.2} dB") };
+            if i == 0 {
+                let _ = write!(text, "{better} beats {worse} by {gap} PSNR");
+            } else {
+                let _ = write!(text, ", which beats {worse} by {gap}");
+            }
+        }
+        text.push('.');
+    }
+    let expected = [Method::AuxMv, Method::ColorFlow, Method::Blend];
+    let psnr_of = |m: Method| methods.iter().find(|(n, _)| *n == m).map(|(_, s)| s.psnr);
+    let found: Vec<Option<f64>> = expected.iter().map(|&m| psnr_of(m)).collect();
+    if found.iter().any(Option::is_none) {
+        let missing: Vec<&str> =
+            expected.iter().zip(&found).filter(|(_, f)| f.is_none()).map(|(m, _)| m.name()).collect();
+        let _ = write!(
+            text,
+            " The expected ordering aux-mv > color-flow > blend cannot be checked: {} not evaluated.",
+            missing.join(", ")
+        );
+    } else {
+        let [aux, flow, blend] = [found[0].unwrap(), found[1].unwrap(), found[2].unwrap()];
+        if aux > flow && flow > blend {
+            text.push_str(" The expected ordering aux-mv > color-flow > blend holds.");
+        } else {
+            let mut broken = Vec::new();
+            if aux <= flow {
+                broken.push("aux-mv does not beat color-flow");
+            }
+            if flow <= blend {
+                broken.push("color-flow does not beat blend");
+            }
+            if aux <= blend {
+                broken.push("aux-mv does not beat blend");
+            }
+            let _ = write!(
+                text,
+                " The expected ordering aux-mv > color-flow > blend does NOT hold: {}.",
+                broken.join("; ")
+            );
+        }
+    }
+    text
+}
+
+/// |a − b| × 4 per channel, clamped to [0, 1]; both display-referred.
+fn error_map(reference: &Image, test: &Image) -> Image {
+    let mut out = reference.clone();
+    out.data_mut().iter_mut().zip(test.data()).for_each(|(r, t)| *r = ((*r - t).abs() * 4.0).clamp(0.0, 1.0));
+    out
+}
+
+/// Tiles wider than this are shrunk by a whole factor (box filter) in the pictures.
+const MAX_TILE_WIDTH: usize = 480;
+const GAP: usize = 2;
+
+/// The grid: key frames on top, then per frame the reference and each method's result and
+/// error map; all display-referred RGB of one size.
+fn write_picture(path: &Path, keys: &[Image; 2], rows: &[(Image, Vec<(Image, Image)>)]) -> Result<()> {
+    let (width, height) = (keys[0].width(), keys[0].height());
+    let factor = width.div_ceil(MAX_TILE_WIDTH).max(1);
+    let (tw, th) = (width.div_ceil(factor), height.div_ceil(factor));
+    let columns = 1 + 2 * rows.first().map_or(0, |(_, results)| results.len());
+    let columns = columns.max(2);
+    let (pw, ph) = (columns * tw + (columns - 1) * GAP, (1 + rows.len()) * th + rows.len() * GAP);
+    let mut picture = image::RgbImage::from_pixel(pw as u32, ph as u32, image::Rgb([40, 40, 40]));
+    let mut place = |tile: &Image, column: usize, row: usize| {
+        let (x0, y0) = (column * (tw + GAP), row * (th + GAP));
+        for ty in 0..th {
+            for tx in 0..tw {
+                let mut sum = [0.0f32; 3];
+                let mut n = 0.0;
+                for y in ty * factor..((ty + 1) * factor).min(height) {
+                    for x in tx * factor..((tx + 1) * factor).min(width) {
+                        let p = tile.pixel(x, y);
+                        (0..3).for_each(|c| sum[c] += p[c]);
+                        n += 1.0;
+                    }
+                }
+                let code = sum.map(|s| ((s / n).clamp(0.0, 1.0) * 255.0).round() as u8);
+                picture.put_pixel((x0 + tx) as u32, (y0 + ty) as u32, image::Rgb(code));
+            }
+        }
+    };
+    place(&keys[0], 0, 0);
+    place(&keys[1], 1, 0);
+    for (r, (reference, results)) in rows.iter().enumerate() {
+        place(reference, 0, r + 1);
+        for (m, (result, error)) in results.iter().enumerate() {
+            place(result, 1 + 2 * m, r + 1);
+            place(error, 2 + 2 * m, r + 1);
+        }
+    }
+    picture.save(path).with_context(|| format!("cannot write {}", path.display()))
+}
