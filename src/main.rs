@@ -96,6 +96,9 @@ enum Command {
     /// Interpolate a frame of a quintuplet from two key frames (and, for the aux methods, the
     /// in-between frame's auxiliary buffers).
     Interp(quintet_interp::cli::InterpArgs),
+    /// Run every interpolation method on every quintuplet of a dataset split and write
+    /// DIR/report.json, DIR/report.md (the table) and DIR/pictures/<id>.png.
+    Eval(quintet_interp::cli::EvalArgs),
     /// Generate the layered synthetic optical-flow data set (supplementary Algorithm 1) as
     /// files, or stream it to a training job (`--stream`).
     Flowgen(quintet_flowgen::cli::FlowgenArgs),
@@ -108,6 +111,7 @@ fn main() -> ExitCode {
         Command::Generate(args) => generate(args),
         Command::Metrics(args) => quintet_interp::cli::run_metrics(&args),
         Command::Interp(args) => quintet_interp::cli::run_interp(&args),
+        Command::Eval(args) => quintet_interp::cli::run_eval(&args),
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {

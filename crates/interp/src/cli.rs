@@ -1,10 +1,11 @@
-//! `quintet metrics` and `quintet interp`: the command-line surface of the interpolation crate.
+//! `quintet metrics`, `quintet interp` and `quintet eval`: the command-line surface of the interpolation crate.
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 
 use crate::display::load_display_image;
+use crate::eval::{EvalOptions, Frames};
 use crate::exr_io::write_color;
 use crate::methods::Method;
 use crate::metrics::Metrics;
@@ -71,6 +72,41 @@ pub fn run_interp(args: &InterpArgs) -> Result<()> {
         seconds,
         args.out.display()
     );
+    Ok(())
+}
+
+/// Options of `quintet eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// The dataset directory (holding manifest.jsonl and samples/).
+    pub dataset: PathBuf,
+    /// Report directory: report.json, report.md, pictures/<id>.png (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The methods, comma-separated; reported cheapest first.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = Method::ALL.to_vec())]
+    pub methods: Vec<Method>,
+    /// The manifest split to evaluate (`train`, `eval`, …), or `all`.
+    #[arg(long, default_value = "eval")]
+    pub split: String,
+    /// In-between frames: `middle` (frame 2) or `all` (frames 1, 2, 3), from key frames 0 and 4.
+    #[arg(long, value_enum, default_value_t = Frames::Middle)]
+    pub frames: Frames,
+}
+
+/// Runs `quintet eval`: progress on stderr, the table and the ordering on stdout.
+pub fn run_eval(args: &EvalArgs) -> Result<()> {
+    let options = EvalOptions {
+        dataset: args.dataset.clone(),
+        out: args.out.clone(),
+        methods: args.methods.clone(),
+        split: args.split.clone(),
+        frames: args.frames,
+    };
+    let report = crate::eval::run(&options, |line| eprintln!("{line}"))?;
+    println!("{}", crate::eval::table(&report.methods));
+    println!("{}", crate::eval::ordering_sentence(&report.methods));
+    println!("report: {}", args.out.join("report.md").display());
     Ok(())
 }
 
