@@ -381,8 +381,13 @@ pub fn ordering_sentence(methods: &[(Method, Summary)]) -> String {
         );
     } else {
         let [aux, flow, blend] = [found[0].unwrap(), found[1].unwrap(), found[2].unwrap()];
+        let margins = format!(
+            "aux-mv − color-flow = {} dB, color-flow − blend = {} dB",
+            format_margin(aux - flow),
+            format_margin(flow - blend)
+        );
         if aux > flow && flow > blend {
-            text.push_str(" The expected ordering aux-mv > color-flow > blend holds.");
+            let _ = write!(text, " The expected ordering aux-mv > color-flow > blend holds ({margins}).");
         } else {
             let mut broken = Vec::new();
             if aux <= flow {
@@ -396,12 +401,20 @@ pub fn ordering_sentence(methods: &[(Method, Summary)]) -> String {
             }
             let _ = write!(
                 text,
-                " The expected ordering aux-mv > color-flow > blend does NOT hold: {}.",
+                " The expected ordering aux-mv > color-flow > blend does NOT hold: {} ({margins}).",
                 broken.join("; ")
             );
         }
     }
     text
+}
+
+fn format_margin(difference: f64) -> String {
+    if difference.is_nan() {
+        "undefined".to_owned()
+    } else {
+        format!("{difference:.2}")
+    }
 }
 
 /// |a − b| × 4 per channel, clamped to [0, 1]; both display-referred.

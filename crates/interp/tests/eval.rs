@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use quintet_interp::eval::{run, EvalOptions, Frames};
+use quintet_interp::eval::{ordering_sentence, run, EvalOptions, Frames, Summary};
 use quintet_interp::methods::Method;
 use quintet_interp::synthetic::Scene;
 use quintet_interp::tonemap::TONEMAP_NAME;
@@ -75,7 +75,7 @@ fn reports_every_method_in_order() {
     assert_eq!(order, ["blend", "color-flow", "aux-mv"], "{markdown}");
     assert!(markdown.contains("aux-mv beats color-flow by "), "{markdown}");
     assert!(markdown.contains("which beats blend by "), "{markdown}");
-    assert!(markdown.contains("aux-mv > color-flow > blend holds"), "{markdown}");
+    assert!(markdown.contains("aux-mv > color-flow > blend holds (aux-mv − color-flow = "), "{markdown}");
     assert!(markdown.contains(TONEMAP_NAME));
 
     for id in ["planes-0000", "planes-0002"] {
@@ -128,4 +128,19 @@ fn exact_results_report_inf_not_nan() {
     assert_eq!(json["per_sample"][0]["frames"][0]["methods"]["blend"]["psnr"], "inf");
     assert!(report.markdown.contains("| blend | inf |"), "{}", report.markdown);
     assert!(report.markdown.contains("left out of its mean PSNR"), "{}", report.markdown);
+}
+
+#[test]
+fn a_broken_ordering_is_said_plainly() {
+    let summary =
+        |psnr: f64| Summary { psnr, psnr_infinite: 0, ssim: 0.9, flip: 0.1, smape: 0.1, seconds_per_frame: 0.0 };
+    let methods = [(Method::Blend, summary(30.0)), (Method::ColorFlow, summary(28.0)), (Method::AuxMv, summary(33.0))];
+    let sentence = ordering_sentence(&methods);
+    assert!(
+        sentence.starts_with("By mean PSNR, aux-mv beats blend by 3.00 dB PSNR, which beats color-flow by 2.00 dB.")
+    );
+    assert!(
+        sentence.contains("does NOT hold: color-flow does not beat blend (aux-mv − color-flow = 5.00 dB, color-flow − blend = -2.00 dB)"),
+        "{sentence}"
+    );
 }
