@@ -63,3 +63,42 @@ fn render_works_on_the_scalar_variant_too() {
     let (_dir, path) = common::write_scene(&common::quad_scene(1.0, (8, 6), 60.0, 1.0));
     render_and_check(&path, Some("scalar_rgb"), "8x6");
 }
+
+#[test]
+fn eval_prints_the_table_and_names_the_splits() {
+    let data = tempfile::tempdir().unwrap();
+    let sample = data.path().join("samples/planes-0000");
+    std::fs::create_dir_all(&sample).unwrap();
+    quintet_interp::synthetic::Scene::occluding_planes(64, 40, 1.0).quintuplet().save(&sample).unwrap();
+    let line = r#"{"id": "planes-0000", "scene": "planes", "split": "eval", "path": "samples/planes-0000"}"#;
+    std::fs::write(data.path().join("manifest.jsonl"), format!("{line}\n")).unwrap();
+    let out = tempfile::tempdir().unwrap();
+
+    let output = quintet()
+        .arg("eval")
+        .arg(data.path())
+        .arg("--out")
+        .arg(out.path())
+        .args(["--methods", "aux-mv,blend"])
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("eval [1/1] planes-0000: blend "), "{stderr}");
+    assert!(
+        stdout.contains("| blend |") && stdout.contains("| aux-mv |") && stdout.contains("aux-mv beats blend by"),
+        "{stdout}"
+    );
+    assert!(out.path().join("report.json").is_file() && out.path().join("pictures/planes-0000.png").is_file());
+
+    let output = quintet()
+        .arg("eval")
+        .arg(data.path())
+        .arg("--out")
+        .arg(out.path())
+        .args(["--split", "train"])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("splits present: eval (1)"));
+}
