@@ -494,7 +494,6 @@ fn sample_meta(
             "seconds_per_frame": rendered.seconds_per_frame,
         },
         "stats": {
-            "clamped_pixels": 0,
             "environment_fraction": environment.iter().sum::<f64>() / environment.len().max(1) as f64,
             "max_flow_px": max_flow,
         },

@@ -43,7 +43,8 @@ fn sha256_hex(bytes: &[u8]) -> String {
     Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Writes one sample: its frames, preview and `sample.json` (with the files' checksums) go
+/// Writes one sample: its frames, preview and `sample.json` (with the files' checksums and
+/// `stats.clamped_pixels`, counted while writing the frames) go
 /// into a temporary folder that is renamed into place only when complete.
 pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: Value) -> Result<u64> {
     let samples = samples_dir(out);

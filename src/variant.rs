@@ -103,7 +103,6 @@ impl Variant {
 /// A scene prepared once for drawing many variants: its BVH and reference values.
 pub struct BaseScene {
     pub scene: Scene,
-    pub triangles: Arc<Vec<Triangle>>,
     pub bvh: Arc<Bvh>,
     /// Bounding-box diagonal: the unit of every length in the recipe.
     pub size: f64,
@@ -116,11 +115,10 @@ const ENCLOSURE_DIRECTIONS: usize = 64;
 
 impl BaseScene {
     pub fn new(scene: Scene) -> BaseScene {
-        let triangles = geometry::scene_triangles(&scene);
         let bvh = Bvh::for_scene(&scene);
         let size = scene.bounds().diagonal().max(f64::MIN_POSITIVE);
         let camera_enclosure = bvh.enclosure(scene.camera.position, ENCLOSURE_DIRECTIONS);
-        BaseScene { scene, triangles: Arc::new(triangles), bvh: Arc::new(bvh), size, camera_enclosure }
+        BaseScene { scene, bvh: Arc::new(bvh), size, camera_enclosure }
     }
 }
 

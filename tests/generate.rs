@@ -350,8 +350,7 @@ fn fingerprint(out: &Path) -> BTreeMap<String, (Value, Vec<u8>)> {
         .map(|dir| {
             let mut meta = json(&dir.join("sample.json"));
             meta["render"]["seconds_per_frame"] = Value::Null;
-            let files = meta["files"].take();
-            let _ = files;
+            meta["files"] = Value::Null; // the checksums cover the colour, which is left out here
             let mut aux = Vec::new();
             for k in 0..5 {
                 for (name, samples) in channels(&dir.join(format!("frame_{k}.exr"))) {
