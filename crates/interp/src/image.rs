@@ -130,6 +130,39 @@ impl Image {
             out.iter_mut().zip(pixel).for_each(|(o, v)| *o += w * v);
         }
     }
+
+    /// Catmull–Rom bicubic sample at continuous pixel-index coordinates, edge-clamped, each
+    /// channel limited to the range of the 2 × 2 nearest pixels (so no overshoot at edges).
+    ///
+    /// Sharper than bilinear: a half-pixel shift of a box-filtered edge stays nearly as steep
+    /// instead of spreading over two pixels, which is most of what a warp loses at edges.
+    pub fn sample_bicubic(&self, x: f32, y: f32, out: &mut [f32]) {
+        let c = self.channels;
+        let out = &mut out[..c];
+        let (xs, wx) = cubic_axis(x, self.width);
+        let (ys, wy) = cubic_axis(y, self.height);
+        out.fill(0.0);
+        let mut low = [f32::INFINITY; 4];
+        let mut high = [f32::NEG_INFINITY; 4];
+        for (j, (&yy, &wy)) in ys.iter().zip(&wy).enumerate() {
+            let row = yy * self.width;
+            for (i, (&xx, &wx)) in xs.iter().zip(&wx).enumerate() {
+                let p = (row + xx) * c;
+                let pixel = &self.data[p..p + c];
+                let w = wx * wy;
+                out.iter_mut().zip(pixel).for_each(|(o, v)| *o += w * v);
+                if (1..3).contains(&i) && (1..3).contains(&j) {
+                    for (ch, &v) in pixel.iter().enumerate().take(4) {
+                        low[ch] = low[ch].min(v);
+                        high[ch] = high[ch].max(v);
+                    }
+                }
+            }
+        }
+        for (ch, o) in out.iter_mut().enumerate().take(4) {
+            *o = o.clamp(low[ch], high[ch]);
+        }
+    }
 }
 
 /// The four pixels and weights of one bilinear sample, edge-clamped.
@@ -142,16 +175,6 @@ pub struct BilinearTaps {
 }
 
 impl BilinearTaps {
-    /// The tap with the largest weight: the nearest pixel, for buffers that must not blend
-    /// (first-hit albedo, normal, depth).
-    #[inline]
-    pub fn nearest(&self) -> usize {
-        let [a, b, c, d] = self.weights;
-        let right = b + d > a + c;
-        let below = c + d > a + b;
-        self.pixels[usize::from(right) + 2 * usize::from(below)]
-    }
-
     /// Taps for position (x, y) in pixel-index coordinates in a `width` × `height` image.
     pub fn new(x: f32, y: f32, width: usize, height: usize) -> Self {
         let (x0, x1, fx) = axis_taps(x, width);
@@ -162,6 +185,24 @@ impl BilinearTaps {
             weights: [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy],
         }
     }
+}
+
+/// The four indices (edge-clamped) and Catmull–Rom weights of a cubic sample at `t` on an axis
+/// of `size` samples; positions outside [0, size - 1] are clamped first.
+fn cubic_axis(t: f32, size: usize) -> ([usize; 4], [f32; 4]) {
+    let last = size.saturating_sub(1);
+    let t = if t.is_finite() { t.clamp(0.0, last as f32) } else { 0.0 };
+    let i = t as usize;
+    let f = t - i as f32;
+    let index = |offset: isize| (i as isize + offset).clamp(0, last as isize) as usize;
+    let (f2, f3) = (f * f, f * f * f);
+    let weights = [
+        0.5 * (-f3 + 2.0 * f2 - f),
+        0.5 * (3.0 * f3 - 5.0 * f2 + 2.0),
+        0.5 * (-3.0 * f3 + 4.0 * f2 + f),
+        0.5 * (f3 - f2),
+    ];
+    ([index(-1), index(0), index(1), index(2)], weights)
 }
 
 /// The two neighbouring indices and the weight of the second for sampling at `t` on an axis of
@@ -189,6 +230,27 @@ mod tests {
         assert_eq!(out[0], 1.0);
         image.sample_bilinear(f32::NAN, f32::INFINITY, &mut out);
         assert_eq!(out[0], 0.0);
+    }
+
+    #[test]
+    fn bicubic_is_exact_on_pixels_and_never_overshoots_an_edge() {
+        let step = Image::from_fn(6, 1, 1, |x, _, p| p[0] = if x < 3 { 0.0 } else { 1.0 });
+        let mut out = [0.0];
+        for x in 0..6 {
+            step.sample_bicubic(x as f32, 0.0, &mut out);
+            assert_eq!(out[0], step.pixel(x, 0)[0]);
+        }
+        for i in 0..=50 {
+            step.sample_bicubic(i as f32 * 0.1, 0.0, &mut out);
+            assert!((0.0..=1.0).contains(&out[0]), "overshoot {} at {}", out[0], i as f32 * 0.1);
+        }
+        step.sample_bicubic(2.5, 0.0, &mut out);
+        assert!((out[0] - 0.5).abs() < 1e-6);
+        step.sample_bicubic(f32::NAN, f32::NEG_INFINITY, &mut out);
+        assert_eq!(out[0], 0.0);
+        let one = Image::from_vec(1, 1, 1, vec![0.25]).unwrap();
+        one.sample_bicubic(0.7, -4.0, &mut out);
+        assert_eq!(out[0], 0.25);
     }
 
     #[test]

@@ -26,8 +26,8 @@ pub(super) fn run(inputs: &Inputs) -> Image {
     Image::from_fn(a.width(), a.height(), 3, |x, y, out| {
         let (fa, fb) = (mid.to_a.pixel(x, y), mid.to_b.pixel(x, y));
         let (mut ca, mut cb) = ([0.0; 3], [0.0; 3]);
-        key_a.color.sample_bilinear(x as f32 + fa[0], y as f32 + fa[1], &mut ca);
-        key_b.color.sample_bilinear(x as f32 + fb[0], y as f32 + fb[1], &mut cb);
+        key_a.color.sample_bicubic(x as f32 + fa[0], y as f32 + fa[1], &mut ca);
+        key_b.color.sample_bicubic(x as f32 + fb[0], y as f32 + fb[1], &mut cb);
         let seen = mid.visible.pixel(x, y);
         let (mut wa, mut wb) = ((1.0 - t) * seen[0], t * seen[1]);
         if wa + wb <= 0.0 {
