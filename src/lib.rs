@@ -15,4 +15,5 @@ pub mod package;
 pub mod recipe;
 pub mod render;
 pub mod scene;
+pub mod study;
 pub mod variant;

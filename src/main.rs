@@ -45,6 +45,50 @@ struct GenerateArgs {
     shard: (u32, u32),
 }
 
+/// Options of `quintet study`. The defaults run on a shipped scene in about 6 minutes on a
+/// 2-core machine (see docs/benchmarks.md).
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// The scene file (Tungsten JSON), or a folder holding one.
+    #[arg(long)]
+    scene: PathBuf,
+    /// Output folder: study.json, spp.csv, resolution.csv, methods.csv, error_vs_seconds.png,
+    /// seconds_vs_resolution.png, reference.png (created if needed).
+    #[arg(long)]
+    out: PathBuf,
+    /// Resolution of the studied frame, its reference and the sequence: the quick recipe's,
+    /// so the numbers carry over to `quintet generate`.
+    #[arg(long, value_parser = quintet::commands::parse_resolution, default_value = "320x195")]
+    resolution: (u32, u32),
+    /// Samples per pixel of the sweep, comma-separated; each is rendered noisy and denoised
+    /// (OIDN "high", guided by the auxiliary buffers) and scored against the reference.
+    #[arg(long, value_delimiter = ',', default_value = "1,4,16,64,256,1024")]
+    spp: Vec<u32>,
+    /// Samples per pixel of the reference, rendered in passes of at most 1024 spp: must exceed
+    /// the sweep's largest; 4× it keeps the reference's own noise ~1 dB below that of the
+    /// largest (the default costs about 3.5 minutes at the default resolution).
+    #[arg(long, default_value_t = quintet::study::DEFAULT_REFERENCE_SPP)]
+    reference_spp: u32,
+    /// Resolutions of the time-against-resolution sweep, comma-separated (same aspect as the
+    /// default resolution, 12× fewer to 16× more pixels).
+    #[arg(long, value_delimiter = ',', value_parser = quintet::commands::parse_resolution,
+          default_value = "80x49,160x98,320x195,640x390,1280x780")]
+    resolutions: Vec<(u32, u32)>,
+    /// Samples per pixel of the resolution sweep and of the sequence's frames (the quick
+    /// recipe's): the key frames the interpolation methods start from.
+    #[arg(long, default_value_t = quintet::study::DEFAULT_SEQUENCE_SPP)]
+    sequence_spp: u32,
+    /// Timed repeats of the auxiliary buffers alone; the median is reported.
+    #[arg(long, default_value_t = 3)]
+    aux_repeats: u32,
+    /// Master seed of the sequence (the variant drawn, as `quintet generate --seed`).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Keep the sequence's dataset (EXR frames with exact flows, ~10 MB) in OUT/sequence.
+    #[arg(long)]
+    keep_sequence: bool,
+}
+
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum Backend {
     /// Mitsuba 3 (through its Python package, in quintet's own environment).
@@ -102,6 +146,12 @@ enum Command {
     /// Generate the layered synthetic optical-flow data set (supplementary Algorithm 1) as
     /// files, or stream it to a training job (`--stream`).
     Flowgen(quintet_flowgen::cli::FlowgenArgs),
+    /// Measure the speed-for-accuracy trade of one scene on this machine, on the middle frame of
+    /// a sequence drawn as `generate` draws one: error against a high-spp reference and seconds
+    /// per spp, noisy and denoised; the auxiliary buffers alone against the full render; seconds
+    /// against resolution; and every interpolation method's error and cost. Writes CSV, JSON
+    /// and PNG plots (error against seconds, one curve per option) into --out.
+    Study(StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -113,6 +163,7 @@ fn main() -> ExitCode {
         Command::Interp(args) => quintet_interp::cli::run_interp(&args),
         Command::Eval(args) => quintet_interp::cli::run_eval(&args),
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
+        Command::Study(args) => study(args),
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
             render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
@@ -168,6 +219,23 @@ fn render(options: &quintet::commands::RenderOptions) -> anyhow::Result<()> {
     }
     println!("wrote       {} and {}", report.exr.display(), report.png.display());
     Ok(())
+}
+
+fn study(args: StudyArgs) -> anyhow::Result<()> {
+    let options = quintet::study::StudyOptions {
+        resolution: args.resolution,
+        spp: args.spp,
+        reference_spp: args.reference_spp,
+        resolutions: args.resolutions,
+        sequence_spp: args.sequence_spp,
+        aux_repeats: args.aux_repeats,
+        seed: args.seed,
+        keep_sequence: args.keep_sequence,
+        ..quintet::study::StudyOptions::new(args.scene, args.out.clone())
+    };
+    let study = quintet::study::run(&options, |line| eprintln!("{line}"))?;
+    emit(&quintet::study::summary(&study))?;
+    emit(&format!("wrote       {}\n", args.out.display()))
 }
 
 fn generate(args: GenerateArgs) -> anyhow::Result<()> {

@@ -1,0 +1,923 @@
+//! `quintet study`: the speed-for-accuracy trade of one scene on this machine.
+//!
+//! Everything is measured on one frame: the middle frame of a five-frame sequence drawn from
+//! the scene exactly as `quintet generate` draws a variant (the embedded quick recipe, the
+//! study's resolution and seed). That frame is rendered
+//!
+//! * as a high-spp reference (in passes of at most [`REFERENCE_PASS_SPP`] spp, averaged);
+//! * at each spp of the sweep, noisy and OIDN-denoised, scored against the reference;
+//! * as its auxiliary buffers alone, against the full render;
+//! * at a range of resolutions, colour, auxiliary buffers and denoising timed apart;
+//!
+//! and every interpolation method rebuilds it from frames 0 and 4 of the sequence (rendered
+//! and packaged by `quintet generate` itself, exact flows included), scored against the same
+//! reference, so that a method's error can be set against what the same seconds of rendering
+//! buy. Results go to `study.json`, `spp.csv`, `resolution.csv`, `methods.csv` and two plots.
+//!
+//! Timings are the worker's own per-pass seconds (scene build excluded and recorded apart);
+//! every configuration is rendered once untimed first, so that kernel compilation is not
+//! counted. Everything but the timings is deterministic.
+
+pub mod plot;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, ensure, Context, Result};
+use plotters::chart::SeriesLabelPosition;
+use quintet_interp::image::Image;
+use quintet_interp::methods::Method;
+use quintet_interp::metrics::Metrics;
+use quintet_interp::quintuplet::Quintuplet;
+use quintet_interp::tonemap::{tonemap, TONEMAP_NAME};
+use serde_json::{json, Value};
+
+use crate::generate::{self, GenerateOptions, Overrides};
+use crate::motion::{self, CameraModel, FrameGeometry};
+use crate::recipe::LoadedRecipe;
+use crate::render::{ColorPass, Denoise, Mitsuba, Request};
+use crate::scene::Scene;
+use crate::variant::{self, BaseScene};
+
+/// Default study resolution: the quick recipe's, so the numbers carry over to datasets.
+pub const DEFAULT_RESOLUTION: (u32, u32) = (320, 195);
+/// Default spp of the sweep.
+pub const DEFAULT_SPP: [u32; 6] = [1, 4, 16, 64, 256, 1024];
+/// Default spp of the reference: four times the sweep's largest.
+pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
+/// Default resolutions of the time-against-resolution sweep.
+pub const DEFAULT_RESOLUTIONS: [(u32, u32); 5] = [(80, 49), (160, 98), (320, 195), (640, 390), (1280, 780)];
+/// Default spp of the resolution sweep and of the sequence's frames (the quick recipe's).
+pub const DEFAULT_SEQUENCE_SPP: u32 = 16;
+/// The reference is rendered in passes of at most this many spp (bounded memory, progress).
+pub const REFERENCE_PASS_SPP: u32 = 1024;
+/// The frame that is studied and interpolated, and the key frames it is interpolated from.
+pub const MIDDLE: usize = 2;
+pub const KEYS: [usize; 2] = [0, 4];
+/// Variants tried until one passes generate's filters.
+const VARIANT_TRIES: u32 = 8;
+/// The OIDN preset of every denoised render (the quick recipe's).
+const DENOISE_QUALITY: &str = "high";
+/// Seeds of the reference passes start here, apart from the sweep's seeds (0, 1, …).
+const REFERENCE_SEED: u32 = 1_000_000;
+
+/// What to study and where to write it.
+#[derive(Debug, Clone)]
+pub struct StudyOptions {
+    /// The scene file (Tungsten JSON), or a folder holding one.
+    pub scene: PathBuf,
+    /// Output folder (created if needed).
+    pub out: PathBuf,
+    /// Resolution of the spp sweep, the reference and the sequence.
+    pub resolution: (u32, u32),
+    /// Spp of the sweep, each rendered noisy and denoised.
+    pub spp: Vec<u32>,
+    /// Spp of the reference.
+    pub reference_spp: u32,
+    /// Resolutions of the time-against-resolution sweep.
+    pub resolutions: Vec<(u32, u32)>,
+    /// Spp of the resolution sweep and of the sequence's frames.
+    pub sequence_spp: u32,
+    /// Timed repeats of the auxiliary-buffers-only render (the median is reported).
+    pub aux_repeats: u32,
+    /// The recipe's master seed for the sequence (the variant drawn).
+    pub seed: u64,
+    /// Keep the sequence's dataset in `out/sequence` instead of a temporary folder.
+    pub keep_sequence: bool,
+}
+
+impl StudyOptions {
+    /// The defaults for `scene` into `out`.
+    pub fn new(scene: PathBuf, out: PathBuf) -> StudyOptions {
+        StudyOptions {
+            scene,
+            out,
+            resolution: DEFAULT_RESOLUTION,
+            spp: DEFAULT_SPP.to_vec(),
+            reference_spp: DEFAULT_REFERENCE_SPP,
+            resolutions: DEFAULT_RESOLUTIONS.to_vec(),
+            sequence_spp: DEFAULT_SEQUENCE_SPP,
+            aux_repeats: 3,
+            seed: 1,
+            keep_sequence: false,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        ensure!(!self.spp.is_empty(), "--spp needs at least one value");
+        ensure!(self.spp.iter().all(|&s| s > 0), "--spp values must be at least 1");
+        ensure!(self.reference_spp > 0, "--reference-spp must be at least 1");
+        let largest = self.spp.iter().copied().max().unwrap_or(0);
+        ensure!(
+            self.reference_spp > largest,
+            "--reference-spp {} must exceed the sweep's largest spp {largest} (4× or more is advisable)",
+            self.reference_spp
+        );
+        ensure!(self.sequence_spp > 0, "--sequence-spp must be at least 1");
+        ensure!(self.aux_repeats > 0, "--aux-repeats must be at least 1");
+        Ok(())
+    }
+}
+
+/// One metric set as JSON, PSNR `"inf"` when infinite.
+fn metrics_json(m: &Metrics) -> Value {
+    json!({"psnr": psnr_value(m.psnr), "ssim": m.ssim, "flip": m.flip, "smape": m.smape})
+}
+
+fn psnr_value(psnr: f64) -> Value {
+    if psnr.is_infinite() {
+        json!("inf")
+    } else {
+        json!(psnr)
+    }
+}
+
+/// A number for a CSV cell: `inf`/`-inf` for infinities (never NaN: metrics are checked).
+fn cell(value: f64) -> String {
+    if value.is_infinite() {
+        if value > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else {
+        format!("{value:.6}")
+    }
+}
+
+/// One option (noisy or denoised) at one spp.
+#[derive(Debug, Clone, Copy)]
+pub struct SppRow {
+    pub spp: u32,
+    pub denoised: bool,
+    /// What the option costs per frame: colour, plus auxiliary buffers and denoising when
+    /// denoised (the scene build excluded).
+    pub seconds: f64,
+    pub color_seconds: f64,
+    pub auxiliary_seconds: f64,
+    pub denoise_seconds: f64,
+    pub load_seconds: f64,
+    pub metrics: Metrics,
+}
+
+/// One resolution of the resolution sweep.
+#[derive(Debug, Clone, Copy)]
+pub struct ResolutionRow {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub color_seconds: f64,
+    pub auxiliary_seconds: f64,
+    pub denoise_seconds: f64,
+    pub load_seconds: f64,
+}
+
+/// One interpolation method on the middle frame.
+#[derive(Debug, Clone, Copy)]
+pub struct MethodRow {
+    pub method: Method,
+    /// Against the high-spp reference.
+    pub metrics: Metrics,
+    /// Against the sequence's own rendering of the middle frame (as `quintet eval` scores).
+    pub metrics_vs_rendered: Metrics,
+    pub method_seconds: f64,
+    /// The middle frame's auxiliary buffers, for the methods that read them.
+    pub auxiliary_seconds: f64,
+    /// The exact motion from the middle frame to the keys, for aux-mv.
+    pub motion_seconds: f64,
+}
+
+impl MethodRow {
+    /// What interpolating the frame costs beyond the key frames.
+    pub fn seconds(&self) -> f64 {
+        self.method_seconds + self.auxiliary_seconds + self.motion_seconds
+    }
+}
+
+/// Everything the study measured.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub json: Value,
+    pub spp: Vec<SppRow>,
+    pub resolutions: Vec<ResolutionRow>,
+    pub methods: Vec<MethodRow>,
+    /// Median seconds of the middle frame's auxiliary buffers alone.
+    pub auxiliary_seconds: f64,
+    pub wall_seconds: f64,
+}
+
+/// A progress reporter: prefixes each line with the elapsed time.
+struct Progress<'a> {
+    start: Instant,
+    sink: &'a mut dyn FnMut(&str),
+}
+
+impl Progress<'_> {
+    fn say(&mut self, text: &str) {
+        let line = format!("study [{:7.1} s] {text}", self.start.elapsed().as_secs_f64());
+        (self.sink)(&line);
+    }
+}
+
+/// Runs the study and writes its files into `options.out`; `progress` gets one line per step.
+pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Study> {
+    options.validate()?;
+    let mut progress = Progress { start: Instant::now(), sink: &mut progress };
+    std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
+    let scene_path = crate::recipe::scene_file(&options.scene)?;
+    let (w, h) = options.resolution;
+
+    // The sequence, made by `quintet generate` itself.
+    let sequence_tmp;
+    let sequence_dir = if options.keep_sequence {
+        options.out.join("sequence")
+    } else {
+        sequence_tmp = tempfile::tempdir_in(&options.out).context("cannot create a temporary folder")?;
+        sequence_tmp.path().to_path_buf()
+    };
+    progress.say(&format!(
+        "rendering a 5-frame sequence of {} at {w}×{h}, {} spp",
+        scene_path.display(),
+        options.sequence_spp
+    ));
+    let (recipe, sample_dir) = make_sequence(options, &scene_path, &sequence_dir, &mut progress)?;
+    let sample: Value = serde_json::from_slice(&std::fs::read(sample_dir.join("sample.json"))?)
+        .with_context(|| format!("{} is not valid JSON", sample_dir.join("sample.json").display()))?;
+    let seed = sample["seed"].as_u64().context("sample.json has no seed")?;
+
+    // The same variant again, for the middle frame's scene.
+    let mut scene = crate::scene::load(&scene_path)?;
+    scene.camera.resolution = options.resolution;
+    let scene_name = scene.name.clone();
+    let base = BaseScene::new(scene);
+    let drawn = variant::draw(&base, &recipe, seed)
+        .map_err(|r| anyhow::anyhow!("the sequence's variant no longer draws: {}: {}", r.reason, r.details))?;
+    let middle = drawn.frame_scene(MIDDLE);
+    let recorded = &sample["frames"][MIDDLE]["camera"]["position"];
+    let position = middle.camera.position.to_array();
+    ensure!(
+        (0..3).all(|i| recorded[i].as_f64().is_some_and(|v| (v - position[i]).abs() < 1e-9)),
+        "redrawing the variant gave another camera ({position:?}, the sample has {recorded}): draw is not deterministic"
+    );
+
+    progress.say("starting the Mitsuba worker");
+    let mut mitsuba = Mitsuba::start()?;
+    let renderer = json!({"backend": "mitsuba", "variant": mitsuba.variant.name, "version": mitsuba.version()});
+    let denoise = Some(Denoise { quality: DENOISE_QUALITY, keep_noisy: true });
+
+    // Compile the kernels at this resolution before anything is timed.
+    progress.say("warming up (kernel compilation, not timed)");
+    warm_up(&mut mitsuba, &middle)?;
+
+    // The reference.
+    let passes = options.reference_spp.div_ceil(REFERENCE_PASS_SPP);
+    let mut sum = vec![0.0f64; w as usize * h as usize * 3];
+    let mut reference_seconds = 0.0;
+    let mut done = 0;
+    for pass in 0..passes {
+        let spp = (options.reference_spp - done).min(REFERENCE_PASS_SPP);
+        progress.say(&format!("reference pass {}/{passes}: {spp} spp", pass + 1));
+        let color = ColorPass { spp, seed: REFERENCE_SEED + pass };
+        let rendered = mitsuba.render(&middle, Request { color: Some(color), ..Request::default() })?;
+        reference_seconds += rendered.seconds.color.unwrap_or(0.0);
+        let pixels = rendered.buffers.color.context("the worker returned no colour")?;
+        for (s, v) in sum.iter_mut().zip(pixels.iter().flatten()) {
+            *s += f64::from(*v) * f64::from(spp);
+        }
+        done += spp;
+    }
+    let reference_linear =
+        Image::from_vec(w as usize, h as usize, 3, sum.iter().map(|s| (s / f64::from(done)) as f32).collect())?;
+    let reference = tonemap(&reference_linear);
+
+    // The spp sweep.
+    let mut spp_rows = Vec::new();
+    for (index, &spp) in options.spp.iter().enumerate() {
+        progress.say(&format!("spp {spp}: colour, auxiliary buffers, denoising"));
+        let color = ColorPass { spp, seed: index as u32 };
+        let rendered =
+            mitsuba.render(&middle, Request { color: Some(color), auxiliary: true, denoise, fault: None })?;
+        let s = rendered.seconds;
+        let (color_s, aux_s, denoise_s) =
+            (s.color.unwrap_or(0.0), s.auxiliary.unwrap_or(0.0), s.denoise.unwrap_or(0.0));
+        let noisy = rendered.buffers.noisy.as_deref().context("the worker returned no noisy colour")?;
+        let clean = rendered.buffers.color.as_deref().context("the worker returned no denoised colour")?;
+        for (denoised, pixels, seconds) in [(false, noisy, color_s), (true, clean, color_s + aux_s + denoise_s)] {
+            let metrics = score(&reference, &display(pixels, w, h)?)?;
+            spp_rows.push(SppRow {
+                spp,
+                denoised,
+                seconds,
+                color_seconds: color_s,
+                auxiliary_seconds: aux_s,
+                denoise_seconds: denoise_s,
+                load_seconds: s.load,
+                metrics,
+            });
+        }
+    }
+
+    // The auxiliary buffers alone.
+    let mut aux_times = Vec::new();
+    for repeat in 0..options.aux_repeats {
+        progress.say(&format!("auxiliary buffers alone, {}/{}", repeat + 1, options.aux_repeats));
+        let rendered = mitsuba.render(&middle, Request { auxiliary: true, ..Request::default() })?;
+        aux_times.push(rendered.seconds.auxiliary.unwrap_or(0.0));
+    }
+    let auxiliary_seconds = median(&mut aux_times);
+
+    // Time against resolution.
+    let mut resolution_rows = Vec::new();
+    for &(rw, rh) in &options.resolutions {
+        let mut scene = middle.clone();
+        scene.camera.resolution = (rw, rh);
+        progress.say(&format!("resolution {rw}×{rh}: warm-up, then {} spp timed", options.sequence_spp));
+        warm_up(&mut mitsuba, &scene)?;
+        let color = ColorPass { spp: options.sequence_spp, seed: 0 };
+        let request = Request { color: Some(color), auxiliary: true, denoise, fault: None };
+        let s = mitsuba.render(&scene, request)?.seconds;
+        resolution_rows.push(ResolutionRow {
+            width: rw,
+            height: rh,
+            spp: options.sequence_spp,
+            color_seconds: s.color.unwrap_or(0.0),
+            auxiliary_seconds: s.auxiliary.unwrap_or(0.0),
+            denoise_seconds: s.denoise.unwrap_or(0.0),
+            load_seconds: s.load,
+        });
+    }
+    drop(mitsuba);
+
+    // The interpolation methods on the sequence.
+    progress.say("interpolation methods on the middle frame");
+    let quintuplet = Quintuplet::load(&sample_dir)?;
+    let rendered_middle = tonemap(&quintuplet.frame(MIDDLE).color);
+    let motion_seconds = time_motion(&quintuplet, &drawn.frames, options.resolution)?;
+    let mut method_rows = Vec::new();
+    for method in Method::ALL {
+        let (color, method_seconds) = method.run(&quintuplet, KEYS, MIDDLE)?;
+        let result = tonemap(&color);
+        let (auxiliary, motion) = match method {
+            Method::Blend | Method::ColorFlow => (0.0, 0.0),
+            Method::AuxMv => (auxiliary_seconds, motion_seconds),
+            Method::AuxFlow => (auxiliary_seconds, 0.0),
+        };
+        method_rows.push(MethodRow {
+            method,
+            metrics: score(&reference, &result)?,
+            metrics_vs_rendered: score(&rendered_middle, &result)?,
+            method_seconds,
+            auxiliary_seconds: auxiliary,
+            motion_seconds: motion,
+        });
+    }
+    let sequence_seconds: Vec<f64> = sample["render"]["seconds_per_frame"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default();
+
+    let wall_seconds = progress.start.elapsed().as_secs_f64();
+    let json = study_json(StudyJson {
+        options,
+        scene_path: &scene_path,
+        scene_name: &scene_name,
+        renderer,
+        sample: &sample,
+        reference_seconds,
+        passes,
+        spp: &spp_rows,
+        auxiliary_seconds,
+        aux_times: &aux_times,
+        resolutions: &resolution_rows,
+        methods: &method_rows,
+        sequence_seconds: &sequence_seconds,
+        wall_seconds,
+    });
+    let study = Study {
+        json,
+        spp: spp_rows,
+        resolutions: resolution_rows,
+        methods: method_rows,
+        auxiliary_seconds,
+        wall_seconds,
+    };
+    progress.say("writing study.json, spp.csv, resolution.csv, methods.csv and the plots");
+    write_outputs(&options.out, &study, &reference)?;
+    Ok(study)
+}
+
+/// Renders the sequence with `quintet generate` (the quick recipe with the study's scene,
+/// resolution, spp and seed), trying further variants until one passes its filters.
+fn make_sequence(
+    options: &StudyOptions,
+    scene: &Path,
+    out: &Path,
+    progress: &mut Progress,
+) -> Result<(crate::recipe::Recipe, PathBuf)> {
+    let mut recipe = LoadedRecipe::load(None)?;
+    for tries in 1..=VARIANT_TRIES {
+        let overrides = Overrides {
+            scenes: vec![scene.to_path_buf()],
+            variants: Some(tries),
+            resolution: Some(options.resolution),
+            spp: Some(options.sequence_spp),
+            seed: Some(options.seed),
+        };
+        overrides.apply(&mut recipe, &std::env::current_dir()?)?;
+        let generate_options = GenerateOptions { out: out.to_path_buf(), jobs: 1, shard: (0, 1) };
+        let summary = generate::generate(&recipe, &generate_options)?;
+        if summary.accepted > 0 {
+            let entries = quintet_interp::eval::read_manifest(out)?;
+            let entry = entries.first().context("the sequence's manifest is empty")?;
+            return Ok((recipe.recipe, out.join(&entry.path)));
+        }
+        progress.say(&format!(
+            "variant {} was rejected ({:?}); trying the next",
+            tries - 1,
+            summary.rejected_by_reason
+        ));
+    }
+    bail!("none of {VARIANT_TRIES} variants of {} passed generate's filters; try another --seed", scene.display())
+}
+
+/// One untimed render of every pass, so that the timed ones find their kernels compiled.
+fn warm_up(mitsuba: &mut Mitsuba, scene: &Scene) -> Result<()> {
+    let denoise = Some(Denoise { quality: DENOISE_QUALITY, keep_noisy: true });
+    let color = Some(ColorPass { spp: 1, seed: 0 });
+    mitsuba.render(scene, Request { color, auxiliary: true, denoise, fault: None })?;
+    mitsuba.render(scene, Request { auxiliary: true, ..Request::default() })?;
+    Ok(())
+}
+
+/// Times the exact motion from the middle frame to both keys (what aux-mv reads), computed
+/// from the sequence's depth and id buffers as `quintet generate` computes it.
+fn time_motion(quintuplet: &Quintuplet, poses: &[variant::FramePose], (w, h): (u32, u32)) -> Result<f64> {
+    let cameras: Vec<CameraModel> = poses
+        .iter()
+        .map(|p| CameraModel::look_at(p.camera.position, p.camera.look_at, p.camera.up, p.camera.fov_x_deg, w, h))
+        .collect::<Result<_>>()?;
+    let geometry = |i: usize| FrameGeometry {
+        camera: cameras[i],
+        depth: quintuplet.frame(i).depth.data(),
+        id: &quintuplet.frame(i).id,
+        object_to_world: &poses[i].object_to_world,
+    };
+    let start = Instant::now();
+    for key in KEYS {
+        motion::flow(&geometry(MIDDLE), &geometry(key))?;
+    }
+    Ok(start.elapsed().as_secs_f64())
+}
+
+/// Linear RGB pixels as a display image (the fixed tonemapping operator).
+fn display(pixels: &[[f32; 3]], w: u32, h: u32) -> Result<Image> {
+    let linear = Image::from_vec(w as usize, h as usize, 3, pixels.iter().flatten().copied().collect())?;
+    Ok(tonemap(&linear))
+}
+
+/// Every metric, refusing NaN.
+fn score(reference: &Image, test: &Image) -> Result<Metrics> {
+    let metrics = Metrics::compute(reference, test)?;
+    ensure!(
+        [metrics.psnr, metrics.ssim, metrics.flip, metrics.smape].iter().all(|v| !v.is_nan()),
+        "a metric is NaN: {metrics:?}"
+    );
+    Ok(metrics)
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    match values.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => values[n / 2],
+        n => 0.5 * (values[n / 2 - 1] + values[n / 2]),
+    }
+}
+
+struct StudyJson<'a> {
+    options: &'a StudyOptions,
+    scene_path: &'a Path,
+    scene_name: &'a str,
+    renderer: Value,
+    sample: &'a Value,
+    reference_seconds: f64,
+    passes: u32,
+    spp: &'a [SppRow],
+    auxiliary_seconds: f64,
+    aux_times: &'a [f64],
+    resolutions: &'a [ResolutionRow],
+    methods: &'a [MethodRow],
+    sequence_seconds: &'a [f64],
+    wall_seconds: f64,
+}
+
+fn study_json(s: StudyJson) -> Value {
+    let o = s.options;
+    let spp: Vec<Value> = s
+        .spp
+        .iter()
+        .map(|r| {
+            json!({
+                "spp": r.spp,
+                "option": if r.denoised { "denoised" } else { "noisy" },
+                "seconds": r.seconds,
+                "color_seconds": r.color_seconds,
+                "auxiliary_seconds": r.auxiliary_seconds,
+                "denoise_seconds": r.denoise_seconds,
+                "load_seconds": r.load_seconds,
+                "metrics": metrics_json(&r.metrics),
+            })
+        })
+        .collect();
+    let full_render: Vec<Value> = s
+        .spp
+        .iter()
+        .filter(|r| r.denoised)
+        .map(|r| {
+            let full = r.color_seconds + s.auxiliary_seconds + r.denoise_seconds;
+            json!({"spp": r.spp, "full_render_seconds": full, "auxiliary_share": s.auxiliary_seconds / full.max(1e-12)})
+        })
+        .collect();
+    let resolutions: Vec<Value> = s
+        .resolutions
+        .iter()
+        .map(|r| {
+            json!({
+                "width": r.width, "height": r.height, "pixels": r.width * r.height, "spp": r.spp,
+                "color_seconds": r.color_seconds, "auxiliary_seconds": r.auxiliary_seconds,
+                "denoise_seconds": r.denoise_seconds, "load_seconds": r.load_seconds,
+            })
+        })
+        .collect();
+    let methods: Vec<Value> = s
+        .methods
+        .iter()
+        .map(|m| {
+            json!({
+                "method": m.method.name(),
+                "metrics": metrics_json(&m.metrics),
+                "metrics_vs_rendered": metrics_json(&m.metrics_vs_rendered),
+                "seconds": m.seconds(),
+                "method_seconds": m.method_seconds,
+                "auxiliary_seconds": m.auxiliary_seconds,
+                "motion_seconds": m.motion_seconds,
+            })
+        })
+        .collect();
+    json!({
+        "format": "quintet-study/1",
+        "generator": {"name": "quintet", "version": env!("CARGO_PKG_VERSION")},
+        "machine": machine_info(),
+        "date": today(),
+        "renderer": s.renderer,
+        "tonemap": TONEMAP_NAME,
+        "wall_seconds": s.wall_seconds,
+        "scene": {"path": s.scene_path.display().to_string(), "name": s.scene_name},
+        "settings": {
+            "resolution": [o.resolution.0, o.resolution.1],
+            "spp": o.spp,
+            "reference_spp": o.reference_spp,
+            "resolutions": o.resolutions.iter().map(|&(w, h)| [w, h]).collect::<Vec<_>>(),
+            "sequence_spp": o.sequence_spp,
+            "aux_repeats": o.aux_repeats,
+            "seed": o.seed,
+            "denoise_quality": DENOISE_QUALITY,
+        },
+        "frame": {
+            "what": "the middle frame (2) of a sequence drawn as `quintet generate` draws a variant \
+                     (quick recipe, the study's resolution, spp and seed)",
+            "sample": s.sample["id"],
+            "variant_seed": s.sample["seed"],
+            "camera_path": s.sample["camera_path"],
+        },
+        "timing": "seconds as the worker measured each pass, the scene build (load) excluded and \
+                   recorded apart; every configuration rendered once untimed first (kernel compilation)",
+        "reference": {"spp": o.reference_spp, "passes": s.passes, "color_seconds": s.reference_seconds},
+        "spp_sweep": spp,
+        "auxiliary": {
+            "seconds_median": s.auxiliary_seconds,
+            "seconds": s.aux_times,
+            "against_full_render": full_render,
+        },
+        "resolution_sweep": resolutions,
+        "interpolation": {
+            "keys": KEYS,
+            "frame": MIDDLE,
+            "key_frame_spp": o.sequence_spp,
+            "sequence_seconds_per_frame": s.sequence_seconds,
+            "cost": "method seconds, plus the middle frame's auxiliary buffers for aux-mv and aux-flow, \
+                     plus the exact motion to the keys for aux-mv; the key frames are not counted",
+            "methods": methods,
+        },
+    })
+}
+
+/// `nproc`, the CPU model and the OS, for the record.
+fn machine_info() -> Value {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find_map(|l| l.strip_prefix("model name").map(|r| r.trim_start_matches([' ', '\t', ':']).to_string()))
+        })
+        .unwrap_or_else(|| "unknown".to_string());
+    json!({
+        "nproc": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        "cpu": cpu,
+        "os": std::env::consts::OS,
+        "arch": std::env::consts::ARCH,
+    })
+}
+
+/// Today's date (UTC) as YYYY-MM-DD.
+fn today() -> String {
+    let days =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs() / 86_400) as i64;
+    civil_date(days)
+}
+
+/// The proleptic Gregorian date `days` after 1970-01-01 (Howard Hinnant's algorithm).
+fn civil_date(days: i64) -> String {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}")
+}
+
+/// `study.json`, the CSV tables, the reference as PNG, and the plots.
+fn write_outputs(out: &Path, study: &Study, reference: &Image) -> Result<()> {
+    let write = |name: &str, text: String| -> Result<()> {
+        let path = out.join(name);
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+    };
+    write("study.json", serde_json::to_string_pretty(&study.json)? + "\n")?;
+    write("spp.csv", spp_csv(&study.spp))?;
+    write("resolution.csv", resolution_csv(&study.resolutions))?;
+    write("methods.csv", methods_csv(&study.methods))?;
+    save_display(&out.join("reference.png"), reference)?;
+    plot::write_png(
+        &out.join("error_vs_seconds.png"),
+        &format!("Error against render seconds per frame (reference {} spp)", study.json["reference"]["spp"]),
+        &error_panels(study),
+        (1400, 560),
+    )?;
+    plot::write_png(
+        &out.join("seconds_vs_resolution.png"),
+        "Seconds against resolution",
+        &[resolution_panel(study)],
+        (800, 560),
+    )?;
+    Ok(())
+}
+
+fn save_display(path: &Path, image: &Image) -> Result<()> {
+    let bytes: Vec<u8> = image.data().iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
+    let png = image::RgbImage::from_raw(image.width() as u32, image.height() as u32, bytes)
+        .context("the image has the wrong size")?;
+    png.save(path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// `spp.csv`: one row per (spp, option).
+pub fn spp_csv(rows: &[SppRow]) -> String {
+    let mut text = String::from(
+        "spp,option,seconds,color_seconds,auxiliary_seconds,denoise_seconds,load_seconds,psnr,ssim,flip,smape\n",
+    );
+    for r in rows {
+        let m = &r.metrics;
+        let _ = writeln!(
+            text,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.spp,
+            if r.denoised { "denoised" } else { "noisy" },
+            cell(r.seconds),
+            cell(r.color_seconds),
+            cell(r.auxiliary_seconds),
+            cell(r.denoise_seconds),
+            cell(r.load_seconds),
+            cell(m.psnr),
+            cell(m.ssim),
+            cell(m.flip),
+            cell(m.smape)
+        );
+    }
+    text
+}
+
+/// `resolution.csv`: one row per resolution.
+pub fn resolution_csv(rows: &[ResolutionRow]) -> String {
+    let mut text =
+        String::from("width,height,pixels,spp,color_seconds,auxiliary_seconds,denoise_seconds,load_seconds\n");
+    for r in rows {
+        let _ = writeln!(
+            text,
+            "{},{},{},{},{},{},{},{}",
+            r.width,
+            r.height,
+            r.width * r.height,
+            r.spp,
+            cell(r.color_seconds),
+            cell(r.auxiliary_seconds),
+            cell(r.denoise_seconds),
+            cell(r.load_seconds)
+        );
+    }
+    text
+}
+
+/// `methods.csv`: one row per interpolation method.
+pub fn methods_csv(rows: &[MethodRow]) -> String {
+    let mut text = String::from(
+        "method,seconds,method_seconds,auxiliary_seconds,motion_seconds,psnr,ssim,flip,smape,\
+         psnr_vs_rendered,ssim_vs_rendered,flip_vs_rendered,smape_vs_rendered\n",
+    );
+    for r in rows {
+        let (m, v) = (&r.metrics, &r.metrics_vs_rendered);
+        let _ = writeln!(
+            text,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.method.name(),
+            cell(r.seconds()),
+            cell(r.method_seconds),
+            cell(r.auxiliary_seconds),
+            cell(r.motion_seconds),
+            cell(m.psnr),
+            cell(m.ssim),
+            cell(m.flip),
+            cell(m.smape),
+            cell(v.psnr),
+            cell(v.ssim),
+            cell(v.flip),
+            cell(v.smape)
+        );
+    }
+    text
+}
+
+/// The two panels of `error_vs_seconds.png`: PSNR and ꟻLIP against seconds, one curve per
+/// option, the methods as markers.
+pub fn error_panels(study: &Study) -> Vec<plot::Panel> {
+    let metric_panel = |title: &str, y_title: &str, log_y: bool, legend, value: fn(&Metrics) -> f64| {
+        let curve = |denoised: bool, label: &str| {
+            let rows: Vec<&SppRow> = study.spp.iter().filter(|r| r.denoised == denoised).collect();
+            plot::Curve {
+                label: label.to_string(),
+                points: rows.iter().map(|r| (r.seconds, value(&r.metrics))).collect(),
+                point_labels: rows.iter().map(|r| r.spp.to_string()).collect(),
+            }
+        };
+        let curves = vec![curve(false, "noisy (label: spp)"), curve(true, "denoised (label: spp)")];
+        let markers: Vec<plot::Marker> = study
+            .methods
+            .iter()
+            .map(|m| plot::Marker { label: format!("interp {}", m.method), x: m.seconds(), y: value(&m.metrics) })
+            .collect();
+        let xs = curves.iter().flat_map(|c| c.points.iter().map(|p| p.0)).chain(markers.iter().map(|m| m.x));
+        let ys = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)).chain(markers.iter().map(|m| m.y));
+        plot::Panel {
+            title: title.to_string(),
+            x: axis("seconds per frame", plot::spans_decades(xs)),
+            y: axis(y_title, log_y && plot::spans_decades(ys)),
+            curves,
+            markers,
+            legend,
+        }
+    };
+    vec![
+        metric_panel("PSNR (higher is better)", "PSNR (dB)", false, SeriesLabelPosition::LowerRight, |m| m.psnr),
+        metric_panel("FLIP (lower is better)", "FLIP", true, SeriesLabelPosition::UpperRight, |m| m.flip),
+    ]
+}
+
+/// An axis titled `title`, "(log)" added when it is logarithmic.
+fn axis(title: &str, log: bool) -> plot::Axis {
+    plot::Axis { title: if log { format!("{title} (log)") } else { title.to_string() }, log }
+}
+
+/// The panel of `seconds_vs_resolution.png`.
+pub fn resolution_panel(study: &Study) -> plot::Panel {
+    let curve = |label: &str, value: fn(&ResolutionRow) -> f64, labelled: bool| plot::Curve {
+        label: label.to_string(),
+        points: study.resolutions.iter().map(|r| (f64::from(r.width * r.height), value(r))).collect(),
+        point_labels: if labelled {
+            study.resolutions.iter().map(|r| format!("{}x{}", r.width, r.height)).collect()
+        } else {
+            Vec::new()
+        },
+    };
+    let spp = study.resolutions.first().map_or(0, |r| r.spp);
+    let curves = vec![
+        curve(&format!("colour, {spp} spp (label: resolution)"), |r| r.color_seconds, true),
+        curve("auxiliary buffers", |r| r.auxiliary_seconds, false),
+        curve("denoising (OIDN)", |r| r.denoise_seconds, false),
+    ];
+    let xs = study.resolutions.iter().map(|r| f64::from(r.width * r.height));
+    let ys = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1));
+    plot::Panel {
+        title: format!("colour at {spp} spp, auxiliary buffers, denoising"),
+        x: axis("pixels", plot::spans_decades(xs)),
+        y: axis("seconds", plot::spans_decades(ys)),
+        curves,
+        markers: Vec::new(),
+        legend: SeriesLabelPosition::UpperLeft,
+    }
+}
+
+/// The study in a few lines, for the terminal.
+pub fn summary(study: &Study) -> String {
+    let mut text = String::from("spp   option    seconds   PSNR dB   FLIP\n");
+    for r in &study.spp {
+        let _ = writeln!(
+            text,
+            "{:<5} {:<9} {:>8.3} {:>9} {:>7.4}",
+            r.spp,
+            if r.denoised { "denoised" } else { "noisy" },
+            r.seconds,
+            format_psnr(r.metrics.psnr),
+            r.metrics.flip
+        );
+    }
+    let _ = writeln!(text, "auxiliary buffers alone: {:.3} s (median)", study.auxiliary_seconds);
+    text.push_str("pixels     colour s  aux s   denoise s\n");
+    for r in &study.resolutions {
+        let _ = writeln!(
+            text,
+            "{:<10} {:>8.3} {:>7.3} {:>9.3}",
+            format!("{}x{}", r.width, r.height),
+            r.color_seconds,
+            r.auxiliary_seconds,
+            r.denoise_seconds
+        );
+    }
+    text.push_str("method      seconds   PSNR dB   FLIP    (against the reference)\n");
+    for m in &study.methods {
+        let _ = writeln!(
+            text,
+            "{:<11} {:>7.3} {:>9} {:>7.4}",
+            m.method.name(),
+            m.seconds(),
+            format_psnr(m.metrics.psnr),
+            m.metrics.flip
+        );
+    }
+    let _ = writeln!(text, "wall time {:.1} s", study.wall_seconds);
+    text
+}
+
+fn format_psnr(psnr: f64) -> String {
+    if psnr.is_infinite() {
+        "inf".to_string()
+    } else {
+        format!("{psnr:.2}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dates_are_civil() {
+        assert_eq!(civil_date(0), "1970-01-01");
+        assert_eq!(civil_date(19_782), "2024-02-29");
+        assert_eq!(civil_date(20_000), "2024-10-04");
+    }
+
+    #[test]
+    fn cells_and_medians() {
+        assert_eq!(cell(f64::INFINITY), "inf");
+        assert_eq!(cell(1.5), "1.500000");
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0]), 2.5);
+    }
+
+    #[test]
+    fn options_are_checked() {
+        let mut options = StudyOptions::new("s".into(), "o".into());
+        assert!(options.validate().is_ok());
+        options.reference_spp = 1024;
+        assert!(options.validate().unwrap_err().to_string().contains("must exceed"));
+        options.spp.clear();
+        assert!(options.validate().is_err());
+    }
+
+    #[test]
+    fn infinite_psnr_is_written_as_inf() {
+        let perfect = Metrics { psnr: f64::INFINITY, ssim: 1.0, smape: 0.0, flip: 0.0 };
+        let row = SppRow {
+            spp: 1,
+            denoised: false,
+            seconds: 0.1,
+            color_seconds: 0.1,
+            auxiliary_seconds: 0.0,
+            denoise_seconds: 0.0,
+            load_seconds: 0.0,
+            metrics: perfect,
+        };
+        let csv = spp_csv(&[row]);
+        assert!(csv.lines().nth(1).unwrap().contains(",inf,"), "{csv}");
+        assert_eq!(metrics_json(&perfect)["psnr"], "inf");
+    }
+}

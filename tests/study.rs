@@ -1,0 +1,92 @@
+//! `quintet study` end to end with the real Mitsuba at a tiny size: every file is written and
+//! reads back, the tables have their rows, and more samples per pixel mean less error.
+
+use std::path::Path;
+use std::process::Command;
+
+use serde_json::Value;
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The rows of a CSV file (header first), split into cells.
+fn csv(path: &Path) -> Vec<Vec<String>> {
+    read(path).lines().map(|l| l.split(',').map(str::to_string).collect()).collect()
+}
+
+fn column(table: &[Vec<String>], name: &str) -> usize {
+    table[0].iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {:?}", table[0]))
+}
+
+#[test]
+fn a_tiny_study_writes_every_table_and_plot() {
+    let out = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/living-room/scene.json");
+    let output = Command::new(env!("CARGO_BIN_EXE_quintet"))
+        .args(["study", "--scene"])
+        .arg(&scene)
+        .arg("--out")
+        .arg(out.path())
+        .args(["--resolution", "16x10", "--spp", "1,4", "--reference-spp", "16"])
+        .args(["--resolutions", "16x10,24x15", "--sequence-spp", "4", "--aux-repeats", "1"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "study failed:\n{stderr}");
+    assert!(stderr.contains("reference pass 1/1: 16 spp"), "progress on stderr:\n{stderr}");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(stdout.contains("aux-mv") && stdout.contains("denoised"), "{stdout}");
+
+    let dir = out.path();
+    let spp = csv(&dir.join("spp.csv"));
+    assert_eq!(spp.len(), 1 + 2 * 2, "a row per spp and option: {spp:?}");
+    assert_eq!(csv(&dir.join("resolution.csv")).len(), 1 + 2);
+    let methods = csv(&dir.join("methods.csv"));
+    assert_eq!(methods.len(), 1 + 4);
+    let names: Vec<&str> = methods[1..].iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(names, ["blend", "color-flow", "aux-mv", "aux-flow"]);
+
+    // More samples, less error (noisy: robust even at this size).
+    let (option, psnr, flip) = (column(&spp, "option"), column(&spp, "psnr"), column(&spp, "flip"));
+    let noisy: Vec<&Vec<String>> = spp[1..].iter().filter(|r| r[option] == "noisy").collect();
+    let value = |row: &Vec<String>, c: usize| row[c].parse::<f64>().unwrap();
+    assert!(value(noisy[1], psnr) > value(noisy[0], psnr), "{spp:?}");
+    assert!(value(noisy[1], flip) < value(noisy[0], flip), "{spp:?}");
+
+    let study: Value = serde_json::from_str(&read(&dir.join("study.json"))).unwrap();
+    assert_eq!(study["format"], "quintet-study/1");
+    assert!(study["machine"]["nproc"].as_u64().unwrap() >= 1);
+    assert!(study["renderer"]["variant"].is_string() && study["renderer"]["version"].is_string());
+    assert!(study["tonemap"].as_str().unwrap().contains("ACES"));
+    assert_eq!(study["reference"]["spp"], 16);
+    assert_eq!(study["spp_sweep"].as_array().unwrap().len(), 4);
+    assert_eq!(study["interpolation"]["methods"].as_array().unwrap().len(), 4);
+    assert!(study["auxiliary"]["seconds_median"].as_f64().unwrap() > 0.0);
+    for name in ["study.json", "spp.csv", "resolution.csv", "methods.csv"] {
+        let text = read(&dir.join(name)).to_lowercase();
+        assert!(!text.contains("nan"), "{name} holds a NaN");
+    }
+
+    for (name, size) in [("error_vs_seconds.png", (1400, 560)), ("seconds_vs_resolution.png", (800, 560))] {
+        let image = image::open(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!((image.width(), image.height()), size, "{name}");
+    }
+    assert_eq!(image::open(dir.join("reference.png")).unwrap().width(), 16);
+    let leftovers: Vec<_> = std::fs::read_dir(dir).unwrap().flatten().filter(|e| e.path().is_dir()).collect();
+    assert!(leftovers.is_empty(), "the sequence's temporary folder is removed: {leftovers:?}");
+}
+
+#[test]
+fn a_reference_no_better_than_the_sweep_is_refused() {
+    let out = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_quintet"))
+        .args(["study", "--scene", "scenes/living-room", "--out"])
+        .arg(out.path())
+        .args(["--spp", "1,64", "--reference-spp", "64"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("must exceed the sweep's largest spp 64"));
+}
