@@ -45,8 +45,8 @@ struct GenerateArgs {
     shard: (u32, u32),
 }
 
-/// Options of `quintet study`. The defaults run on a shipped scene in about 6 minutes on a
-/// 2-core machine (see docs/benchmarks.md).
+/// Options of `quintet study`. With the defaults a study of a shipped scene takes about 3–5
+/// minutes on a 2-core machine, two thirds of it the reference (see docs/benchmarks.md).
 #[derive(clap::Args)]
 struct StudyArgs {
     /// The scene file (Tungsten JSON), or a folder holding one.
@@ -56,23 +56,24 @@ struct StudyArgs {
     /// seconds_vs_resolution.png, reference.png (created if needed).
     #[arg(long)]
     out: PathBuf,
-    /// Resolution of the studied frame, its reference and the sequence: the quick recipe's,
-    /// so the numbers carry over to `quintet generate`.
-    #[arg(long, value_parser = quintet::commands::parse_resolution, default_value = "320x195")]
+    /// Resolution of the studied frame, its reference and the sequence. The default is half the
+    /// quick recipe's 320x195 each way, so that the reference fits in minutes; colour time
+    /// scales with pixels (see --resolutions), about 4× at 320x195.
+    #[arg(long, value_parser = quintet::commands::parse_resolution, default_value = "160x98")]
     resolution: (u32, u32),
     /// Samples per pixel of the sweep, comma-separated; each is rendered noisy and denoised
     /// (OIDN "high", guided by the auxiliary buffers) and scored against the reference.
     #[arg(long, value_delimiter = ',', default_value = "1,4,16,64,256,1024")]
     spp: Vec<u32>,
-    /// Samples per pixel of the reference, rendered in passes of at most 1024 spp: must exceed
-    /// the sweep's largest; 4× it keeps the reference's own noise ~1 dB below that of the
-    /// largest (the default costs about 3.5 minutes at the default resolution).
+    /// Samples per pixel of the reference, rendered in passes of at most 1024 spp with their own
+    /// seeds. Must exceed the sweep's largest; at 4× it, the reference's own noise lowers the
+    /// largest's noisy PSNR by about 1 dB (10·log10 1.25).
     #[arg(long, default_value_t = quintet::study::DEFAULT_REFERENCE_SPP)]
     reference_spp: u32,
-    /// Resolutions of the time-against-resolution sweep, comma-separated (same aspect as the
-    /// default resolution, 12× fewer to 16× more pixels).
+    /// Resolutions of the time-against-resolution sweep, comma-separated (one aspect, 4× the
+    /// pixels per step, from 1/4 to 16× the default resolution's).
     #[arg(long, value_delimiter = ',', value_parser = quintet::commands::parse_resolution,
-          default_value = "80x49,160x98,320x195,640x390,1280x780")]
+          default_value = "80x49,160x98,320x195,640x390")]
     resolutions: Vec<(u32, u32)>,
     /// Samples per pixel of the resolution sweep and of the sequence's frames (the quick
     /// recipe's): the key frames the interpolation methods start from.
@@ -81,10 +82,12 @@ struct StudyArgs {
     /// Timed repeats of the auxiliary buffers alone; the median is reported.
     #[arg(long, default_value_t = 3)]
     aux_repeats: u32,
-    /// Master seed of the sequence (the variant drawn, as `quintet generate --seed`).
+    /// Master seed of the sequence (the variant drawn, as `quintet generate --seed`); the first
+    /// variant that passes generate's filters is studied.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Keep the sequence's dataset (EXR frames with exact flows, ~10 MB) in OUT/sequence.
+    /// Keep the sequence's dataset (EXR frames with exact flows) in OUT/sequence instead of a
+    /// temporary folder.
     #[arg(long)]
     keep_sequence: bool,
 }

@@ -90,3 +90,17 @@ fn a_reference_no_better_than_the_sweep_is_refused() {
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("must exceed the sweep's largest spp 64"));
 }
+
+#[test]
+fn help_states_every_default() {
+    let output = Command::new(env!("CARGO_BIN_EXE_quintet")).args(["study", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&output.stdout);
+    for default in ["160x98", "1,4,16,64,256,1024", "[default: 4096]", "80x49,160x98,320x195,640x390", "[default: 16]"]
+    {
+        assert!(help.contains(default), "{default} in\n{help}");
+    }
+    let defaults = quintet::study::StudyOptions::new("s".into(), "o".into());
+    assert_eq!(defaults.resolution, (160, 98));
+    assert_eq!(defaults.spp, [1, 4, 16, 64, 256, 1024]);
+    assert_eq!(defaults.resolutions, [(80, 49), (160, 98), (320, 195), (640, 390)]);
+}

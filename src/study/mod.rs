@@ -40,14 +40,16 @@ use crate::render::{ColorPass, Denoise, Mitsuba, Request};
 use crate::scene::Scene;
 use crate::variant::{self, BaseScene};
 
-/// Default study resolution: the quick recipe's, so the numbers carry over to datasets.
-pub const DEFAULT_RESOLUTION: (u32, u32) = (320, 195);
+/// Default study resolution: half the quick recipe's 320×195 each way (same aspect), so that
+/// the 4096-spp reference and the sweep fit in minutes on 2 cores; colour time scales with
+/// pixels (the resolution sweep shows how), so the numbers carry over to 320×195 at 4×.
+pub const DEFAULT_RESOLUTION: (u32, u32) = (160, 98);
 /// Default spp of the sweep.
 pub const DEFAULT_SPP: [u32; 6] = [1, 4, 16, 64, 256, 1024];
 /// Default spp of the reference: four times the sweep's largest.
 pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
 /// Default resolutions of the time-against-resolution sweep.
-pub const DEFAULT_RESOLUTIONS: [(u32, u32); 5] = [(80, 49), (160, 98), (320, 195), (640, 390), (1280, 780)];
+pub const DEFAULT_RESOLUTIONS: [(u32, u32); 4] = [(80, 49), (160, 98), (320, 195), (640, 390)];
 /// Default spp of the resolution sweep and of the sequence's frames (the quick recipe's).
 pub const DEFAULT_SEQUENCE_SPP: u32 = 16;
 /// The reference is rendered in passes of at most this many spp (bounded memory, progress).
