@@ -10,6 +10,7 @@ use anyhow::{bail, ensure, Context, Result};
 use serde::Deserialize;
 use serde_json::{json, Value};
 
+use crate::extra_metrics::{ExtraMetrics, Job, Scored};
 use crate::image::Image;
 use crate::methods::Method;
 use crate::metrics::Metrics;
@@ -54,6 +55,9 @@ pub struct EvalOptions {
     pub split: String,
     /// The in-between frames.
     pub frames: Frames,
+    /// Also LPIPS and VMAF, through the Python helper of [`crate::extra_metrics`] (sets up its
+    /// venv on first use).
+    pub extra_metrics: bool,
 }
 
 /// One line of `manifest.jsonl` (other fields ignored).
@@ -84,6 +88,10 @@ pub struct Summary {
     pub smape: f64,
     /// Mean wall time of the interpolation, seconds per frame.
     pub seconds_per_frame: f64,
+    /// Mean LPIPS (AlexNet), with `extra_metrics`.
+    pub lpips: Option<f64>,
+    /// Median VMAF over sequences (frame triplets), with `extra_metrics`.
+    pub vmaf: Option<f64>,
 }
 
 /// What [`run`] wrote.
@@ -159,6 +167,15 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
     let frames = options.frames.indices();
     let pictures = options.out.join("pictures");
     std::fs::create_dir_all(&pictures).with_context(|| format!("cannot create {}", pictures.display()))?;
+    // Set up (once) and check the extra metrics before the long part, so a missing package
+    // fails at once.
+    let extra = if options.extra_metrics {
+        progress("eval: extra metrics (LPIPS, VMAF): checking their Python environment (set up once)");
+        Some(ExtraMetrics::start()?)
+    } else {
+        None
+    };
+    let mut job = extra.as_ref().map(|_| Job::new()).transpose()?;
 
     // scores[method][n]: every (sample, frame) in order.
     let mut scores: Vec<Vec<Score>> = vec![Vec::new(); methods.len()];
@@ -168,6 +185,15 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         let quintuplet =
             Quintuplet::load(&dir).with_context(|| format!("sample {} of {}", entry.id, manifest.display()))?;
         let keys_display = KEYS.map(|k| tonemap(&quintuplet.frame(k).color));
+        // The tonemapped rendered frames each sequence's reference triplet needs, as PNGs.
+        let mut reference_pngs: BTreeMap<usize, PathBuf> = BTreeMap::new();
+        if let Some(job) = job.as_mut() {
+            for k in frames.iter().flat_map(|&k| [k - 1, k, k + 1]) {
+                if let std::collections::btree_map::Entry::Vacant(slot) = reference_pngs.entry(k) {
+                    slot.insert(job.image(&tonemap(&quintuplet.frame(k).color))?);
+                }
+            }
+        }
         let mut rows = Vec::new();
         let mut frame_reports = Vec::new();
         let mut sample_scores: Vec<Vec<Score>> = vec![Vec::new(); methods.len()];
@@ -175,11 +201,15 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
             let reference = tonemap(&quintuplet.frame(k).color);
             let mut results = Vec::new();
             let mut frame_methods = serde_json::Map::new();
+            let mut test_pngs = Vec::new();
             for (m, &method) in methods.iter().enumerate() {
                 let (color, seconds) = method
                     .run(&quintuplet, KEYS, k)
                     .with_context(|| format!("{method} on frame {k} of sample {}", entry.id))?;
                 let display = tonemap(&color);
+                if let Some(job) = job.as_mut() {
+                    test_pngs.push((method.name(), job.image(&display)?));
+                }
                 let metrics = Metrics::compute(&reference, &display)?;
                 ensure!(
                     [metrics.psnr, metrics.ssim, metrics.smape, metrics.flip].iter().all(|v| !v.is_nan()),
@@ -194,6 +224,14 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
                 results.push((display, error));
             }
             frame_reports.push(json!({"frame": k, "methods": frame_methods}));
+            if let Some(job) = job.as_mut() {
+                let tests: Vec<(&str, &Path)> = test_pngs.iter().map(|(m, p)| (*m, p.as_path())).collect();
+                job.sequence(
+                    &sequence_id(&entry.id, k),
+                    [k - 1, k, k + 1].map(|f| reference_pngs[&f].as_path()),
+                    &tests,
+                );
+            }
             rows.push((reference, results));
         }
         write_picture(&pictures.join(format!("{}.png", entry.id)), &keys_display, &rows)?;
@@ -210,9 +248,22 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         progress(&format!("eval [{}/{}] {}: {}", number + 1, entries.len(), entry.id, line.join(", ")));
     }
 
-    let summaries: Vec<Summary> = scores.iter().map(|s| summarize(s)).collect();
+    let mut summaries: Vec<Summary> = scores.iter().map(|s| summarize(s)).collect();
+    let scored = match (&extra, &job) {
+        (Some(extra), Some(job)) => {
+            progress(&format!(
+                "eval: extra metrics: LPIPS and VMAF of {} sequence(s) × {} method(s)",
+                job.len(),
+                methods.len()
+            ));
+            let scored = extra.score(job)?;
+            merge_extra(&scored, &methods, &entries, &frames, &mut summaries, &mut per_sample)?;
+            Some(scored)
+        }
+        _ => None,
+    };
     let evaluated = entries.len() * frames.len();
-    let report_json = json!({
+    let mut report_json = json!({
         "dataset": options.dataset.display().to_string(),
         "split": options.split,
         "keys": KEYS,
@@ -225,12 +276,15 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         "frames": frames,
         "per_sample": per_sample,
     });
+    if let Some(scored) = &scored {
+        report_json["extra_metrics"] = extra_settings_json(scored);
+    }
     let json_path = options.out.join("report.json");
     std::fs::write(&json_path, serde_json::to_string_pretty(&report_json)? + "\n")
         .with_context(|| format!("cannot write {}", json_path.display()))?;
 
     let with_summaries: Vec<(Method, Summary)> = methods.into_iter().zip(summaries).collect();
-    let markdown = markdown(options, &with_summaries, entries.len(), &frames);
+    let markdown = markdown(options, &with_summaries, entries.len(), &frames, scored.as_ref());
     let md_path = options.out.join("report.md");
     std::fs::write(&md_path, &markdown).with_context(|| format!("cannot write {}", md_path.display()))?;
     Ok(Report { methods: with_summaries, samples: entries.len(), frames, markdown })
@@ -250,7 +304,53 @@ fn summarize(scores: &[Score]) -> Summary {
         flip: mean(scores.iter().map(|s| s.metrics.flip).collect()),
         smape: mean(scores.iter().map(|s| s.metrics.smape).collect()),
         seconds_per_frame: mean(scores.iter().map(|s| s.seconds).collect()),
+        lpips: None,
+        vmaf: None,
     }
+}
+
+/// The id of the sequence of frame `k` of a sample, in the extra metrics' job.
+fn sequence_id(sample: &str, frame: usize) -> String {
+    format!("{sample}/{frame}")
+}
+
+/// Puts the helper's summaries into `summaries` and its per-sequence scores into each frame of
+/// `per_sample`.
+fn merge_extra(
+    scored: &Scored,
+    methods: &[Method],
+    entries: &[ManifestEntry],
+    frames: &[usize],
+    summaries: &mut [Summary],
+    per_sample: &mut [Value],
+) -> Result<()> {
+    for (method, summary) in methods.iter().zip(summaries.iter_mut()) {
+        let extra = scored.summary.get(method.name()).with_context(|| format!("no extra metrics for {method}"))?;
+        summary.lpips = Some(extra.lpips);
+        summary.vmaf = Some(extra.vmaf);
+    }
+    for (entry, sample) in entries.iter().zip(per_sample.iter_mut()) {
+        for (j, &k) in frames.iter().enumerate() {
+            let id = sequence_id(&entry.id, k);
+            let scores = scored.sequences.get(&id).with_context(|| format!("no extra metrics for {id}"))?;
+            for method in methods {
+                let s = scores.get(method.name()).with_context(|| format!("no extra metrics for {method} on {id}"))?;
+                let slot = &mut sample["frames"][j]["methods"][method.name()];
+                slot["lpips"] = json!(s.lpips);
+                slot["vmaf"] = json!(s.vmaf);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `report.json`'s `extra_metrics`: versions, models, and how each is computed and aggregated.
+fn extra_settings_json(scored: &Scored) -> Value {
+    let mut settings = scored.settings.clone();
+    settings["images"] = json!(format!("8-bit PNG of the colour tonemapped by {TONEMAP_NAME}"));
+    settings["sequence"] =
+        json!("per interpolated frame k of a sample: the rendered frames k-1, k, k+1 against k-1, the method's k, k+1");
+    settings
 }
 
 fn psnr_json(psnr: f64) -> Value {
@@ -279,6 +379,11 @@ fn methods_json(methods: &[Method], summaries: &[Summary]) -> Value {
                 "smape": s.smape,
                 "seconds_per_frame": s.seconds_per_frame,
             });
+            let mut value = value;
+            if let (Some(lpips), Some(vmaf)) = (s.lpips, s.vmaf) {
+                value["lpips"] = json!(lpips);
+                value["vmaf"] = json!(vmaf);
+            }
             (method.name().to_owned(), value)
         })
         .collect();
@@ -294,7 +399,13 @@ fn format_psnr(psnr: f64) -> String {
 }
 
 /// The report: the table, cheapest method first, and what ordering the numbers show.
-fn markdown(options: &EvalOptions, methods: &[(Method, Summary)], samples: usize, frames: &[usize]) -> String {
+fn markdown(
+    options: &EvalOptions,
+    methods: &[(Method, Summary)],
+    samples: usize,
+    frames: &[usize],
+    extra: Option<&Scored>,
+) -> String {
     let frame_list: Vec<String> = frames.iter().map(usize::to_string).collect();
     let mut text = String::new();
     let _ = writeln!(text, "# Interpolation of {}\n", options.dataset.display());
@@ -312,6 +423,10 @@ fn markdown(options: &EvalOptions, methods: &[(Method, Summary)], samples: usize
     );
     text.push_str(&table(methods));
     text.push('\n');
+    if let Some(scored) = extra {
+        text.push_str(&extra_sentence(&scored.settings));
+        text.push_str("\n\n");
+    }
     for (method, summary) in methods.iter().filter(|(_, s)| s.psnr_infinite > 0) {
         let _ = writeln!(
             text,
@@ -329,20 +444,41 @@ fn markdown(options: &EvalOptions, methods: &[(Method, Summary)], samples: usize
     text
 }
 
-/// The Markdown table alone.
+/// What the LPIPS and VMAF columns are, with versions and models.
+fn extra_sentence(settings: &Value) -> String {
+    let text = |value: &Value| value.as_str().unwrap_or("unknown").to_owned();
+    let (lpips, vmaf) = (&settings["lpips"], &settings["vmaf"]);
+    format!(
+        "LPIPS: {} ({} with its linear layers; jax {}, flax {}), on 8-bit tonemapped colour scaled to [-1, 1], \
+         mean over frames. VMAF: libvmaf {} model {} (ffmpeg {} from {}), per in-between frame k the triplet of \
+         frames k-1, k, k+1 scored and frame k's score taken, median over these sequences.",
+        text(&lpips["package"]),
+        text(&lpips["net"]),
+        text(&settings["versions"]["jax"]),
+        text(&settings["versions"]["flax"]),
+        text(&vmaf["libvmaf"]),
+        text(&vmaf["model"]),
+        text(&vmaf["ffmpeg"]),
+        text(&vmaf["package"]),
+    )
+}
+
+/// The Markdown table alone; with LPIPS and VMAF columns when every method has them.
 pub fn table(methods: &[(Method, Summary)]) -> String {
-    let mut text = String::from("| method | PSNR (dB) ↑ | SSIM ↑ | ꟻLIP ↓ | SMAPE ↓ | seconds per frame |\n");
-    text.push_str("| --- | ---: | ---: | ---: | ---: | ---: |\n");
+    let extra = !methods.is_empty() && methods.iter().all(|(_, s)| s.lpips.is_some() && s.vmaf.is_some());
+    let mut text = String::from("| method | PSNR (dB) ↑ | SSIM ↑ | ꟻLIP ↓ | SMAPE ↓ |");
+    text.push_str(if extra { " LPIPS ↓ | VMAF ↑ | seconds per frame |\n" } else { " seconds per frame |\n" });
+    text.push_str(if extra {
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"
+    } else {
+        "| --- | ---: | ---: | ---: | ---: | ---: |\n"
+    });
     for (method, s) in methods {
-        let _ = writeln!(
-            text,
-            "| {method} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            format_psnr(s.psnr),
-            s.ssim,
-            s.flip,
-            s.smape,
-            s.seconds_per_frame
-        );
+        let _ = write!(text, "| {method} | {} | {:.4} | {:.4} | {:.4} |", format_psnr(s.psnr), s.ssim, s.flip, s.smape);
+        if let (true, Some(lpips), Some(vmaf)) = (extra, s.lpips, s.vmaf) {
+            let _ = write!(text, " {lpips:.4} | {vmaf:.2} |");
+        }
+        let _ = writeln!(text, " {:.4} |", s.seconds_per_frame);
     }
     text
 }

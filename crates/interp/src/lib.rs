@@ -9,6 +9,7 @@ pub mod cli;
 pub mod display;
 pub mod eval;
 pub mod exr_io;
+pub mod extra_metrics;
 pub mod flow;
 pub mod image;
 pub mod methods;

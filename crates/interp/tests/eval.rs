@@ -29,6 +29,7 @@ fn options(dataset: &Path, out: &Path, split: &str, frames: Frames) -> EvalOptio
         methods: vec![Method::AuxMv, Method::Blend, Method::ColorFlow],
         split: split.to_owned(),
         frames,
+        extra_metrics: false,
     }
 }
 
@@ -132,8 +133,16 @@ fn exact_results_report_inf_not_nan() {
 
 #[test]
 fn a_broken_ordering_is_said_plainly() {
-    let summary =
-        |psnr: f64| Summary { psnr, psnr_infinite: 0, ssim: 0.9, flip: 0.1, smape: 0.1, seconds_per_frame: 0.0 };
+    let summary = |psnr: f64| Summary {
+        psnr,
+        psnr_infinite: 0,
+        ssim: 0.9,
+        flip: 0.1,
+        smape: 0.1,
+        seconds_per_frame: 0.0,
+        lpips: None,
+        vmaf: None,
+    };
     let methods = [(Method::Blend, summary(30.0)), (Method::ColorFlow, summary(28.0)), (Method::AuxMv, summary(33.0))];
     let sentence = ordering_sentence(&methods);
     assert!(
