@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use quintet_interp::eval::{ordering_sentence, run, EvalOptions, Frames, Summary};
+use quintet_interp::eval::{ordering_sentence, run, table, EvalOptions, Frames, Summary};
 use quintet_interp::methods::Method;
 use quintet_interp::synthetic::Scene;
 use quintet_interp::tonemap::TONEMAP_NAME;
@@ -151,5 +151,29 @@ fn a_broken_ordering_is_said_plainly() {
     assert!(
         sentence.contains("does NOT hold: color-flow does not beat blend (aux-mv − color-flow = 5.00 dB, color-flow − blend = -2.00 dB)"),
         "{sentence}"
+    );
+}
+
+#[test]
+fn the_table_has_lpips_and_vmaf_columns_only_when_every_method_has_them() {
+    let base = Summary {
+        psnr: 30.0,
+        psnr_infinite: 0,
+        ssim: 0.9,
+        flip: 0.1,
+        smape: 0.1,
+        seconds_per_frame: 0.5,
+        lpips: None,
+        vmaf: None,
+    };
+    let with = Summary { lpips: Some(0.0123), vmaf: Some(87.654), ..base };
+    let full = table(&[(Method::Blend, with), (Method::AuxMv, with)]);
+    assert!(full
+        .starts_with("| method | PSNR (dB) ↑ | SSIM ↑ | ꟻLIP ↓ | SMAPE ↓ | LPIPS ↓ | VMAF ↑ | seconds per frame |\n"));
+    assert!(full.contains("| blend | 30.00 | 0.9000 | 0.1000 | 0.1000 | 0.0123 | 87.65 | 0.5000 |"), "{full}");
+    let plain = table(&[(Method::Blend, with), (Method::AuxMv, base)]);
+    assert!(
+        !plain.contains("LPIPS") && plain.contains("| blend | 30.00 | 0.9000 | 0.1000 | 0.1000 | 0.5000 |"),
+        "{plain}"
     );
 }

@@ -4,6 +4,7 @@
 //! (python/requirements-metrics.txt: about 1 GB and a minute or two with the package index
 //! reachable), which is too much for every CI run. Later runs take seconds.
 
+use std::io::Write as _;
 use std::path::Path;
 
 use quintet_interp::eval::{run, EvalOptions, Frames};
@@ -15,8 +16,11 @@ fn enabled() -> bool {
     if std::env::var_os("QUINTET_EXTRA_METRICS_TEST").is_some() {
         return true;
     }
-    eprintln!(
-        "skipped: set QUINTET_EXTRA_METRICS_TEST=1 to test LPIPS/VMAF (installs the metrics venv once, about 1 GB)"
+    // Straight to stderr, past the test harness's capture, so that the skip shows.
+    let _ = writeln!(
+        std::io::stderr(),
+        "extra_metrics: skipped: set QUINTET_EXTRA_METRICS_TEST=1 to test LPIPS/VMAF (installs the metrics venv \
+         once, about 1 GB)"
     );
     false
 }
