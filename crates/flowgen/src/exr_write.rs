@@ -2,19 +2,20 @@
 //! (16-line blocks), data window at (0, 0), increasing Y. Blocks are compressed in parallel.
 //!
 //! Written here rather than with the `exr` crate because ZIP compression of ~30 channels
-//! dominates the cost of a sample: this writer uses zlib-rs at a fast level. The preprocessing
+//! dominates the cost of a sample: this writer uses libdeflate at its fastest level (as fast
+//! as zlib-rs' fastest on these blocks, and ≈ 11 % smaller files). The preprocessing
 //! (byte-plane split and delta predictor) is the standard one, so any EXR reader decodes it.
 
 use crate::channels::{Channel, Storage};
 use crate::grid::Size;
-use flate2::{write::ZlibEncoder, Compression};
+use half::slice::HalfFloatSliceExt;
+use libdeflater::{CompressionLvl, Compressor};
 use rayon::prelude::*;
-use std::io::Write;
 
 /// Scanlines per ZIP block (fixed by the EXR format for ZIP_COMPRESSION).
 const LINES_PER_BLOCK: usize = 16;
-/// zlib level: the fastest, since compression dominates the sample cost.
-const LEVEL: u32 = 1;
+/// libdeflate level: the fastest that compresses (level 0 only stores).
+const LEVEL: i32 = 1;
 
 /// Encodes channels of `size` into a complete EXR file, values passed through
 /// [`Storage::sanitize`].
@@ -23,7 +24,9 @@ pub fn encode(size: Size, channels: &[Channel]) -> Vec<u8> {
     sorted.sort_by(|a, b| a.name.as_bytes().cmp(b.name.as_bytes()));
     let blocks: Vec<Vec<u8>> = (0..size.h.div_ceil(LINES_PER_BLOCK))
         .into_par_iter()
-        .map(|b| compress_block(size, &sorted, b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h)))
+        .map_init(BlockEncoder::new, |encoder, b| {
+            encoder.compress(size, &sorted, b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h))
+        })
         .collect();
 
     let mut out = header(size, &sorted);
@@ -82,65 +85,84 @@ fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
     out.extend_from_slice(value);
 }
 
-/// One ZIP block: per scanline, per channel, the little-endian samples; then the byte-plane
-/// split (even bytes first), the delta predictor, and zlib. Stored raw if that is not smaller.
-/// The split is written directly: every sample starts at an even offset, so its even bytes
-/// go to the first half and its odd bytes to the second.
-fn compress_block(size: Size, channels: &[&Channel], rows: std::ops::Range<usize>) -> Vec<u8> {
-    let bytes_per_row: usize = channels.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
-    let total = bytes_per_row * rows.len();
-    let half_len = total / 2;
-    let mut split = vec![0u8; total];
-    let (even, odd) = split.split_at_mut(half_len);
-    let mut at = 0; // position in each half
-    let mut halves = vec![half::f16::ZERO; size.w];
-    let mut sanitized = vec![0.0f32; size.w];
-    for y in rows {
-        for c in channels {
-            for (s, &v) in sanitized.iter_mut().zip(&c.pixels[y * size.w..][..size.w]) {
-                *s = c.storage.sanitize(v);
-            }
-            match c.storage {
-                Storage::Half => {
-                    use half::slice::HalfFloatSliceExt;
-                    halves.convert_from_f32_slice(&sanitized);
-                    for (k, h) in halves.iter().enumerate() {
-                        let [lo, hi] = h.to_le_bytes();
-                        even[at + k] = lo;
-                        odd[at + k] = hi;
-                    }
-                    at += size.w;
+/// The per-thread state of block compression: the compressor and the block-sized buffers,
+/// reused across the blocks a thread compresses.
+struct BlockEncoder {
+    compressor: Compressor,
+    split: Vec<u8>,
+    predicted: Vec<u8>,
+    sanitized: Vec<f32>,
+    halves: Vec<half::f16>,
+}
+
+impl BlockEncoder {
+    fn new() -> BlockEncoder {
+        BlockEncoder {
+            compressor: Compressor::new(CompressionLvl::new(LEVEL).expect("a valid level")),
+            split: Vec::new(),
+            predicted: Vec::new(),
+            sanitized: Vec::new(),
+            halves: Vec::new(),
+        }
+    }
+
+    /// One ZIP block: per scanline, per channel, the little-endian samples; then the
+    /// byte-plane split (even bytes first), the delta predictor, and zlib. Stored raw if that
+    /// is not smaller. The split is written directly: every sample starts at an even offset,
+    /// so its even bytes go to the first half and its odd bytes to the second.
+    fn compress(&mut self, size: Size, channels: &[&Channel], rows: std::ops::Range<usize>) -> Vec<u8> {
+        let bytes_per_row: usize = channels.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
+        let total = bytes_per_row * rows.len();
+        let split = &mut self.split;
+        split.resize(total, 0);
+        let (even, odd) = split.split_at_mut(total / 2);
+        let mut at = 0; // position in each half
+        self.sanitized.resize(size.w, 0.0);
+        self.halves.resize(size.w, half::f16::ZERO);
+        for y in rows {
+            for c in channels {
+                for (s, &v) in self.sanitized.iter_mut().zip(&c.pixels[y * size.w..][..size.w]) {
+                    *s = c.storage.sanitize(v);
                 }
-                Storage::Float => {
-                    for (k, v) in sanitized.iter().enumerate() {
-                        let [b0, b1, b2, b3] = v.to_le_bytes();
-                        (even[at + 2 * k], even[at + 2 * k + 1]) = (b0, b2);
-                        (odd[at + 2 * k], odd[at + 2 * k + 1]) = (b1, b3);
+                let n = size.w * sample_bytes(c.storage) / 2;
+                let (even, odd) = (&mut even[at..at + n], &mut odd[at..at + n]);
+                at += n;
+                match c.storage {
+                    Storage::Half => {
+                        self.halves.convert_from_f32_slice(&self.sanitized);
+                        for ((e, o), h) in even.iter_mut().zip(odd.iter_mut()).zip(&self.halves) {
+                            [*e, *o] = h.to_le_bytes();
+                        }
                     }
-                    at += 2 * size.w;
+                    Storage::Float => {
+                        let pairs = even.chunks_exact_mut(2).zip(odd.chunks_exact_mut(2));
+                        for ((e, o), v) in pairs.zip(&self.sanitized) {
+                            let [b0, b1, b2, b3] = v.to_le_bytes();
+                            e.copy_from_slice(&[b0, b2]);
+                            o.copy_from_slice(&[b1, b3]);
+                        }
+                    }
                 }
             }
         }
+        let predicted = &mut self.predicted;
+        predicted.resize(total, 0);
+        if let (Some(p), Some(&s)) = (predicted.first_mut(), split.first()) {
+            *p = s;
+        }
+        for (p, s) in predicted[1..].iter_mut().zip(split.windows(2)) {
+            *p = s[1].wrapping_sub(s[0]).wrapping_add(128);
+        }
+        let mut compressed = vec![0u8; self.compressor.zlib_compress_bound(total)];
+        let length = self.compressor.zlib_compress(predicted, &mut compressed).expect("the bound fits");
+        if length < total {
+            compressed.truncate(length);
+            return compressed;
+        }
+        // Stored uncompressed: the split undone, in plain little-endian order.
+        let (even, odd) = split.split_at(total / 2);
+        even.iter().zip(odd).flat_map(|(&e, &o)| [e, o]).collect()
     }
-    let predicted = &mut split;
-    for i in (1..total).rev() {
-        predicted[i] = predicted[i].wrapping_sub(predicted[i - 1]).wrapping_add(128);
-    }
-    let mut encoder = ZlibEncoder::new(Vec::with_capacity(total / 2), Compression::new(LEVEL));
-    encoder.write_all(predicted).expect("writing to memory");
-    let compressed = encoder.finish().expect("writing to memory");
-    if compressed.len() < total {
-        return compressed;
-    }
-    // Stored uncompressed: undo the predictor, then the split, into plain little-endian order.
-    for i in 1..total {
-        split[i] = split[i].wrapping_add(split[i - 1]).wrapping_sub(128);
-    }
-    let mut raw = vec![0u8; total];
-    for (k, pair) in raw.chunks_exact_mut(2).enumerate() {
-        pair.copy_from_slice(&[split[k], split[half_len + k]]);
-    }
-    raw
 }
 
 /// Bytes per sample of a storage type.
