@@ -8,7 +8,7 @@ use crate::appearance::{Appearance, DEPTH, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
 use crate::grid::{backwarp_sparse, nonzero_bounds, Flow, Size, Window};
-use crate::project::{project, Scratch};
+use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
 
 /// Frame indices of the composite: 0, t, 1.
@@ -41,8 +41,7 @@ pub fn get_layer<'a>(
     let x0 = dist::int(rng, 0, (image.size.w - size.w) as u32) as usize;
     let y0 = dist::int(rng, 0, (image.size.h - size.h) as u32) as usize;
     let f_t_to_1 = draw.render(size);
-    let flow_0_to_t = project(&f_t_to_1, -1.0, size, &recipe.hole_fill, scratch);
-    let flow_1_to_t = project(&f_t_to_1, 1.0, size, &recipe.hole_fill, scratch);
+    let [flow_0_to_t, flow_1_to_t] = project_both(&f_t_to_1, size, &recipe.hole_fill, scratch);
     Layer { draw, image, window: image.window(x0, y0, size), flow_0_to_t, flow_1_to_t }
 }
 

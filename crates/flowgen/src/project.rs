@@ -9,42 +9,57 @@
 use crate::grid::{floor_i32, Flow, Size};
 use crate::recipe::HoleFillParams;
 
-/// Reusable full-frame buffers of ProjectFlow, so that the layers of a sample do not allocate
-/// (and page-fault) them again for every projection.
+/// Reusable buffers of ProjectFlow and its hole filling, so that the layers of a sample do not
+/// allocate (and page-fault) them again for every projection.
 #[derive(Debug, Default)]
 pub struct Scratch {
-    acc: Vec<[f32; 4]>,
+    /// Per projection, interleaved (Σ w·vx, Σ w·vy, Σ w, unused): one aligned group per tap.
+    acc: [Vec<[f32; 4]>; 2],
     known: Vec<bool>,
+    fill: FillScratch,
 }
 
-/// ProjectFlow(g) for `g = sign · field` on a grid of `size` (`sign` is 1 or −1, so that
-/// `ProjectFlow(−f)` needs no negated copy of `f`).
-pub fn project(field: &Flow, sign: f32, size: Size, fill: &HoleFillParams, scratch: &mut Scratch) -> Flow {
+/// ProjectFlow of both signs of a layer's `f = f_{t→1}`, in one pass over `f`:
+/// `[ProjectFlow(−f), ProjectFlow(f)]`, i.e. `[f_{0→t}, f_{1→t}]`. Each projection receives its
+/// splats in pixel order, as if computed on its own.
+pub fn project_both(field: &Flow, size: Size, fill: &HoleFillParams, scratch: &mut Scratch) -> [Flow; 2] {
     let n = size.len();
-    // Interleaved (Σ w·vx, Σ w·vy, Σ w, unused): one aligned group per tap.
-    let acc = &mut scratch.acc;
-    acc.clear();
-    acc.resize(n, [0.0; 4]);
+    for acc in &mut scratch.acc {
+        acc.clear();
+        acc.resize(n, [0.0; 4]);
+    }
+    let [back, forth] = &mut scratch.acc;
     for y in 0..size.h {
-        for x in 0..size.w {
-            let i = y * size.w + x;
-            let (gx, gy) = (sign * field.x[i], sign * field.y[i]);
-            splat(acc, size, x as f32 + gx, y as f32 + gy, -gx, -gy);
+        let row = y * size.w..(y + 1) * size.w;
+        for (x, (&fx, &fy)) in field.x[row.clone()].iter().zip(&field.y[row]).enumerate() {
+            let (px, py) = (x as f32, y as f32);
+            // g = −f: splat −g = f at p + g = p − f.
+            splat(back, size, px - fx, py - fy, fx, fy);
+            // g = f: splat −f at p + f.
+            splat(forth, size, px + fx, py + fy, -fx, -fy);
         }
     }
-    let known = &mut scratch.known;
-    known.clear();
-    known.extend(acc.iter().map(|a| a[2] > 0.0));
-    let mean_of = |a: &[f32; 4], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
-    let mut out =
-        Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
-    fill_holes(&mut out, known, size, fill, || [-sign * mean(&field.x), -sign * mean(&field.y)]);
-    out
+    let mean_f = || [mean(&field.x), mean(&field.y)];
+    let (acc, known, fill_scratch) = (&scratch.acc, &mut scratch.known, &mut scratch.fill);
+    [1.0f32, -1.0].map(|mean_sign| {
+        let acc = &acc[usize::from(mean_sign < 0.0)];
+        let mut out = Flow::zeros(n);
+        known.clear();
+        known.resize(n, false);
+        for (((a, ox), oy), k) in acc.iter().zip(&mut out.x).zip(&mut out.y).zip(known.iter_mut()) {
+            // Branch-free, so that the divisions vectorize.
+            *k = a[2] > 0.0;
+            let w = if *k { a[2] } else { 1.0 };
+            (*ox, *oy) = if *k { (a[0] / w, a[1] / w) } else { (0.0, 0.0) };
+        }
+        fill_holes(&mut out, known, size, fill, fill_scratch, || mean_f().map(|m| mean_sign * m));
+        out
+    })
 }
 
 /// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)`; taps outside are dropped.
-#[inline]
+#[inline(always)]
 fn splat(acc: &mut [[f32; 4]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
     // Far-away targets are dropped before the integer conversion (which saturates).
     if !(u > -1.0 && v > -1.0 && u < size.w as f32 && v < size.h as f32) {
@@ -82,6 +97,23 @@ fn mean(v: &[f32]) -> f32 {
     (v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64) as f32
 }
 
+/// Reusable buffers of [`fill_holes`].
+#[derive(Debug, Default)]
+pub struct FillScratch {
+    /// Pixels already reached by the breadth-first search (known ones included).
+    reached: Vec<bool>,
+    /// The holes as `[x, y]`, in breadth-first order, then each pass sorted by column.
+    holes: Vec<[u32; 2]>,
+    /// End of each pass in `holes`.
+    pass_ends: Vec<usize>,
+    sorted: Vec<[u32; 2]>,
+    column_starts: Vec<usize>,
+    /// Per row, the row sums of the column being visited (lanes as in [`row_sum`]).
+    column_sums: Vec<[f32; 4]>,
+    column_stamp: Vec<u32>,
+    updates: Vec<(usize, [f32; 3])>,
+}
+
 /// The hole filling of ProjectFlow. `flow` holds values where `known`; on return every pixel is
 /// known and pixels that were known are untouched. Each pass sets every hole that has a known
 /// pixel in its `k × k` window to the Gaussian-weighted mean of those known pixels, all at
@@ -96,6 +128,7 @@ pub fn fill_holes(
     known: &mut [bool],
     size: Size,
     fill: &HoleFillParams,
+    scratch: &mut FillScratch,
     fallback: impl FnOnce() -> [f32; 2],
 ) {
     if known.iter().all(|&k| k) {
@@ -115,126 +148,142 @@ pub fn fill_holes(
             (-(d * d) / (2.0 * fill.sigma * fill.sigma)).exp() as f32
         })
         .collect();
-    let passes = holes_by_pass(known, size, r);
+    holes_by_pass(known, size, r, scratch);
     // Holes are visited column by column, so each column's row sums are computed once per
     // pass and kept in a small per-row cache, stamped with the column visit they belong to.
-    let mut column_sums = vec![[0.0f32; 3]; size.h];
-    let mut column_stamp = vec![0u32; size.h];
+    let FillScratch { holes, pass_ends, column_sums, column_stamp, updates, .. } = scratch;
+    column_sums.clear();
+    column_sums.resize(size.h, [0.0; 4]);
+    column_stamp.clear();
+    column_stamp.resize(size.h, 0);
     let mut visit = 0u32;
-    let mut updates: Vec<(usize, [f32; 3])> = Vec::new();
-    for holes in &passes {
+    let mut start = 0;
+    for &end in pass_ends.iter() {
         updates.clear();
         let mut column = usize::MAX;
-        for &i in holes.iter() {
-            let (x, y) = (i % size.w, i / size.w);
+        for &[x, y] in &holes[start..end] {
+            let (x, y) = (x as usize, y as usize);
             if x != column {
                 column = x;
                 visit += 1;
             }
-            let mut acc = [0.0f32; 3];
-            for (t, &wy) in taps.iter().enumerate() {
-                let Some(yy) = (y + t).checked_sub(r).filter(|&yy| yy < size.h) else { continue };
+            // The taps whose rows lie inside the image: rows y + t − r in 0..h.
+            let rows = r.saturating_sub(y)..(size.h + r - y).min(taps.len());
+            for yy in rows.clone().map(|t| y + t - r) {
                 if column_stamp[yy] != visit {
                     column_stamp[yy] = visit;
-                    column_sums[yy] = row_sum(flow, known, size.w, &taps, r, yy * size.w + x);
-                }
-                for (a, s) in acc.iter_mut().zip(column_sums[yy]) {
-                    *a += wy * s;
+                    column_sums[yy] = row_sum(flow, known, size.w, &taps, r, x, yy);
                 }
             }
-            debug_assert!(acc[2] > 0.0, "a hole of this pass has a known neighbour");
-            updates.push((i, acc));
+            let sums = &column_sums[y + rows.start - r..y + rows.end - r];
+            let (sx, sy, sw) = taps[rows].iter().zip(sums).fold((0.0f32, 0.0f32, 0.0f32), |(sx, sy, sw), (&wy, s)| {
+                (sx + wy * s[0], sy + wy * s[1], sw + wy * s[2])
+            });
+            debug_assert!(sw > 0.0, "a hole of this pass has a known neighbour");
+            updates.push((y * size.w + x, [sx, sy, sw]));
         }
-        for &(i, [sx, sy, w]) in &updates {
+        for &(i, [sx, sy, w]) in updates.iter() {
             flow.x[i] = sx / w;
             flow.y[i] = sy / w;
             known[i] = true;
         }
+        start = end;
     }
 }
 
-/// The holes grouped by the pass that fills them: pass `p` (0-based) holds the holes at
-/// Chebyshev distance `d` from the known pixels with `ceil(d / r) = p + 1`. The distance is
-/// found by a breadth-first search over the holes only, in 8-neighbour steps, starting from the
-/// holes next to a known pixel; it is exact for the Chebyshev metric because a shortest
-/// Chebyshev path to the nearest known pixel runs through holes only.
-fn holes_by_pass(known: &[bool], size: Size, r: usize) -> Vec<Vec<usize>> {
-    let mut distance = vec![0u32; size.len()];
-    let mut frontier: Vec<usize> = Vec::new();
-    for i in (0..size.len()).filter(|&i| !known[i]) {
-        let mut next_to_known = false;
-        for_neighbours(size, i, |j| next_to_known |= known[j]);
-        if next_to_known {
-            distance[i] = 1;
-            frontier.push(i);
+/// The holes grouped by the pass that fills them, into `scratch.holes` and `scratch.pass_ends`:
+/// pass `p` (0-based) holds the holes at Chebyshev distance `d` from the known pixels with
+/// `ceil(d / r) = p + 1`. The distance is found by a breadth-first search over the holes only,
+/// in 8-neighbour steps, starting from the holes next to a known pixel; it is exact for the
+/// Chebyshev metric because a shortest Chebyshev path to the nearest known pixel runs through
+/// holes only. The search visits the holes in increasing distance, so each pass is a contiguous
+/// run of its order.
+fn holes_by_pass(known: &[bool], size: Size, r: usize, scratch: &mut FillScratch) {
+    let FillScratch { reached, holes, pass_ends, .. } = scratch;
+    holes.clear();
+    pass_ends.clear();
+    for y in 0..size.h {
+        for x in (0..size.w).filter(|&x| !known[y * size.w + x]) {
+            let mut next_to_known = false;
+            for_neighbours(size, x, y, |nx, ny| next_to_known |= known[ny * size.w + nx]);
+            if next_to_known {
+                holes.push([x as u32, y as u32]);
+            }
         }
     }
-    let mut passes: Vec<Vec<usize>> = Vec::new();
-    let mut d = 1usize;
-    while !frontier.is_empty() {
-        let pass = d.div_ceil(r) - 1;
-        if passes.len() <= pass {
-            passes.push(Vec::new());
-        }
-        passes[pass].extend_from_slice(&frontier);
-        let mut next = Vec::new();
-        for &i in &frontier {
-            for_neighbours(size, i, |j| {
-                if !known[j] && distance[j] == 0 {
-                    distance[j] = d as u32 + 1;
-                    next.push(j);
+    reached.clear();
+    reached.extend_from_slice(known);
+    for &[x, y] in holes.iter() {
+        reached[y as usize * size.w + x as usize] = true;
+    }
+    // holes[start..] is the frontier at distance d.
+    let (mut start, mut d) = (0, 1usize);
+    while start < holes.len() {
+        let end = holes.len();
+        for k in start..end {
+            let [x, y] = holes[k];
+            for_neighbours(size, x as usize, y as usize, |nx, ny| {
+                let reached = &mut reached[ny * size.w + nx];
+                if !*reached {
+                    *reached = true;
+                    holes.push([nx as u32, ny as u32]);
                 }
             });
         }
-        frontier = next;
-        d += 1;
+        if d % r == 0 || holes.len() == end {
+            pass_ends.push(end);
+        }
+        (start, d) = (end, d + 1);
     }
-    for holes in &mut passes {
-        sort_by_column(holes, size);
+    let mut start = 0;
+    for &end in pass_ends.iter() {
+        sort_by_column(&mut holes[start..end], size, &mut scratch.sorted, &mut scratch.column_starts);
+        start = end;
     }
-    passes
 }
 
-/// Calls `visit` with every 8-neighbour of pixel `i` inside the image.
+/// Calls `visit` with every 8-neighbour `(nx, ny)` of pixel `(x, y)` inside the image.
 #[inline]
-fn for_neighbours(size: Size, i: usize, mut visit: impl FnMut(usize)) {
-    let (x, y) = (i % size.w, i / size.w);
+fn for_neighbours(size: Size, x: usize, y: usize, mut visit: impl FnMut(usize, usize)) {
     for ny in y.saturating_sub(1)..(y + 2).min(size.h) {
         for nx in x.saturating_sub(1)..(x + 2).min(size.w) {
             if (nx, ny) != (x, y) {
-                visit(ny * size.w + nx);
+                visit(nx, ny);
             }
         }
     }
 }
 
-/// Groups pixel indices by column, columns left to right (a stable counting sort), which is
-/// the visiting order [`fill_holes`] caches its row sums for.
-fn sort_by_column(pixels: &mut [usize], size: Size) {
-    let mut starts = vec![0usize; size.w + 1];
-    for &i in pixels.iter() {
-        starts[i % size.w + 1] += 1;
+/// Groups pixels by column, columns left to right (a stable counting sort), which is the
+/// visiting order [`fill_holes`] caches its row sums for.
+fn sort_by_column(pixels: &mut [[u32; 2]], size: Size, sorted: &mut Vec<[u32; 2]>, starts: &mut Vec<usize>) {
+    starts.clear();
+    starts.resize(size.w + 1, 0);
+    for &[x, _] in pixels.iter() {
+        starts[x as usize + 1] += 1;
     }
     for x in 0..size.w {
         starts[x + 1] += starts[x];
     }
-    let mut sorted = vec![0usize; pixels.len()];
-    for &i in pixels.iter() {
-        let slot = &mut starts[i % size.w];
-        sorted[*slot] = i;
+    sorted.clear();
+    sorted.resize(pixels.len(), [0, 0]);
+    for &p in pixels.iter() {
+        let slot = &mut starts[p[0] as usize];
+        sorted[*slot] = p;
         *slot += 1;
     }
-    pixels.copy_from_slice(&sorted);
+    pixels.copy_from_slice(sorted);
 }
 
-/// The horizontal Gaussian sums of the known values around pixel `j` of rows of width `w`:
-/// weighted x, weighted y, weight (branch-free: unknown pixels count with weight 0).
-fn row_sum(flow: &Flow, known: &[bool], w: usize, taps: &[f32], r: usize, j: usize) -> [f32; 3] {
-    let (x, row) = (j % w, j - j % w);
+/// The horizontal Gaussian sums of the known values around pixel `(x, y)` of rows of width `w`:
+/// weighted x, weighted y, weight, and an unused 0 lane (branch-free: unknown pixels count with
+/// weight 0).
+fn row_sum(flow: &Flow, known: &[bool], w: usize, taps: &[f32], r: usize, x: usize, y: usize) -> [f32; 4] {
+    let row = y * w;
     let lo = x.saturating_sub(r);
     let hi = (x + r + 1).min(w);
     let taps = &taps[lo + r - x..][..hi - lo];
-    let mut out = [0.0f32; 3];
+    let mut out = [0.0f32; 4];
     let (xs, ys, ks) = (&flow.x[row + lo..row + hi], &flow.y[row + lo..row + hi], &known[row + lo..row + hi]);
     for (((&t, &vx), &vy), &k) in taps.iter().zip(xs).zip(ys).zip(ks) {
         let m = t * f32::from(u8::from(k));

@@ -3,7 +3,7 @@
 use quintet_flowgen::compose::{Composite, FRAME_0, FRAME_1, FRAME_T, MIXED};
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
 use quintet_flowgen::grid::{Flow, Size, Window};
-use quintet_flowgen::project::{fill_holes, project};
+use quintet_flowgen::project::{fill_holes, project_both};
 use quintet_flowgen::recipe::Recipe;
 
 fn generator(size: Size) -> Generator {
@@ -74,8 +74,8 @@ fn project_flow_inverts_a_constant_flow() {
     let fill = Recipe::default().hole_fill;
     for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
         // ProjectFlow(−c) = c and ProjectFlow(c) = −c.
-        for (sign, expected) in [(-1.0, c), (1.0, [-c[0], -c[1]])] {
-            let projected = project(&constant(size.len(), c), sign, size, &fill, &mut Default::default());
+        let both = project_both(&constant(size.len(), c), size, &fill, &mut Default::default());
+        for (sign, projected, expected) in [(-1.0, &both[0], c), (1.0, &both[1], [-c[0], -c[1]])] {
             let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
             for i in 0..size.len() {
                 let err = (projected.x[i] - expected[0]).abs().max((projected.y[i] - expected[1]).abs());
@@ -104,7 +104,7 @@ fn hole_filling_terminates_fills_everything_and_touches_no_known_pixel() {
             flow.y[i] = -(i as f32) * 0.02;
         }
         let before = flow.clone();
-        fill_holes(&mut flow, &mut known, size, &fill, || [0.0, 0.0]);
+        fill_holes(&mut flow, &mut known, size, &fill, &mut Default::default(), || [0.0, 0.0]);
         assert!(known.iter().all(|&k| k));
         assert!(flow.x.iter().chain(&flow.y).all(|v| v.is_finite()));
         for &i in &known_pixels {
@@ -160,7 +160,7 @@ fn hole_filling_matches_the_plain_repeated_gaussian() {
         }
         (reference, reference_known) = (next, next_known);
     }
-    fill_holes(&mut flow, &mut known, size, &fill, || [0.0, 0.0]);
+    fill_holes(&mut flow, &mut known, size, &fill, &mut Default::default(), || [0.0, 0.0]);
     for i in 0..size.len() {
         assert!((flow.x[i] - reference.x[i]).abs() < 1e-3 && (flow.y[i] - reference.y[i]).abs() < 1e-3, "pixel {i}");
     }
@@ -175,8 +175,9 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
         x: (0..size.len()).map(|i| ((i * 37) % 101) as f32 * 50.0 - 2500.0).collect(),
         y: (0..size.len()).map(|i| ((i * 53) % 89) as f32 * 40.0 - 1800.0).collect(),
     };
-    let p = project(&g, 1.0, size, &fill, &mut Default::default());
-    assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
+    for p in project_both(&g, size, &fill, &mut Default::default()) {
+        assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
+    }
 }
 
 #[test]
