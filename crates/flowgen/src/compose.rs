@@ -46,12 +46,24 @@ pub fn get_layer<'a>(
 }
 
 impl Layer<'_> {
-    /// The largest depth of the layer's `A_t`.
+    /// The largest depth of the layer's `A_t` (at least 0). Four running maxima per row, so
+    /// that the comparisons do not wait on each other; the maximum does not depend on the order.
     pub fn max_depth(&self) -> f32 {
-        let w = self.window;
-        (0..w.size.h)
-            .flat_map(|y| (0..w.size.w).map(move |x| (w.y0 + y) * w.stride + w.x0 + x))
-            .fold(0.0f32, |m, i| m.max(self.image.pixel(i)[DEPTH]))
+        let (w, c) = (self.window, self.image.channels);
+        let mut m = [0.0f32; 4];
+        for y in w.y0..w.y0 + w.size.h {
+            let start = (y * w.stride + w.x0) * c;
+            let row = self.image.data[start..start + w.size.w * c].chunks_exact(4 * c);
+            for (k, pixel) in row.remainder().chunks_exact(c).enumerate() {
+                m[k] = m[k].max(pixel[DEPTH]);
+            }
+            for quad in row {
+                for (k, m) in m.iter_mut().enumerate() {
+                    *m = m.max(quad[k * c + DEPTH]);
+                }
+            }
+        }
+        m.into_iter().fold(0.0, f32::max)
     }
 
     /// The flow of the layer towards t at frame `frame` (none at t itself).
@@ -92,7 +104,7 @@ impl Composite {
         };
         let full = vec![1.0; size.len()];
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
-            composite.merge(frame, layer, 0, &full);
+            composite.merge(frame, layer, 0, &full, [0, 0, size.w, size.h]);
         }
         composite
     }
@@ -111,15 +123,17 @@ impl Composite {
         let bounds = nonzero_bounds(&mask_t, self.size);
         let mask_0 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_0_to_t, self.size);
         let mask_1 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_1_to_t, self.size);
-        self.merge(FRAME_0, layer, id, &mask_0);
-        self.merge(FRAME_T, layer, id, &mask_t);
-        self.merge(FRAME_1, layer, id, &mask_1);
+        self.merge(FRAME_0, layer, id, &mask_0, nonzero_bounds(&mask_0, self.size));
+        self.merge(FRAME_T, layer, id, &mask_t, bounds);
+        self.merge(FRAME_1, layer, id, &mask_1, nonzero_bounds(&mask_1, self.size));
         self.mask_t = mask_t;
     }
 
     /// Merge(dest, src, mask) at one frame: `dest = a·src + (1 − a)·dest` for every buffer and
     /// the flow towards t, with `a` the mask; `src` is the layer's image warped by its flow.
-    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, mask: &[f32]) {
+    /// Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every non-zero of `mask`) is
+    /// visited.
+    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, mask: &[f32], bounds: [usize; 4]) {
         let size = self.size;
         let flow = layer.flow_to_t(frame);
         let dest = &mut self.frames[frame];
@@ -130,8 +144,9 @@ impl Composite {
             _ => None,
         };
         let mut pixel = [0.0f32; PLANES_WITH_NORMALS];
-        for y in 0..size.h {
-            for x in 0..size.w {
+        let [x0, y0, x1, y1] = bounds;
+        for y in y0..y1 {
+            for x in x0..x1 {
                 let i = y * size.w + x;
                 let a = mask[i];
                 if a <= 0.0 {

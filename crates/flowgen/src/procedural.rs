@@ -21,15 +21,16 @@ pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
     let channels = PLANES_WITHOUT_NORMALS;
     let mut data = vec![0.0f32; size.len() * channels];
     for (i, pixel) in data.chunks_exact_mut(channels).enumerate() {
-        let (px, py) = ((i % size.w) as f32 + 0.5, (i / size.w) as f32 + 0.5);
-        let albedo = gradient(&palette, pattern.value(px, py));
-        let shade = 0.55 + 0.6 * shading.value(px, py);
+        let (x, y) = (i % size.w, i / size.w);
+        let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+        let albedo = gradient(&palette, pattern.value(x, y, px, py));
+        let shade = 0.55 + 0.6 * shading.value(x, y);
         for c in 0..3 {
             pixel[c] = albedo[c] * shade;
             pixel[3 + c] = albedo[c];
         }
         let plane_offset = tx * (px - cx) + ty * (py - cy);
-        pixel[DEPTH] = base_depth * (1.0 + plane_offset + 0.3 * (relief.value(px, py) - 0.5));
+        pixel[DEPTH] = base_depth * (1.0 + plane_offset + 0.3 * (relief.value(x, y) - 0.5));
     }
     Appearance { size, channels, data }
 }
@@ -70,27 +71,49 @@ impl Pattern {
         }
     }
 
-    fn value(&self, x: f32, y: f32) -> f32 {
+    /// The pattern at pixel `(x, y)`, whose centre is `(px, py)`.
+    fn value(&self, x: usize, y: usize, px: f32, py: f32) -> f32 {
         match self {
             Pattern::Noise(a, b) => 0.65 * a.value(x, y) + 0.35 * b.value(x, y),
             Pattern::Stripes { dir, period, phase } => {
-                let u = x * dir[0] + y * dir[1];
+                let u = px * dir[0] + py * dir[1];
                 0.5 + 0.5 * (u / period * std::f32::consts::TAU + phase).sin()
             }
             Pattern::Checkers { dir, cell } => {
-                let u = (x * dir[0] + y * dir[1]) / cell;
-                let v = (y * dir[0] - x * dir[1]) / cell;
+                let u = (px * dir[0] + py * dir[1]) / cell;
+                let v = (py * dir[0] - px * dir[1]) / cell;
                 ((floor_i32(u) + floor_i32(v)) & 1) as f32
             }
         }
     }
 }
 
-/// Smoothly interpolated random values on a square lattice of `cell` pixels, in [0, 1].
+/// Smoothly interpolated random values on a square lattice of `cell` pixels, in [0, 1], over
+/// the pixel centres of an image of a given size.
 struct ValueNoise {
     cell: f32,
     cols: usize,
     values: Vec<f32>,
+    /// The lattice coordinate of every column's and every row's pixel centre, computed once
+    /// (they depend on one axis only).
+    columns: Vec<Coord>,
+    rows: Vec<Coord>,
+}
+
+/// Where a pixel centre falls on one axis of the lattice: the cell and the smoothed fraction.
+#[derive(Debug, Clone, Copy)]
+struct Coord {
+    cell: usize,
+    t: f32,
+}
+
+impl Coord {
+    fn new(p: f32, cell: f32) -> Coord {
+        let g = p / cell;
+        let i = g as usize;
+        let t = g - i as f32;
+        Coord { cell: i, t: t * t * (3.0 - 2.0 * t) }
+    }
 }
 
 impl ValueNoise {
@@ -104,14 +127,14 @@ impl ValueNoise {
         let cols = (size.w as f32 / cell) as usize + 2;
         let rows = (size.h as f32 / cell) as usize + 2;
         let values = (0..cols * rows).map(|_| dist::uniform(rng, 0.0, 1.0) as f32).collect();
-        ValueNoise { cell, cols, values }
+        let centres = |n: usize| (0..n).map(|i| Coord::new(i as f32 + 0.5, cell)).collect();
+        ValueNoise { cell, cols, values, columns: centres(size.w), rows: centres(size.h) }
     }
 
-    fn value(&self, x: f32, y: f32) -> f32 {
-        let (gx, gy) = (x / self.cell, y / self.cell);
-        let (ix, iy) = (gx as usize, gy as usize);
-        let smooth = |t: f32| t * t * (3.0 - 2.0 * t);
-        let (fx, fy) = (smooth(gx - ix as f32), smooth(gy - iy as f32));
+    /// The noise at the centre of pixel `(x, y)`.
+    fn value(&self, x: usize, y: usize) -> f32 {
+        let (cx, cy) = (self.columns[x], self.rows[y]);
+        let (ix, iy, fx, fy) = (cx.cell, cy.cell, cx.t, cy.t);
         let at = |i: usize, j: usize| self.values[j * self.cols + i];
         let top = at(ix, iy) + (at(ix + 1, iy) - at(ix, iy)) * fx;
         let bottom = at(ix, iy + 1) + (at(ix + 1, iy + 1) - at(ix, iy + 1)) * fx;
