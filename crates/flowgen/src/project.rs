@@ -242,9 +242,17 @@ fn holes_by_pass(known: &[bool], size: Size, r: usize, scratch: &mut FillScratch
     }
 }
 
-/// Calls `visit` with every 8-neighbour `(nx, ny)` of pixel `(x, y)` inside the image.
-#[inline]
+/// Calls `visit` with every 8-neighbour `(nx, ny)` of pixel `(x, y)` inside the image, rows
+/// top to bottom, left to right.
+#[inline(always)]
 fn for_neighbours(size: Size, x: usize, y: usize, mut visit: impl FnMut(usize, usize)) {
+    if x > 0 && y > 0 && x + 1 < size.w && y + 1 < size.h {
+        // Away from the border: the eight fixed offsets, without range bounds.
+        for (dx, dy) in [(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (0, 2), (1, 2), (2, 2)] {
+            visit(x + dx - 1, y + dy - 1);
+        }
+        return;
+    }
     for ny in y.saturating_sub(1)..(y + 2).min(size.h) {
         for nx in x.saturating_sub(1)..(x + 2).min(size.w) {
             if (nx, ny) != (x, y) {
