@@ -7,7 +7,7 @@
 use crate::appearance::{Appearance, DEPTH, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
-use crate::grid::{backwarp_sparse, nonzero_bounds, Flow, Size, Window};
+use crate::grid::{backwarp_sparse, full_rect, nonzero_bounds, Flow, Rect, Size, Window};
 use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
 
@@ -26,23 +26,70 @@ pub struct Layer<'a> {
     pub window: Window,
     pub flow_0_to_t: Flow,
     pub flow_1_to_t: Flow,
+    /// Per frame 0 and 1, the rectangle the flow was computed on; the layer's mask at that
+    /// frame is 0 outside it. The full frame unless the recipe sets `project_margin`.
+    pub reach: [Rect; 2],
 }
 
-/// GetLayer(): `f_{t→1}` from SampleRandomFlow(), `f_{0→t} = ProjectFlow(−f_{t→1})`,
-/// `f_{1→t} = ProjectFlow(f_{t→1})`, and a random `size` window of `image` as `(I_t, A_t)`.
-pub fn get_layer<'a>(
-    rng: &mut SampleRng,
-    recipe: &Recipe,
-    size: Size,
+/// The random part of GetLayer(): `f_{t→1}` from SampleRandomFlow() and a random `size` window
+/// of `image` as `(I_t, A_t)`, before the projections (which draw nothing).
+pub struct LayerDraw<'a> {
+    pub draw: FlowDraw,
     image: &'a Appearance,
-    scratch: &mut Scratch,
-) -> Layer<'a> {
+    window: Window,
+    f_t_to_1: Flow,
+}
+
+/// Draws a layer: SampleRandomFlow() and the window of `image`.
+pub fn draw_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &'a Appearance) -> LayerDraw<'a> {
     let draw = flow::draw(rng, recipe, size);
     let x0 = dist::int(rng, 0, (image.size.w - size.w) as u32) as usize;
     let y0 = dist::int(rng, 0, (image.size.h - size.h) as u32) as usize;
     let f_t_to_1 = draw.render(size);
-    let [flow_0_to_t, flow_1_to_t] = project_both(&f_t_to_1, size, &recipe.hole_fill, scratch);
-    Layer { draw, image, window: image.window(x0, y0, size), flow_0_to_t, flow_1_to_t }
+    LayerDraw { draw, image, window: image.window(x0, y0, size), f_t_to_1 }
+}
+
+impl<'a> LayerDraw<'a> {
+    /// The rest of GetLayer(): `f_{0→t} = ProjectFlow(−f_{t→1})`, `f_{1→t} = ProjectFlow(f_{t→1})`,
+    /// computed on the rectangles `reach` (the full frame for Algorithm 1 exactly).
+    pub fn project(self, reach: [Rect; 2], recipe: &Recipe, scratch: &mut Scratch) -> Layer<'a> {
+        let size = self.window.size;
+        let [flow_0_to_t, flow_1_to_t] = project_both(&self.f_t_to_1, size, reach, &recipe.hole_fill, scratch);
+        Layer { draw: self.draw, image: self.image, window: self.window, flow_0_to_t, flow_1_to_t, reach }
+    }
+
+    /// The rectangles where a mask whose non-zeros lie in `bounds` at t can reach at frames 0
+    /// and 1, grown by `margin` pixels: the layer's content at `p` moves to about `p − f(p)` at
+    /// frame 0 and `p + f(p)` at frame 1 (`f = f_{t→1}`). Empty for an empty mask.
+    pub fn reach(&self, bounds: Rect, margin: usize) -> [Rect; 2] {
+        let size = self.window.size;
+        let [x0, y0, x1, y1] = bounds;
+        // Per frame: min x, min y, max x, max y of the displaced pixel positions.
+        let mut extent = [[f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY]; 2];
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = y * size.w + x;
+                let f = [self.f_t_to_1.x[i], self.f_t_to_1.y[i]];
+                for (e, sign) in extent.iter_mut().zip([-1.0f32, 1.0]) {
+                    let (u, v) = (x as f32 + sign * f[0], y as f32 + sign * f[1]);
+                    *e = [e[0].min(u), e[1].min(v), e[2].max(u), e[3].max(v)];
+                }
+            }
+        }
+        extent.map(|[lo_x, lo_y, hi_x, hi_y]| {
+            if !(lo_x <= hi_x && lo_y <= hi_y) {
+                return [0; 4];
+            }
+            let clamp = |v: f32, n: usize| v.clamp(0.0, n as f32) as usize;
+            let m = margin as f32;
+            [
+                clamp(lo_x.floor() - m, size.w),
+                clamp(lo_y.floor() - m, size.h),
+                clamp(hi_x.floor() + 2.0 + m, size.w),
+                clamp(hi_y.floor() + 2.0 + m, size.h),
+            ]
+        })
+    }
 }
 
 impl Layer<'_> {
@@ -104,7 +151,7 @@ impl Composite {
         };
         let full = vec![1.0; size.len()];
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
-            composite.merge(frame, layer, 0, &full, [0, 0, size.w, size.h]);
+            composite.merge(frame, layer, 0, &full, full_rect(size));
         }
         composite
     }
@@ -121,8 +168,8 @@ impl Composite {
         }
         let full = Window::full(self.size);
         let bounds = nonzero_bounds(&mask_t, self.size);
-        let mask_0 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_0_to_t, self.size);
-        let mask_1 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_1_to_t, self.size);
+        let mask_0 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_0_to_t, self.size, layer.reach[0]);
+        let mask_1 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_1_to_t, self.size, layer.reach[1]);
         self.merge(FRAME_0, layer, id, &mask_0, nonzero_bounds(&mask_0, self.size));
         self.merge(FRAME_T, layer, id, &mask_t, bounds);
         self.merge(FRAME_1, layer, id, &mask_1, nonzero_bounds(&mask_1, self.size));
@@ -133,7 +180,7 @@ impl Composite {
     /// the flow towards t, with `a` the mask; `src` is the layer's image warped by its flow.
     /// Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every non-zero of `mask`) is
     /// visited.
-    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, mask: &[f32], bounds: [usize; 4]) {
+    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, mask: &[f32], bounds: Rect) {
         let size = self.size;
         let flow = layer.flow_to_t(frame);
         let dest = &mut self.frames[frame];

@@ -2,10 +2,10 @@
 
 use crate::appearance::Appearance;
 use crate::coco::Coco;
-use crate::compose::{get_layer, Composite};
+use crate::compose::{draw_layer, Composite};
 use crate::dist::{self, sample_rng, SampleRng};
 use crate::flow::FlowDraw;
-use crate::grid::Size;
+use crate::grid::{full_rect, nonzero_bounds, Size};
 use crate::outline::{self, Shape};
 use crate::procedural;
 use crate::project::Scratch;
@@ -105,7 +105,8 @@ impl Generator {
         let clock = Instant::now();
         let pick = dist::index(&mut rng, images.len());
         let mut scratch = Scratch::default();
-        let first = get_layer(&mut rng, recipe, size, &images[pick], &mut scratch);
+        let first =
+            draw_layer(&mut rng, recipe, size, &images[pick]).project([full_rect(size); 2], recipe, &mut scratch);
         times.flows += clock.elapsed();
         let clock = Instant::now();
         let mut composite = Composite::new(&first, size);
@@ -116,12 +117,21 @@ impl Generator {
         for id in 1..=added_layers {
             let clock = Instant::now();
             let pick = dist::index(&mut rng, images.len());
-            let layer = get_layer(&mut rng, recipe, size, &images[pick], &mut scratch);
+            let drawn = draw_layer(&mut rng, recipe, size, &images[pick]);
             times.flows += clock.elapsed();
             let clock = Instant::now();
             let pick = dist::index(&mut rng, shapes.len());
             let mask_t = shapes[pick].place(&mut rng, recipe, size);
             times.outlines += clock.elapsed();
+            // The projections come after the mask is placed (they draw nothing), so that they
+            // can be limited to where the mask reaches when the recipe asks for it.
+            let clock = Instant::now();
+            let reach = match recipe.project_margin {
+                None => [full_rect(size); 2],
+                Some(margin) => drawn.reach(nonzero_bounds(&mask_t, size), margin as usize),
+            };
+            let layer = drawn.project(reach, recipe, &mut scratch);
+            times.flows += clock.elapsed();
             let offset = dist::int(&mut rng, 0, recipe.depth_offset_max);
             let clock = Instant::now();
             composite.add(&layer, id as u16, mask_t, offset as f32);

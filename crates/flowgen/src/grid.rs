@@ -23,6 +23,15 @@ impl Size {
     }
 }
 
+/// A pixel rectangle `[x0, x1) × [y0, y1)` written `[x0, y0, x1, y1]`; empty when `x0 >= x1`
+/// or `y0 >= y1`.
+pub type Rect = [usize; 4];
+
+/// The rectangle of a whole image of `size`.
+pub fn full_rect(size: Size) -> Rect {
+    [0, 0, size.w, size.h]
+}
+
 /// A flow field in pixels: per-pixel displacement, row-major planes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flow {
@@ -133,18 +142,19 @@ pub fn backwarp(src: &[f32], window: Window, flow: &Flow, size: Size) -> Vec<f32
     out
 }
 
-/// [`backwarp`] of a mask that is zero outside the pixel rectangle `bounds`
-/// (`[x0, y0, x1, y1)`, in the window's coordinates): positions that cannot reach a non-zero
-/// pixel read 0 without sampling. Same result as [`backwarp`], faster for small masks.
-pub fn backwarp_sparse(src: &[f32], window: Window, bounds: [usize; 4], flow: &Flow, size: Size) -> Vec<f32> {
+/// [`backwarp`] of a mask that is zero outside the pixel rectangle `bounds` (in the window's
+/// coordinates), evaluated on the output pixels of `region` only (0 elsewhere): positions that
+/// cannot reach a non-zero pixel read 0 without sampling. With the full frame as `region`, the
+/// same result as [`backwarp`], faster for small masks.
+pub fn backwarp_sparse(src: &[f32], window: Window, bounds: Rect, flow: &Flow, size: Size, region: Rect) -> Vec<f32> {
     let mut out = vec![0.0; size.len()];
     let [x0, y0, x1, y1] = bounds.map(|b| b as f32);
     if x0 >= x1 || y0 >= y1 {
         return out;
     }
     let (w, h) = (window.size.w as f32, window.size.h as f32);
-    for y in 0..size.h {
-        for x in 0..size.w {
+    for y in region[1]..region[3] {
+        for x in region[0]..region[2] {
             let i = y * size.w + x;
             let (u, v) = (x as f32 + flow.x[i], y as f32 + flow.y[i]);
             // Clamping maps far positions onto the edge, so compare after clamping.
@@ -158,7 +168,7 @@ pub fn backwarp_sparse(src: &[f32], window: Window, bounds: [usize; 4], flow: &F
 }
 
 /// The bounding rectangle `[x0, y0, x1, y1)` of the non-zero pixels of a plane of `size`.
-pub fn nonzero_bounds(plane: &[f32], size: Size) -> [usize; 4] {
+pub fn nonzero_bounds(plane: &[f32], size: Size) -> Rect {
     let mut b = [size.w, size.h, 0, 0];
     for y in 0..size.h {
         let row = &plane[y * size.w..][..size.w];

@@ -6,7 +6,7 @@
 //! repeatedly averaging the known pixels of their `k × k` Gaussian neighbourhood (normalized
 //! convolution that writes only holes), until none is left.
 
-use crate::grid::{floor_i32, Flow, Size};
+use crate::grid::{floor_i32, Flow, Rect, Size};
 use crate::recipe::HoleFillParams;
 
 /// Reusable buffers of ProjectFlow and its hole filling, so that the layers of a sample do not
@@ -22,47 +22,99 @@ pub struct Scratch {
 /// ProjectFlow of both signs of a layer's `f = f_{t→1}`, in one pass over `f`:
 /// `[ProjectFlow(−f), ProjectFlow(f)]`, i.e. `[f_{0→t}, f_{1→t}]`. Each projection receives its
 /// splats in pixel order, as if computed on its own.
-pub fn project_both(field: &Flow, size: Size, fill: &HoleFillParams, scratch: &mut Scratch) -> [Flow; 2] {
-    let n = size.len();
-    for acc in &mut scratch.acc {
+///
+/// Each projection is computed on its rectangle of `targets`: splats landing outside it are
+/// dropped, hole filling treats it as the whole image, and the result is 0 outside it. With the
+/// full frame for both ([`crate::grid::full_rect`]) this is ProjectFlow exactly.
+pub fn project_both(
+    field: &Flow,
+    size: Size,
+    targets: [Rect; 2],
+    fill: &HoleFillParams,
+    scratch: &mut Scratch,
+) -> [Flow; 2] {
+    for (acc, &target) in scratch.acc.iter_mut().zip(&targets) {
         acc.clear();
-        acc.resize(n, [0.0; 4]);
+        acc.resize(rect_size(target).len(), [0.0; 4]);
     }
     let [back, forth] = &mut scratch.acc;
+    let [back_rect, forth_rect] = targets.map(Target::new);
     for y in 0..size.h {
         let row = y * size.w..(y + 1) * size.w;
         for (x, (&fx, &fy)) in field.x[row.clone()].iter().zip(&field.y[row]).enumerate() {
             let (px, py) = (x as f32, y as f32);
             // g = −f: splat −g = f at p + g = p − f.
-            splat(back, size, px - fx, py - fy, fx, fy);
+            splat(back, &back_rect, px - fx, py - fy, fx, fy);
             // g = f: splat −f at p + f.
-            splat(forth, size, px + fx, py + fy, -fx, -fy);
+            splat(forth, &forth_rect, px + fx, py + fy, -fx, -fy);
         }
     }
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
     let mean_f = || [mean(&field.x), mean(&field.y)];
     let (acc, known, fill_scratch) = (&scratch.acc, &mut scratch.known, &mut scratch.fill);
-    [1.0f32, -1.0].map(|mean_sign| {
-        let acc = &acc[usize::from(mean_sign < 0.0)];
-        let mut out = Flow::zeros(n);
+    [0, 1].map(|k| {
+        let (acc, target, mean_sign) = (&acc[k], targets[k], [1.0f32, -1.0][k]);
+        let grid = rect_size(target);
+        let mut out = Flow::zeros(grid.len());
         known.clear();
-        known.resize(n, false);
+        known.resize(grid.len(), false);
         for (((a, ox), oy), k) in acc.iter().zip(&mut out.x).zip(&mut out.y).zip(known.iter_mut()) {
             // Branch-free, so that the divisions vectorize.
             *k = a[2] > 0.0;
             let w = if *k { a[2] } else { 1.0 };
             (*ox, *oy) = if *k { (a[0] / w, a[1] / w) } else { (0.0, 0.0) };
         }
-        fill_holes(&mut out, known, size, fill, fill_scratch, || mean_f().map(|m| mean_sign * m));
-        out
+        fill_holes(&mut out, known, grid, fill, fill_scratch, || mean_f().map(|m| mean_sign * m));
+        if grid == size {
+            return out;
+        }
+        let mut frame = Flow::zeros(size.len());
+        let [x0, y0, x1, _] = target;
+        for (r, y) in (0..grid.h).zip(y0..) {
+            let (src, dest) = (r * grid.w..(r + 1) * grid.w, y * size.w + x0..y * size.w + x1);
+            frame.x[dest.clone()].copy_from_slice(&out.x[src.clone()]);
+            frame.y[dest].copy_from_slice(&out.y[src]);
+        }
+        frame
     })
 }
 
-/// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)`; taps outside are dropped.
+/// The size of a rectangle.
+fn rect_size([x0, y0, x1, y1]: Rect) -> Size {
+    Size { w: x1.saturating_sub(x0), h: y1.saturating_sub(y0) }
+}
+
+/// A splat target rectangle, with its bounds in the forms the splat compares and indexes with.
+struct Target {
+    lo: [f32; 2],
+    hi: [f32; 2],
+    origin: [i32; 2],
+    size: Size,
+    w: i32,
+    h: i32,
+}
+
+impl Target {
+    fn new(rect: Rect) -> Target {
+        let size = rect_size(rect);
+        let [x0, y0, x1, y1] = rect;
+        Target {
+            lo: [x0 as f32 - 1.0, y0 as f32 - 1.0],
+            hi: [x1 as f32, y1 as f32],
+            origin: [x0 as i32, y0 as i32],
+            size,
+            w: size.w as i32,
+            h: size.h as i32,
+        }
+    }
+}
+
+/// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)` into the accumulator
+/// of `target`; taps outside the target are dropped.
 #[inline(always)]
-fn splat(acc: &mut [[f32; 4]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
+fn splat(acc: &mut [[f32; 4]], target: &Target, u: f32, v: f32, vx: f32, vy: f32) {
     // Far-away targets are dropped before the integer conversion (which saturates).
-    if !(u > -1.0 && v > -1.0 && u < size.w as f32 && v < size.h as f32) {
+    if !(u > target.lo[0] && v > target.lo[1] && u < target.hi[0] && v < target.hi[1]) {
         return;
     }
     let (x0, y0) = (floor_i32(u), floor_i32(v));
@@ -75,10 +127,11 @@ fn splat(acc: &mut [[f32; 4]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
             *a += w * v;
         }
     };
-    let (w, h) = (size.w as i32, size.h as i32);
+    let (x0, y0) = (x0 - target.origin[0], y0 - target.origin[1]);
+    let (w, h) = (target.w, target.h);
     if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
-        let i = y0 as usize * size.w + x0 as usize;
-        let (top, bottom) = acc[i..].split_at_mut(size.w);
+        let i = y0 as usize * target.size.w + x0 as usize;
+        let (top, bottom) = acc[i..].split_at_mut(target.size.w);
         add(&mut top[0], weights[0]);
         add(&mut top[1], weights[1]);
         add(&mut bottom[0], weights[2]);
@@ -88,7 +141,7 @@ fn splat(acc: &mut [[f32; 4]], size: Size, u: f32, v: f32, vx: f32, vy: f32) {
     for (k, weight) in weights.into_iter().enumerate() {
         let (tx, ty) = (x0 + (k & 1) as i32, y0 + (k >> 1) as i32);
         if tx >= 0 && ty >= 0 && tx < w && ty < h {
-            add(&mut acc[ty as usize * size.w + tx as usize], weight);
+            add(&mut acc[ty as usize * target.size.w + tx as usize], weight);
         }
     }
 }

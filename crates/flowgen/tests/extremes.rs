@@ -6,7 +6,7 @@ use quintet_flowgen::channels::channels;
 use quintet_flowgen::compose::{Composite, Layer, FRAME_0, FRAME_1, FRAME_T};
 use quintet_flowgen::flow::FlowDraw;
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
-use quintet_flowgen::grid::{Flow, Size, Window};
+use quintet_flowgen::grid::{full_rect, Flow, Size, Window};
 use quintet_flowgen::recipe::Recipe;
 
 fn finite(c: &Composite) {
@@ -36,7 +36,8 @@ fn still() -> FlowDraw {
 }
 
 fn layer(image: &Appearance, f0: Flow, f1: Flow) -> Layer<'_> {
-    Layer { draw: still(), image, window: Window::full(image.size), flow_0_to_t: f0, flow_1_to_t: f1 }
+    let reach = [full_rect(image.size); 2];
+    Layer { draw: still(), image, window: Window::full(image.size), flow_0_to_t: f0, flow_1_to_t: f1, reach }
 }
 
 fn generator(recipe: Recipe, size: Size) -> Generator {

@@ -2,7 +2,7 @@
 
 use quintet_flowgen::compose::{Composite, FRAME_0, FRAME_1, FRAME_T, MIXED};
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
-use quintet_flowgen::grid::{Flow, Size, Window};
+use quintet_flowgen::grid::{full_rect, Flow, Size, Window};
 use quintet_flowgen::project::{fill_holes, project_both};
 use quintet_flowgen::recipe::Recipe;
 
@@ -74,7 +74,7 @@ fn project_flow_inverts_a_constant_flow() {
     let fill = Recipe::default().hole_fill;
     for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
         // ProjectFlow(−c) = c and ProjectFlow(c) = −c.
-        let both = project_both(&constant(size.len(), c), size, &fill, &mut Default::default());
+        let both = project_both(&constant(size.len(), c), size, [full_rect(size); 2], &fill, &mut Default::default());
         for (sign, projected, expected) in [(-1.0, &both[0], c), (1.0, &both[1], [-c[0], -c[1]])] {
             let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
             for i in 0..size.len() {
@@ -175,7 +175,7 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
         x: (0..size.len()).map(|i| ((i * 37) % 101) as f32 * 50.0 - 2500.0).collect(),
         y: (0..size.len()).map(|i| ((i * 53) % 89) as f32 * 40.0 - 1800.0).collect(),
     };
-    for p in project_both(&g, size, &fill, &mut Default::default()) {
+    for p in project_both(&g, size, [full_rect(size); 2], &fill, &mut Default::default()) {
         assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
     }
 }
@@ -195,6 +195,26 @@ fn sparse_mask_warp_equals_the_plain_warp() {
             y: (0..size.len()).map(|i| fy - (i % 5) as f32 * 0.4).collect(),
         };
         let window = Window::full(size);
-        assert_eq!(backwarp_sparse(&mask, window, bounds, &flow, size), backwarp(&mask, window, &flow, size));
+        let sparse = backwarp_sparse(&mask, window, bounds, &flow, size, full_rect(size));
+        assert_eq!(sparse, backwarp(&mask, window, &flow, size));
+    }
+}
+
+#[test]
+fn restricted_projections_change_only_frames_0_and_1() {
+    // `project_margin` (off by default) limits the added layers' ProjectFlow to where their
+    // masks reach: frame t and mask_t are the exact ones, frames 0 and 1 stay finite.
+    let size = Size { w: 96, h: 64 };
+    let exact = generator(size);
+    let mut restricted = generator(size);
+    restricted.recipe.project_margin = Some(8);
+    for index in 0..6 {
+        let (a, b) = (exact.sample(index).unwrap().composite, restricted.sample(index).unwrap().composite);
+        assert_eq!(a.frames[FRAME_T], b.frames[FRAME_T]);
+        assert_eq!(a.mask_t, b.mask_t);
+        for frame in &b.frames {
+            assert!(frame.iter().flatten().all(|v| v.is_finite()));
+        }
+        assert!(b.flow_0_to_t.x.iter().chain(&b.flow_1_to_t.y).all(|v| v.is_finite()));
     }
 }
