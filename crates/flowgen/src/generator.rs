@@ -13,6 +13,12 @@ use crate::recipe::Recipe;
 use crate::source::Dataset;
 use std::time::{Duration, Instant};
 
+thread_local! {
+    /// ProjectFlow's buffers, kept per worker thread from one sample to the next so that they
+    /// are not allocated and page-faulted again for every sample (they never affect the output).
+    static SCRATCH: std::cell::Cell<Scratch> = std::cell::Cell::default();
+}
+
 /// Where static images come from.
 pub enum Textures {
     Procedural,
@@ -104,7 +110,7 @@ impl Generator {
 
         let clock = Instant::now();
         let pick = dist::index(&mut rng, images.len());
-        let mut scratch = Scratch::default();
+        let mut scratch = SCRATCH.take();
         let first =
             draw_layer(&mut rng, recipe, size, &images[pick]).project([full_rect(size); 2], recipe, &mut scratch);
         times.flows += clock.elapsed();
@@ -140,6 +146,7 @@ impl Generator {
             flows.push(layer.draw);
             depth_offsets.push(offset);
         }
+        SCRATCH.set(scratch);
         Ok(Sample { index, composite, report: Report { added_layers, flows, depth_offsets, times } })
     }
 

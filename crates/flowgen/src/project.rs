@@ -55,15 +55,11 @@ pub fn project_both(
     [0, 1].map(|k| {
         let (acc, target, mean_sign) = (&acc[k], targets[k], [1.0f32, -1.0][k]);
         let grid = rect_size(target);
-        let mut out = Flow::zeros(grid.len());
         known.clear();
-        known.resize(grid.len(), false);
-        for (((a, ox), oy), k) in acc.iter().zip(&mut out.x).zip(&mut out.y).zip(known.iter_mut()) {
-            // Branch-free, so that the divisions vectorize.
-            *k = a[2] > 0.0;
-            let w = if *k { a[2] } else { 1.0 };
-            (*ox, *oy) = if *k { (a[0] / w, a[1] / w) } else { (0.0, 0.0) };
-        }
+        known.extend(acc.iter().map(|a| a[2] > 0.0));
+        let mean_of = |a: &[f32; 4], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
+        let mut out =
+            Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
         fill_holes(&mut out, known, grid, fill, fill_scratch, || mean_f().map(|m| mean_sign * m));
         if grid == size {
             return out;
