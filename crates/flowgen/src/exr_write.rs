@@ -3,7 +3,7 @@
 //!
 //! Written here rather than with the `exr` crate because ZIP compression of ~30 channels
 //! dominates the cost of a sample: this writer uses libdeflate at its fastest level (as fast
-//! as zlib-rs' fastest on these blocks, and ≈ 11 % smaller files). The preprocessing
+//! as zlib-rs' fastest on these blocks, and 10.9 % smaller files). The preprocessing
 //! (byte-plane split and delta predictor) is the standard one, so any EXR reader decodes it.
 
 use crate::channels::{Channel, Storage};
