@@ -2,8 +2,8 @@
 
 use quintet_flowgen::compose::{Composite, FRAME_0, FRAME_1, FRAME_T, MIXED};
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
-use quintet_flowgen::grid::{Flow, Size, Window};
-use quintet_flowgen::project::{fill_holes, project};
+use quintet_flowgen::grid::{full_rect, Flow, Size, Window};
+use quintet_flowgen::project::{fill_holes, project_both};
 use quintet_flowgen::recipe::Recipe;
 
 fn generator(size: Size) -> Generator {
@@ -74,8 +74,8 @@ fn project_flow_inverts_a_constant_flow() {
     let fill = Recipe::default().hole_fill;
     for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
         // ProjectFlow(−c) = c and ProjectFlow(c) = −c.
-        for (sign, expected) in [(-1.0, c), (1.0, [-c[0], -c[1]])] {
-            let projected = project(&constant(size.len(), c), sign, size, &fill, &mut Default::default());
+        let both = project_both(&constant(size.len(), c), size, [full_rect(size); 2], &fill, &mut Default::default());
+        for (sign, projected, expected) in [(-1.0, &both[0], c), (1.0, &both[1], [-c[0], -c[1]])] {
             let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
             for i in 0..size.len() {
                 let err = (projected.x[i] - expected[0]).abs().max((projected.y[i] - expected[1]).abs());
@@ -104,7 +104,7 @@ fn hole_filling_terminates_fills_everything_and_touches_no_known_pixel() {
             flow.y[i] = -(i as f32) * 0.02;
         }
         let before = flow.clone();
-        fill_holes(&mut flow, &mut known, size, &fill, || [0.0, 0.0]);
+        fill_holes(&mut flow, &mut known, size, &fill, &mut Default::default(), || [0.0, 0.0]);
         assert!(known.iter().all(|&k| k));
         assert!(flow.x.iter().chain(&flow.y).all(|v| v.is_finite()));
         for &i in &known_pixels {
@@ -160,7 +160,7 @@ fn hole_filling_matches_the_plain_repeated_gaussian() {
         }
         (reference, reference_known) = (next, next_known);
     }
-    fill_holes(&mut flow, &mut known, size, &fill, || [0.0, 0.0]);
+    fill_holes(&mut flow, &mut known, size, &fill, &mut Default::default(), || [0.0, 0.0]);
     for i in 0..size.len() {
         assert!((flow.x[i] - reference.x[i]).abs() < 1e-3 && (flow.y[i] - reference.y[i]).abs() < 1e-3, "pixel {i}");
     }
@@ -175,8 +175,9 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
         x: (0..size.len()).map(|i| ((i * 37) % 101) as f32 * 50.0 - 2500.0).collect(),
         y: (0..size.len()).map(|i| ((i * 53) % 89) as f32 * 40.0 - 1800.0).collect(),
     };
-    let p = project(&g, 1.0, size, &fill, &mut Default::default());
-    assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
+    for p in project_both(&g, size, [full_rect(size); 2], &fill, &mut Default::default()) {
+        assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
+    }
 }
 
 #[test]
@@ -194,6 +195,26 @@ fn sparse_mask_warp_equals_the_plain_warp() {
             y: (0..size.len()).map(|i| fy - (i % 5) as f32 * 0.4).collect(),
         };
         let window = Window::full(size);
-        assert_eq!(backwarp_sparse(&mask, window, bounds, &flow, size), backwarp(&mask, window, &flow, size));
+        let sparse = backwarp_sparse(&mask, window, bounds, &flow, size, full_rect(size));
+        assert_eq!(sparse, backwarp(&mask, window, &flow, size));
+    }
+}
+
+#[test]
+fn restricted_projections_change_only_frames_0_and_1() {
+    // `project_margin` (off by default) limits the added layers' ProjectFlow to where their
+    // masks reach: frame t and mask_t are the exact ones, frames 0 and 1 stay finite.
+    let size = Size { w: 96, h: 64 };
+    let exact = generator(size);
+    let mut restricted = generator(size);
+    restricted.recipe.project_margin = Some(8);
+    for index in 0..6 {
+        let (a, b) = (exact.sample(index).unwrap().composite, restricted.sample(index).unwrap().composite);
+        assert_eq!(a.frames[FRAME_T], b.frames[FRAME_T]);
+        assert_eq!(a.mask_t, b.mask_t);
+        for frame in &b.frames {
+            assert!(frame.iter().flatten().all(|v| v.is_finite()));
+        }
+        assert!(b.flow_0_to_t.x.iter().chain(&b.flow_1_to_t.y).all(|v| v.is_finite()));
     }
 }
