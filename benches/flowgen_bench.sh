@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark of `quintet flowgen` at 512x384 (docs/benchmarks-flowgen.part.md): samples per second
+# Benchmark of `quintet flowgen` at 512x384 (docs/benchmarks.md): samples per second
 # including writing the EXR files, with 1 job and with all cores, median of RUNS runs, plus the
 # plain numpy/scipy implementation (benches/flowgen_numpy.py) from the venv in $VENV. Each run
 # also reports the CPU time (user + sys) per sample, which other load on the machine disturbs

@@ -1,5 +1,5 @@
 """A plain numpy/scipy implementation of the flowgen algorithm (supplementary Algorithm 1),
-written only to compare speed with `quintet flowgen` (docs/benchmarks-flowgen.part.md).
+written only to compare speed with `quintet flowgen` (docs/benchmarks.md).
 
 Same steps and parameters as crates/flowgen (procedural textures and outlines, ProjectFlow by
 bilinear splatting with iterated masked-Gaussian hole filling, backward warps, Merge with depth
