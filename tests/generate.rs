@@ -9,27 +9,18 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::LazyLock;
 
+use common::{channels, fingerprint, floats, json, lines, sample_dirs, SCENES};
 use exr::prelude::*;
 use glam::{DMat3, DMat4, DVec3};
 use serde_json::Value;
 
-const SCENES: [&str; 2] = ["living-room", "study"];
 /// The test datasets' resolution.
 const W: usize = 128;
 const H: usize = 80;
 
 /// A small recipe over two shipped scenes.
 fn recipe_file(dir: &Path, variants: u32, extra: &str) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let path = dir.join("recipe.json");
-    let text = format!(
-        r#"{{"name": "test", "train_scenes": ["{}"], "eval_scenes": ["{}"], "variants_per_scene": {variants},
-            "resolution": [{W}, {H}], "spp": 32, "denoise": true, "denoise_quality": "balanced", "seed": 7 {extra}}}"#,
-        root.join(SCENES[0]).display(),
-        root.join(SCENES[1]).display()
-    );
-    std::fs::write(&path, text).unwrap();
-    path
+    common::recipe_file(dir, variants, (W as u32, H as u32), 32, &format!(r#", "denoise_quality": "balanced" {extra}"#))
 }
 
 fn generate(out: &Path, recipe: &Path, args: &[&str]) -> std::process::Output {
@@ -54,31 +45,6 @@ static DATASET: LazyLock<(tempfile::TempDir, PathBuf)> = LazyLock::new(|| {
     generate(&out, &recipe, &["--jobs", "1"]);
     (dir, out)
 });
-
-fn json(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
-}
-
-fn lines(path: &Path) -> Vec<Value> {
-    std::fs::read_to_string(path).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
-}
-
-fn sample_dirs(out: &Path) -> Vec<PathBuf> {
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(out.join("samples")).unwrap().flatten().map(|e| e.path()).collect();
-    dirs.sort();
-    dirs
-}
-
-/// A frame's channels by name.
-fn channels(path: &Path) -> BTreeMap<String, FlatSamples> {
-    let image = read_all_flat_layers_from_file(path).unwrap();
-    assert_eq!(image.layer_data.len(), 1, "{}: one part", path.display());
-    image.layer_data[0].channel_data.list.iter().map(|c| (c.name.to_string(), c.sample_data.clone())).collect()
-}
-
-fn floats(samples: &FlatSamples) -> Vec<f32> {
-    samples.values_as_f32().collect()
-}
 
 #[test]
 fn the_dataset_follows_the_contract() {
@@ -341,28 +307,6 @@ fn colour_at(frame: &BTreeMap<String, FlatSamples>, x: f64, y: f64, width: usize
         let at = |x: usize, y: usize| values[y * width + x] as f64;
         (at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx) * (1.0 - ty) + (at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx) * ty
     })
-}
-
-/// sample.json without its timings, and the auxiliary buffers, of every sample.
-fn fingerprint(out: &Path) -> BTreeMap<String, (Value, Vec<u8>)> {
-    sample_dirs(out)
-        .into_iter()
-        .map(|dir| {
-            let mut meta = json(&dir.join("sample.json"));
-            meta["render"]["seconds_per_frame"] = Value::Null;
-            meta["files"] = Value::Null; // the checksums cover the colour, which is left out here
-            let mut aux = Vec::new();
-            for k in 0..5 {
-                for (name, samples) in channels(&dir.join(format!("frame_{k}.exr"))) {
-                    if !["R", "G", "B"].contains(&name.as_str()) {
-                        aux.extend(name.into_bytes());
-                        aux.extend(floats(&samples).iter().flat_map(|v| v.to_le_bytes()));
-                    }
-                }
-            }
-            (dir.file_name().unwrap().to_string_lossy().into_owned(), (meta, aux))
-        })
-        .collect()
 }
 
 #[test]

@@ -1,10 +1,81 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)] // each test binary uses a different subset
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{LazyLock, Mutex, MutexGuard};
 
+use exr::prelude::{read_all_flat_layers_from_file, FlatSamples};
 use quintet::render::Mitsuba;
+use serde_json::Value;
+
+/// The shipped scenes the small test recipes use: the first for training, the second for eval.
+pub const SCENES: [&str; 2] = ["living-room", "study"];
+
+/// A small recipe over the two [`SCENES`], denoised, seed 7; `extra` is more JSON fields, each
+/// starting with a comma.
+pub fn recipe_file(dir: &Path, variants: u32, (w, h): (u32, u32), spp: u32, extra: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let path = dir.join("recipe.json");
+    let text = format!(
+        r#"{{"name": "test", "train_scenes": ["{}"], "eval_scenes": ["{}"], "variants_per_scene": {variants},
+            "resolution": [{w}, {h}], "spp": {spp}, "denoise": true, "seed": 7 {extra}}}"#,
+        root.join(SCENES[0]).display(),
+        root.join(SCENES[1]).display()
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+pub fn json(path: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+pub fn lines(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+/// The folders under `out/samples`, sorted (temporary ones included).
+pub fn sample_dirs(out: &Path) -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(out.join("samples")).unwrap().flatten().map(|e| e.path()).collect();
+    dirs.sort();
+    dirs
+}
+
+/// A frame's channels by name.
+pub fn channels(path: &Path) -> BTreeMap<String, FlatSamples> {
+    let image = read_all_flat_layers_from_file(path).unwrap();
+    assert_eq!(image.layer_data.len(), 1, "{}: one part", path.display());
+    image.layer_data[0].channel_data.list.iter().map(|c| (c.name.to_string(), c.sample_data.clone())).collect()
+}
+
+pub fn floats(samples: &FlatSamples) -> Vec<f32> {
+    samples.values_as_f32().collect()
+}
+
+/// sample.json without its timings, and the auxiliary buffers (every channel but the
+/// colour), of every sample folder, by name.
+pub fn fingerprint(out: &Path) -> BTreeMap<String, (Value, Vec<u8>)> {
+    sample_dirs(out)
+        .into_iter()
+        .map(|dir| {
+            let mut meta = json(&dir.join("sample.json"));
+            meta["render"]["seconds_per_frame"] = Value::Null;
+            meta["files"] = Value::Null; // the checksums cover the colour, which is left out here
+            let mut aux = Vec::new();
+            let frames = meta["frames"].as_array().map_or(0, Vec::len);
+            for k in 0..frames {
+                for (name, samples) in channels(&dir.join(format!("frame_{k}.exr"))) {
+                    if !["R", "G", "B"].contains(&name.as_str()) {
+                        aux.extend(name.into_bytes());
+                        aux.extend(floats(&samples).iter().flat_map(|v| v.to_le_bytes()));
+                    }
+                }
+            }
+            (dir.file_name().unwrap().to_string_lossy().into_owned(), (meta, aux))
+        })
+        .collect()
+}
 
 /// A real scene from `../shared/scenes/`, or `None` (with a note) where that folder is absent.
 pub fn shared_scene(relative: &str) -> Option<PathBuf> {
