@@ -28,6 +28,10 @@ pub struct GenerateOptions {
     pub jobs: usize,
     /// This run's shard `(index, count)`: variants whose global index ≡ index (mod count).
     pub shard: (u32, u32),
+    /// Rebuild manifest.jsonl, rejected.jsonl and dataset.json at the end. Shards running at
+    /// once into one output leave it to one `quintet finalize` after them all (each finalize
+    /// re-reads the whole dataset).
+    pub finalize: bool,
 }
 
 /// One variant to make.
@@ -64,17 +68,44 @@ struct Shared {
     cancelled: AtomicBool,
     /// Seconds the renderer workers spent on jobs (scene build, colour, auxiliary, denoise).
     renderer_seconds: Mutex<f64>,
+    /// `shards/<I>-of-<N>.json`, marked `terminated` on SIGTERM.
+    status: crate::cluster::ShardStatusWriter,
 }
 
-/// Generates (this shard of) the dataset and finalizes it.
+/// The sample ids of a recipe in their global order (scene by scene, variant by variant):
+/// `<scene>-<vvvv>`. Variant `global` belongs to shard `global mod N`.
+pub fn variant_ids(scene_names: &[String], variants_per_scene: u32) -> Vec<String> {
+    scene_names.iter().flat_map(|name| (0..variants_per_scene).map(move |v| format!("{name}-{v:04}"))).collect()
+}
+
+/// Whether the variant with global index `global` belongs to `shard` = (index, count).
+pub fn in_shard(global: u64, (index, count): (u32, u32)) -> bool {
+    global % u64::from(count) == u64::from(index)
+}
+
+/// Generates (this shard of) the dataset and finalizes it (unless `options.finalize` is off).
+/// The shard's state is recorded in `shards/<I>-of-<N>.json` (see [`crate::cluster::shard_status`]).
+/// Without finalizing, the summary counts only this shard's planned variants and what exists on
+/// disk for them.
 pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summary> {
     let (shard, shards) = options.shard;
     if shards == 0 || shard >= shards {
         bail!("--shard {shard}/{shards}: the index must be below the count (e.g. 0/4 … 3/4)");
     }
-    let jobs = options.jobs.max(1);
     std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
-    package::remove_leftovers(&options.out)?;
+    let status = crate::cluster::ShardStatusWriter::start(&options.out, options.shard);
+    let result = generate_shard(recipe, options, &status);
+    status.finish(&result);
+    result
+}
+
+fn generate_shard(
+    recipe: &LoadedRecipe,
+    options: &GenerateOptions,
+    status: &crate::cluster::ShardStatusWriter,
+) -> Result<Summary> {
+    let (shard, shards) = options.shard;
+    let jobs = options.jobs.max(1);
 
     let mut scenes = Vec::new();
     for (path, split) in recipe.scenes()? {
@@ -103,17 +134,24 @@ pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summ
 
     let mut queue = VecDeque::new();
     let mut global = 0u64;
+    let mut in_this_shard = Vec::new();
     for (index, (base, _)) in scenes.iter().enumerate() {
         for v in 0..recipe.recipe.variants_per_scene {
             let id = format!("{}-{v:04}", base.scene.name);
-            if global % u64::from(shards) == u64::from(shard) && !package::is_done(&options.out, &id)? {
-                let seed = variant::variant_seed(recipe.recipe.seed, &base.scene.name, v);
-                queue.push_back(Planned { scene: index, variant: v, id, seed });
+            if in_shard(global, options.shard) {
+                // Only this shard's leftovers: other shards may be writing theirs right now.
+                package::remove_leftover(&options.out, &id)?;
+                if !package::is_done(&options.out, &id)? {
+                    let seed = variant::variant_seed(recipe.recipe.seed, &base.scene.name, v);
+                    queue.push_back(Planned { scene: index, variant: v, id: id.clone(), seed });
+                }
+                in_this_shard.push(id);
             }
             global += 1;
         }
     }
     let todo = queue.len();
+    status.planned(in_this_shard.len() as u64, todo as u64);
     eprintln!(
         "quintet: {todo} variant(s) to make in shard {shard}/{shards} ({planned_total} planned in all) with {jobs} worker(s), {}",
         variant_choice.name
@@ -126,6 +164,7 @@ pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summ
         faults: injected_faults(),
         cancelled: AtomicBool::new(false),
         renderer_seconds: Mutex::new(0.0),
+        status: status.clone(),
     });
     let start = Instant::now();
     if todo > 0 {
@@ -141,7 +180,26 @@ pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summ
     if shared.cancelled.load(Ordering::SeqCst) {
         bail!("stopped by Ctrl-C; completed samples are kept: rerun the same command to resume");
     }
-    package::finalize(&options.out)
+    if options.finalize {
+        return package::finalize(&options.out);
+    }
+    let mut summary = Summary {
+        planned: in_this_shard.len() as u64,
+        accepted: 0,
+        rejected: 0,
+        rejected_by_reason: Default::default(),
+    };
+    for id in &in_this_shard {
+        match package::rejection_reason(&options.out, id) {
+            Some(reason) => {
+                summary.rejected += 1;
+                *summary.rejected_by_reason.entry(reason).or_default() += 1;
+            }
+            None if package::samples_dir(&options.out).join(id).join("sample.json").is_file() => summary.accepted += 1,
+            None => {}
+        }
+    }
+    Ok(summary)
 }
 
 /// The pinned Mitsuba version, from the embedded requirements.
@@ -218,6 +276,21 @@ fn run(shared: Arc<Shared>, queue: VecDeque<Planned>, jobs: usize) -> Result<()>
                 }
             })
         };
+        // Slurm's scancel, time limit and preemption send SIGTERM (then SIGKILL): record it in
+        // the shard's status and stop at once; completed samples are on disk already.
+        let terminate = {
+            let shared = shared.clone();
+            tokio::spawn(async move {
+                #[cfg(unix)]
+                if let Ok(mut signal) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                    if signal.recv().await.is_some() {
+                        shared.status.terminated("SIGTERM (scancel, a time limit or preemption)");
+                        eprintln!("\nquintet: SIGTERM: stopping; completed samples are kept, rerun to resume");
+                        std::process::exit(143);
+                    }
+                }
+            })
+        };
         let mut errors = Vec::new();
         while let Some(result) = workers.join_next().await {
             if let Err(error) = result.map_err(anyhow::Error::from).and_then(|r| r) {
@@ -226,6 +299,7 @@ fn run(shared: Arc<Shared>, queue: VecDeque<Planned>, jobs: usize) -> Result<()>
         }
         errors.extend(packager.await?);
         cancel.abort();
+        terminate.abort();
         progress.finish();
         if !errors.is_empty() {
             bail!("{} variant(s) failed outside the renderer:\n{}", errors.len(), errors.join("\n"));

@@ -4,6 +4,7 @@
 //! (Mitsuba 3 through a long-lived Python worker, [`render`]), and written as EXR buffers per
 //! the data contract in `docs/dataset-format.md` ([`frame`]).
 
+pub mod cluster;
 pub mod commands;
 pub mod frame;
 pub mod generate;

@@ -43,6 +43,80 @@ struct GenerateArgs {
     /// shards can run anywhere into the same output, then `quintet finalize` joins them.
     #[arg(long, value_parser = quintet::generate::parse_shard, default_value = "0/1")]
     shard: (u32, u32),
+    /// Leave manifest.jsonl, rejected.jsonl and dataset.json to a later `quintet finalize`
+    /// (shards running at once: each finalize re-reads the whole dataset). Prints this shard's
+    /// counts instead.
+    #[arg(long)]
+    no_finalize: bool,
+}
+
+/// Options of `quintet slurm submit`.
+#[derive(clap::Args)]
+struct SlurmSubmitArgs {
+    /// Recipe (JSON; see templates/), reachable at the same path from the compute nodes.
+    #[arg(long)]
+    recipe: PathBuf,
+    /// Output directory on storage every node shares; the scripts and logs go to DIR/slurm/.
+    #[arg(long)]
+    out: PathBuf,
+    /// Array tasks: task I makes shard I of N (`generate --shard I/N`). Keep it when
+    /// resubmitting into the same DIR.
+    #[arg(long)]
+    tasks: u32,
+    /// Slurm partition (`#SBATCH --partition`) [default: the cluster's default].
+    #[arg(long)]
+    partition: Option<String>,
+    /// Time limit per task, as Slurm takes it (HH:MM:SS, D-HH:MM:SS, minutes). A task that
+    /// runs out loses only the variants in flight; resubmit to finish them.
+    #[arg(long, value_name = "HH:MM:SS")]
+    time: Option<String>,
+    /// Cores per task (`#SBATCH --cpus-per-task`); Mitsuba and OIDN use every core they see.
+    #[arg(long)]
+    cpus_per_task: Option<u32>,
+    /// Memory per node for a task, as Slurm takes it (e.g. 16G).
+    #[arg(long)]
+    mem: Option<String>,
+    /// Renderer workers inside each task (`generate --jobs`).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Another `#SBATCH` option, verbatim, e.g. --sbatch-arg=--account=proj; repeatable.
+    #[arg(long = "sbatch-arg", value_name = "OPTION", allow_hyphen_values = true)]
+    sbatch_args: Vec<String>,
+    /// The quintet binary the tasks run, as the nodes see it [default: this binary].
+    #[arg(long)]
+    quintet: Option<PathBuf>,
+    /// Check every accepted sample's checksums when deciding which shards are complete
+    /// (reads the whole dataset) instead of trusting sample.json (written last, atomically).
+    #[arg(long)]
+    verify: bool,
+    /// Write DIR/slurm/shards.sbatch and finalize.sbatch, submit nothing.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+#[derive(Subcommand)]
+enum SlurmCommand {
+    /// Write a self-describing sbatch script into DIR/slurm/ (an array over the shards that
+    /// are not complete, each task running `quintet generate --shard $SLURM_ARRAY_TASK_ID/N`),
+    /// submit it with a finalize job after it (--dependency=afterany), and print the job ids.
+    /// Rerun it on the same DIR to resubmit only the shards that are not complete.
+    Submit(SlurmSubmitArgs),
+    /// Per-shard progress read from the output directory (accepted, rejected, remaining,
+    /// failures with their reasons), with the Slurm state of each task where squeue, sacct or
+    /// scontrol answer.
+    Status {
+        /// The output directory given to `submit`.
+        out: PathBuf,
+        /// Shards [default: as submitted, from DIR/slurm/submit.json].
+        #[arg(long)]
+        tasks: Option<u32>,
+        /// Check accepted samples' checksums (reads the whole dataset).
+        #[arg(long)]
+        verify: bool,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -102,6 +176,9 @@ enum Command {
     /// Generate the layered synthetic optical-flow data set (supplementary Algorithm 1) as
     /// files, or stream it to a training job (`--stream`).
     Flowgen(quintet_flowgen::cli::FlowgenArgs),
+    /// Run the shards of a dataset as a Slurm array job on shared storage, and follow them.
+    #[command(subcommand)]
+    Slurm(SlurmCommand),
 }
 
 fn main() -> ExitCode {
@@ -113,6 +190,7 @@ fn main() -> ExitCode {
         Command::Interp(args) => quintet_interp::cli::run_interp(&args),
         Command::Eval(args) => quintet_interp::cli::run_eval(&args),
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
+        Command::Slurm(command) => slurm(command),
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
             render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
@@ -180,10 +258,56 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         seed: args.seed,
     };
     overrides.apply(&mut recipe, &std::env::current_dir()?)?;
-    let options = quintet::generate::GenerateOptions { out: args.out.clone(), jobs: args.jobs, shard: args.shard };
+    let options = quintet::generate::GenerateOptions {
+        out: args.out.clone(),
+        jobs: args.jobs,
+        shard: args.shard,
+        finalize: !args.no_finalize,
+    };
     let summary = quintet::generate::generate(&recipe, &options)?;
-    print_summary(&args.out, &summary);
+    if args.no_finalize {
+        let (index, count) = args.shard;
+        let _ = emit(&format!(
+            "shard       {index}/{count} of {}: {} accepted, {} rejected, of {} in the shard (not finalized)\n",
+            args.out.display(),
+            summary.accepted,
+            summary.rejected,
+            summary.planned
+        ));
+    } else {
+        print_summary(&args.out, &summary);
+    }
     Ok(())
+}
+
+fn slurm(command: SlurmCommand) -> anyhow::Result<()> {
+    match command {
+        SlurmCommand::Submit(args) => {
+            let options = quintet::cluster::slurm::SubmitOptions {
+                recipe: args.recipe,
+                out: args.out,
+                tasks: args.tasks,
+                jobs: args.jobs,
+                partition: args.partition,
+                time: args.time,
+                cpus_per_task: args.cpus_per_task,
+                mem: args.mem,
+                sbatch_args: args.sbatch_args,
+                quintet: args.quintet,
+                dry_run: args.dry_run,
+                verify: args.verify,
+            };
+            emit(&quintet::cluster::slurm::submit(&options)?.report())
+        }
+        SlurmCommand::Status { out, tasks, verify, json } => {
+            let report = quintet::cluster::slurm::status(&out, tasks, verify)?;
+            if json {
+                emit(&format!("{:#}\n", quintet::cluster::slurm::status_json(&report)))
+            } else {
+                emit(&report.report())
+            }
+        }
+    }
 }
 
 fn print_summary(out: &std::path::Path, summary: &quintet::package::Summary) {

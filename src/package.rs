@@ -109,15 +109,22 @@ pub fn is_done(out: &Path, id: &str) -> Result<bool> {
     Ok(false)
 }
 
-/// Removes temporary folders that a killed run left behind.
-pub fn remove_leftovers(out: &Path) -> Result<()> {
-    let Ok(entries) = std::fs::read_dir(samples_dir(out)) else { return Ok(()) };
-    for entry in entries.flatten() {
-        if entry.file_name().to_string_lossy().starts_with(".tmp-") {
-            std::fs::remove_dir_all(entry.path())?;
-        }
+/// Removes the temporary folder of sample `id` that a killed run left behind. Only the
+/// run that owns `id` (its shard) may do this: other shards writing into the same output
+/// are using their own temporary folders at the same time.
+pub fn remove_leftover(out: &Path, id: &str) -> Result<()> {
+    let tmp = samples_dir(out).join(format!(".tmp-{id}"));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).with_context(|| format!("cannot remove {}", tmp.display()))?;
     }
     Ok(())
+}
+
+/// The reason code of variant `id`'s rejection record, if it was rejected.
+pub fn rejection_reason(out: &Path, id: &str) -> Option<String> {
+    let bytes = std::fs::read(rejected_dir(out).join(format!("{id}.json"))).ok()?;
+    let record: Value = serde_json::from_slice(&bytes).ok()?;
+    Some(record["reason"].as_str().unwrap_or("unknown").to_string())
 }
 
 /// Counts of a finalized dataset.
