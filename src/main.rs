@@ -119,6 +119,62 @@ enum SlurmCommand {
     },
 }
 
+/// Options of `quintet k8s manifest`.
+#[derive(clap::Args)]
+struct K8sManifestArgs {
+    /// The recipe's path inside the container.
+    #[arg(long)]
+    recipe: PathBuf,
+    /// The dataset's path inside the container, under --mount-path (the shared volume).
+    #[arg(long)]
+    out: PathBuf,
+    /// Where to write job.yaml and finalize-job.yaml on this machine.
+    #[arg(long, default_value = ".")]
+    dir: PathBuf,
+    /// Completions: pod I makes shard I of N.
+    #[arg(long)]
+    tasks: u32,
+    /// Pods at once [default: --tasks].
+    #[arg(long)]
+    parallelism: Option<u32>,
+    /// Container image holding quintet and its Mitsuba environment (you build it; see
+    /// docs/cluster.md).
+    #[arg(long)]
+    image: String,
+    /// PersistentVolumeClaim (ReadWriteMany) holding the recipe, scenes and output.
+    #[arg(long)]
+    volume_claim: String,
+    /// Where the claim is mounted in the container.
+    #[arg(long, default_value = "/data")]
+    mount_path: PathBuf,
+    /// The Job's name [default: quintet-<recipe file stem>].
+    #[arg(long)]
+    name: Option<String>,
+    /// The quintet binary inside the image.
+    #[arg(long, default_value = "quintet")]
+    quintet: String,
+    /// CPU request per pod, e.g. 8.
+    #[arg(long)]
+    cpu: Option<String>,
+    /// Memory request per pod, e.g. 16Gi.
+    #[arg(long)]
+    memory: Option<String>,
+    /// Renderer workers per pod (`generate --jobs`).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Pod restarts before the Job fails [default: 3 × tasks].
+    #[arg(long)]
+    backoff_limit: Option<u32>,
+}
+
+#[derive(Subcommand)]
+enum K8sCommand {
+    /// Write DIR/job.yaml (an Indexed Job: pod I runs `quintet generate --shard
+    /// $(JOB_COMPLETION_INDEX)/N` into the shared volume) and DIR/finalize-job.yaml. You supply
+    /// the image and the volume claim; nothing is applied.
+    Manifest(K8sManifestArgs),
+}
+
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum Backend {
     /// Mitsuba 3 (through its Python package, in quintet's own environment).
@@ -179,6 +235,9 @@ enum Command {
     /// Run the shards of a dataset as a Slurm array job on shared storage, and follow them.
     #[command(subcommand)]
     Slurm(SlurmCommand),
+    /// The shards of a dataset as a Kubernetes Indexed Job.
+    #[command(subcommand)]
+    K8s(K8sCommand),
 }
 
 fn main() -> ExitCode {
@@ -191,6 +250,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => quintet_interp::cli::run_eval(&args),
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
         Command::Slurm(command) => slurm(command),
+        Command::K8s(K8sCommand::Manifest(args)) => k8s_manifest(args),
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
             render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
@@ -308,6 +368,34 @@ fn slurm(command: SlurmCommand) -> anyhow::Result<()> {
             }
         }
     }
+}
+
+fn k8s_manifest(args: K8sManifestArgs) -> anyhow::Result<()> {
+    let name = args.name.unwrap_or_else(|| quintet::cluster::k8s::default_name(&args.recipe));
+    let options = quintet::cluster::k8s::ManifestOptions {
+        recipe: args.recipe,
+        out: args.out,
+        dir: args.dir,
+        tasks: args.tasks,
+        parallelism: args.parallelism,
+        image: args.image,
+        volume_claim: args.volume_claim,
+        mount_path: args.mount_path,
+        name,
+        quintet: args.quintet,
+        cpu: args.cpu,
+        memory: args.memory,
+        jobs: args.jobs,
+        backoff_limit: args.backoff_limit,
+    };
+    let written = quintet::cluster::k8s::write_manifests(&options)?;
+    emit(&format!(
+        "wrote       {} and {}\napply       kubectl apply -f {}; after it completes, kubectl apply -f {}\n",
+        written.job.display(),
+        written.finalize.display(),
+        written.job.display(),
+        written.finalize.display()
+    ))
 }
 
 fn print_summary(out: &std::path::Path, summary: &quintet::package::Summary) {

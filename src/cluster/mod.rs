@@ -5,6 +5,7 @@
 //! `rejected/<id>.json`, and the small `shards/<I>-of-<N>.json` status that `generate` writes),
 //! so every view of it agrees with what a rerun would do. `docs/cluster.md` describes it.
 
+pub mod k8s;
 pub mod slurm;
 
 use std::collections::BTreeMap;
