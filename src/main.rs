@@ -238,6 +238,26 @@ enum Command {
     /// The shards of a dataset as a Kubernetes Indexed Job.
     #[command(subcommand)]
     K8s(K8sCommand),
+    /// Estimate a recipe's cost before rendering: core-hours from measured per-frame times
+    /// (docs/benchmarks.md) and disk from the data contract's channels. Loads no scene.
+    Plan {
+        /// Recipe (JSON; see templates/). Without it, the embedded templates/quick.json.
+        #[arg(long)]
+        recipe: Option<PathBuf>,
+        /// Core-seconds one frame of your scene takes at the recipe's resolution and spp
+        /// (e.g. `quintet render`'s colour time × cores), replacing the shipped scenes' model.
+        #[arg(long)]
+        frame_core_seconds: Option<f64>,
+        /// Also give the wall time of an array of this many tasks.
+        #[arg(long)]
+        tasks: Option<u32>,
+        /// Cores per task, for the wall time.
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: u32,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -251,6 +271,9 @@ fn main() -> ExitCode {
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
         Command::Slurm(command) => slurm(command),
         Command::K8s(K8sCommand::Manifest(args)) => k8s_manifest(args),
+        Command::Plan { recipe, frame_core_seconds, tasks, cpus_per_task, json } => {
+            plan(recipe.as_deref(), frame_core_seconds, tasks, cpus_per_task, json)
+        }
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
             render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
@@ -396,6 +419,22 @@ fn k8s_manifest(args: K8sManifestArgs) -> anyhow::Result<()> {
         written.job.display(),
         written.finalize.display()
     ))
+}
+
+fn plan(
+    recipe: Option<&std::path::Path>,
+    frame_core_seconds: Option<f64>,
+    tasks: Option<u32>,
+    cpus_per_task: u32,
+    json: bool,
+) -> anyhow::Result<()> {
+    let recipe = quintet::recipe::LoadedRecipe::load(recipe)?;
+    let estimate = quintet::cluster::plan::estimate(&recipe.recipe, frame_core_seconds, tasks, cpus_per_task);
+    if json {
+        emit(&format!("{:#}\n", serde_json::json!(estimate)))
+    } else {
+        emit(&estimate.report())
+    }
 }
 
 fn print_summary(out: &std::path::Path, summary: &quintet::package::Summary) {

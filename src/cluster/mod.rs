@@ -6,6 +6,7 @@
 //! so every view of it agrees with what a rerun would do. `docs/cluster.md` describes it.
 
 pub mod k8s;
+pub mod plan;
 pub mod slurm;
 
 use std::collections::BTreeMap;
