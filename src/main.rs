@@ -43,6 +43,136 @@ struct GenerateArgs {
     /// shards can run anywhere into the same output, then `quintet finalize` joins them.
     #[arg(long, value_parser = quintet::generate::parse_shard, default_value = "0/1")]
     shard: (u32, u32),
+    /// Leave manifest.jsonl, rejected.jsonl and dataset.json to a later `quintet finalize`
+    /// (shards running at once: each finalize re-reads the whole dataset). Prints this shard's
+    /// counts instead.
+    #[arg(long)]
+    no_finalize: bool,
+}
+
+/// Options of `quintet slurm submit`.
+#[derive(clap::Args)]
+struct SlurmSubmitArgs {
+    /// Recipe (JSON; see templates/), reachable at the same path from the compute nodes.
+    #[arg(long)]
+    recipe: PathBuf,
+    /// Output directory on storage every node shares; the scripts and logs go to DIR/slurm/.
+    #[arg(long)]
+    out: PathBuf,
+    /// Array tasks: task I makes shard I of N (`generate --shard I/N`). Keep it when
+    /// resubmitting into the same DIR.
+    #[arg(long)]
+    tasks: u32,
+    /// Slurm partition (`#SBATCH --partition`) [default: the cluster's default].
+    #[arg(long)]
+    partition: Option<String>,
+    /// Time limit per task, as Slurm takes it (HH:MM:SS, D-HH:MM:SS, minutes). A task that
+    /// runs out loses only the variants in flight; resubmit to finish them.
+    #[arg(long, value_name = "HH:MM:SS")]
+    time: Option<String>,
+    /// Cores per task (`#SBATCH --cpus-per-task`); Mitsuba and OIDN use every core they see.
+    #[arg(long)]
+    cpus_per_task: Option<u32>,
+    /// Memory per node for a task, as Slurm takes it (e.g. 16G).
+    #[arg(long)]
+    mem: Option<String>,
+    /// Renderer workers inside each task (`generate --jobs`).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Another `#SBATCH` option, verbatim, e.g. --sbatch-arg=--account=proj; repeatable.
+    #[arg(long = "sbatch-arg", value_name = "OPTION", allow_hyphen_values = true)]
+    sbatch_args: Vec<String>,
+    /// The quintet binary the tasks run, as the nodes see it [default: this binary].
+    #[arg(long)]
+    quintet: Option<PathBuf>,
+    /// Check every accepted sample's checksums when deciding which shards are complete
+    /// (reads the whole dataset) instead of trusting sample.json (written last, atomically).
+    #[arg(long)]
+    verify: bool,
+    /// Write DIR/slurm/shards.sbatch and finalize.sbatch, submit nothing.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+#[derive(Subcommand)]
+enum SlurmCommand {
+    /// Write a self-describing sbatch script into DIR/slurm/ (an array over the shards that
+    /// are not complete, each task running `quintet generate --shard $SLURM_ARRAY_TASK_ID/N`),
+    /// submit it with a finalize job after it (--dependency=afterany), and print the job ids.
+    /// Rerun it on the same DIR to resubmit only the shards that are not complete.
+    Submit(SlurmSubmitArgs),
+    /// Per-shard progress read from the output directory (accepted, rejected, remaining,
+    /// failures with their reasons), with the Slurm state of each task where squeue, sacct or
+    /// scontrol answer.
+    Status {
+        /// The output directory given to `submit`.
+        out: PathBuf,
+        /// Shards [default: as submitted, from DIR/slurm/submit.json].
+        #[arg(long)]
+        tasks: Option<u32>,
+        /// Check accepted samples' checksums (reads the whole dataset).
+        #[arg(long)]
+        verify: bool,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Options of `quintet k8s manifest`.
+#[derive(clap::Args)]
+struct K8sManifestArgs {
+    /// The recipe's path inside the container.
+    #[arg(long)]
+    recipe: PathBuf,
+    /// The dataset's path inside the container, under --mount-path (the shared volume).
+    #[arg(long)]
+    out: PathBuf,
+    /// Where to write job.yaml and finalize-job.yaml on this machine.
+    #[arg(long, default_value = ".")]
+    dir: PathBuf,
+    /// Completions: pod I makes shard I of N.
+    #[arg(long)]
+    tasks: u32,
+    /// Pods at once [default: --tasks].
+    #[arg(long)]
+    parallelism: Option<u32>,
+    /// Container image holding quintet and its Mitsuba environment (you build it; see
+    /// docs/cluster.md).
+    #[arg(long)]
+    image: String,
+    /// PersistentVolumeClaim (ReadWriteMany) holding the recipe, scenes and output.
+    #[arg(long)]
+    volume_claim: String,
+    /// Where the claim is mounted in the container.
+    #[arg(long, default_value = "/data")]
+    mount_path: PathBuf,
+    /// The Job's name [default: quintet-<recipe file stem>].
+    #[arg(long)]
+    name: Option<String>,
+    /// The quintet binary inside the image.
+    #[arg(long, default_value = "quintet")]
+    quintet: String,
+    /// CPU request per pod, e.g. 8.
+    #[arg(long)]
+    cpu: Option<String>,
+    /// Memory request per pod, e.g. 16Gi.
+    #[arg(long)]
+    memory: Option<String>,
+    /// Renderer workers per pod (`generate --jobs`).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Pod restarts before the Job fails [default: 3 × tasks].
+    #[arg(long)]
+    backoff_limit: Option<u32>,
+}
+
+#[derive(Subcommand)]
+enum K8sCommand {
+    /// Write DIR/job.yaml (an Indexed Job: pod I runs `quintet generate --shard
+    /// $(JOB_COMPLETION_INDEX)/N` into the shared volume) and DIR/finalize-job.yaml. You supply
+    /// the image and the volume claim; nothing is applied.
+    Manifest(K8sManifestArgs),
 }
 
 /// Options of `quintet study`. With the defaults a study of a shipped scene takes about 3–5
@@ -155,6 +285,32 @@ enum Command {
     /// against resolution; and every interpolation method's error and cost. Writes CSV, JSON
     /// and PNG plots (error against seconds, one curve per option) into --out.
     Study(StudyArgs),
+    /// Run the shards of a dataset as a Slurm array job on shared storage, and follow them.
+    #[command(subcommand)]
+    Slurm(SlurmCommand),
+    /// The shards of a dataset as a Kubernetes Indexed Job.
+    #[command(subcommand)]
+    K8s(K8sCommand),
+    /// Estimate a recipe's cost before rendering: core-hours from measured per-frame times
+    /// (docs/benchmarks.md) and disk from the data contract's channels. Loads no scene.
+    Plan {
+        /// Recipe (JSON; see templates/). Without it, the embedded templates/quick.json.
+        #[arg(long)]
+        recipe: Option<PathBuf>,
+        /// Core-seconds one frame of your scene takes at the recipe's resolution and spp
+        /// (e.g. `quintet render`'s colour time × cores), replacing the shipped scenes' model.
+        #[arg(long)]
+        frame_core_seconds: Option<f64>,
+        /// Also give the wall time of an array of this many tasks.
+        #[arg(long)]
+        tasks: Option<u32>,
+        /// Cores per task, for the wall time.
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: u32,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -167,6 +323,11 @@ fn main() -> ExitCode {
         Command::Eval(args) => quintet_interp::cli::run_eval(&args),
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
         Command::Study(args) => study(args),
+        Command::Slurm(command) => slurm(command),
+        Command::K8s(K8sCommand::Manifest(args)) => k8s_manifest(args),
+        Command::Plan { recipe, frame_core_seconds, tasks, cpus_per_task, json } => {
+            plan(recipe.as_deref(), frame_core_seconds, tasks, cpus_per_task, json)
+        }
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
             render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
@@ -251,10 +412,100 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         seed: args.seed,
     };
     overrides.apply(&mut recipe, &std::env::current_dir()?)?;
-    let options = quintet::generate::GenerateOptions { out: args.out.clone(), jobs: args.jobs, shard: args.shard };
+    let options = quintet::generate::GenerateOptions {
+        out: args.out.clone(),
+        jobs: args.jobs,
+        shard: args.shard,
+        finalize: !args.no_finalize,
+    };
     let summary = quintet::generate::generate(&recipe, &options)?;
-    print_summary(&args.out, &summary);
+    if args.no_finalize {
+        let (index, count) = args.shard;
+        let _ = emit(&format!(
+            "shard       {index}/{count} of {}: {} accepted, {} rejected, of {} in the shard (not finalized)\n",
+            args.out.display(),
+            summary.accepted,
+            summary.rejected,
+            summary.planned
+        ));
+    } else {
+        print_summary(&args.out, &summary);
+    }
     Ok(())
+}
+
+fn slurm(command: SlurmCommand) -> anyhow::Result<()> {
+    match command {
+        SlurmCommand::Submit(args) => {
+            let options = quintet::cluster::slurm::SubmitOptions {
+                recipe: args.recipe,
+                out: args.out,
+                tasks: args.tasks,
+                jobs: args.jobs,
+                partition: args.partition,
+                time: args.time,
+                cpus_per_task: args.cpus_per_task,
+                mem: args.mem,
+                sbatch_args: args.sbatch_args,
+                quintet: args.quintet,
+                dry_run: args.dry_run,
+                verify: args.verify,
+            };
+            emit(&quintet::cluster::slurm::submit(&options)?.report())
+        }
+        SlurmCommand::Status { out, tasks, verify, json } => {
+            let report = quintet::cluster::slurm::status(&out, tasks, verify)?;
+            if json {
+                emit(&format!("{:#}\n", quintet::cluster::slurm::status_json(&report)))
+            } else {
+                emit(&report.report())
+            }
+        }
+    }
+}
+
+fn k8s_manifest(args: K8sManifestArgs) -> anyhow::Result<()> {
+    let name = args.name.unwrap_or_else(|| quintet::cluster::k8s::default_name(&args.recipe));
+    let options = quintet::cluster::k8s::ManifestOptions {
+        recipe: args.recipe,
+        out: args.out,
+        dir: args.dir,
+        tasks: args.tasks,
+        parallelism: args.parallelism,
+        image: args.image,
+        volume_claim: args.volume_claim,
+        mount_path: args.mount_path,
+        name,
+        quintet: args.quintet,
+        cpu: args.cpu,
+        memory: args.memory,
+        jobs: args.jobs,
+        backoff_limit: args.backoff_limit,
+    };
+    let written = quintet::cluster::k8s::write_manifests(&options)?;
+    emit(&format!(
+        "wrote       {} and {}\napply       kubectl apply -f {}; after it completes, kubectl apply -f {}\n",
+        written.job.display(),
+        written.finalize.display(),
+        written.job.display(),
+        written.finalize.display()
+    ))
+}
+
+fn plan(
+    recipe: Option<&std::path::Path>,
+    frame_core_seconds: Option<f64>,
+    tasks: Option<u32>,
+    cpus_per_task: u32,
+    json: bool,
+) -> anyhow::Result<()> {
+    let recipe = quintet::recipe::LoadedRecipe::load(recipe)?;
+    let estimate = quintet::cluster::plan::estimate(&recipe.recipe, frame_core_seconds, tasks, cpus_per_task);
+    if json {
+        emit(&format!("{:#}\n", serde_json::json!(estimate)))
+    } else {
+        emit(&estimate.report())
+    }
 }
 
 fn print_summary(out: &std::path::Path, summary: &quintet::package::Summary) {

@@ -423,7 +423,7 @@ fn make_sequence(
             seed: Some(options.seed),
         };
         overrides.apply(&mut recipe, &std::env::current_dir()?)?;
-        let generate_options = GenerateOptions { out: out.to_path_buf(), jobs: 1, shard: (0, 1) };
+        let generate_options = GenerateOptions { out: out.to_path_buf(), jobs: 1, shard: (0, 1), finalize: true };
         let summary = generate::generate(&recipe, &generate_options)?;
         if summary.accepted > 0 {
             let entries = quintet_interp::eval::read_manifest(out)?;
