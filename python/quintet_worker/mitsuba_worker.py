@@ -5,14 +5,17 @@ Protocol (one JSON object per line):
   job        <- {"job": N, "scene": <load_dict dictionary>, "primitive_of_shape": {key: id},
                  "camera": {"position": [x, y, z], "forward": [x, y, z]},
                  "color": {"spp": S, "seed": K} or null, "aux": true|false,
-                 "denoise": {"quality": "high", "keep_noisy": false} or null, "out_dir": DIR}
+                 "denoise": {"quality": "high", "keep_noisy": false, "clean_guides": true} or null,
+                 "out_dir": DIR}
   reply      -> {"job": N, "ok": true, "seconds": {...}} or {"job": N, "ok": false, "error": ...}
 
 Buffers are written to DIR as raw little-endian arrays, row 0 at the top:
   color.f32 (H*W*3), albedo.f32 (H*W*3), normal.f32 (H*W*3), depth.f32 (H*W), id.u32 (H*W),
   and noisy.f32 (H*W*3, the colour before denoising) when asked to keep it.
-Denoising (Intel Open Image Denoise through `pyoidn`) uses the exact auxiliary buffers of the
-same job as guides, so a job that denoises also computes them.
+Denoising (Intel Open Image Denoise through `pyoidn`) is guided by albedo and normal filtered
+like the colour: the Rust side wraps the integrator of a job that denoises in Mitsuba's `aov`
+integrator, so the rendered image carries them as its last six channels (the pixel-centre
+auxiliary buffers are aliased at edges, and OIDN copies that aliasing into the colour).
 
 The worker decides nothing: the job says what to render. It only turns `to_world`/`to_uv`
 matrices into Mitsuba transforms, and computes the auxiliary buffers from the first hit of
@@ -109,7 +112,8 @@ def render(mi, dr, np, job):
     if color is not None:
         start = time.perf_counter()
         image = mi.render(scene, spp=color["spp"], seed=color["seed"])
-        pixels = np.asarray(image, dtype=np.float32)[:, :, :3]
+        channels = np.asarray(image, dtype=np.float32)
+        pixels = np.ascontiguousarray(channels[:, :, :3])
         seconds["color"] = time.perf_counter() - start
         non_finite = int(np.count_nonzero(~np.isfinite(pixels).all(axis=2)))
         pixels.tofile(os.path.join(out_dir, "color.f32"))
@@ -127,13 +131,12 @@ def render(mi, dr, np, job):
             import pyoidn
 
             start = time.perf_counter()
-            shape = (height, width, 3)
             clean = pyoidn.denoise(
                 np.nan_to_num(pixels, nan=0.0, posinf=65504.0, neginf=0.0).clip(0.0, None),
-                np.clip(albedo.reshape(shape), 0.0, 1.0),
-                normal.reshape(shape),
+                np.clip(np.nan_to_num(channels[:, :, -6:-3]), 0.0, 1.0),
+                np.nan_to_num(channels[:, :, -3:]),
                 hdr=True,
-                clean_aux=True,
+                clean_aux=denoise["clean_guides"],
                 quality=denoise["quality"],
             )
             seconds["denoise"] = time.perf_counter() - start

@@ -89,6 +89,22 @@ pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
     Translation { dict: Value::Object(dict), primitive_of_shape, assets, approximations: t.approximations }
 }
 
+/// Wraps a translated scene's integrator in Mitsuba's `aov` integrator so that the colour
+/// pass also returns the denoiser's guides, albedo then shading normal, as the image's last six
+/// channels.
+///
+/// These guides are filtered over each pixel with the same samples and box filter as the colour.
+/// The contract's auxiliary buffers are pixel-centre first hits, and those are aliased at every
+/// edge; OIDN given them as guides made aliased edges in the denoised colour. On the study frame
+/// (living-room at 160×98, against a 2048-spp reference) the filtered guides gave 29.63 → 32.12 dB
+/// at 16 spp and 31.68 → 34.84 dB at 64 spp (`docs/benchmarks.md`).
+pub fn add_denoising_guides(dict: &mut Value) {
+    if let Some(inner) = dict.as_object_mut().and_then(|d| d.remove("integrator")) {
+        dict["integrator"] =
+            json!({"type": "aov", "aovs": "guide_albedo:albedo,guide_normal:sh_normal", "inner": inner});
+    }
+}
+
 /// Mitsuba's `look_at` matrix: columns left, up, forward, origin (image-left is local +x).
 pub fn camera_to_world(camera: &Camera) -> DMat4 {
     let forward = (camera.look_at - camera.position).normalize();

@@ -27,7 +27,8 @@ pub struct Request {
     pub color: Option<ColorPass>,
     /// Whether to compute albedo, normal, depth and id.
     pub auxiliary: bool,
-    /// Denoise the colour with OIDN, guided by the auxiliary buffers (needs both passes).
+    /// Denoise the colour with OIDN, guided by albedo and normal filtered like the colour
+    /// (rendered with it; needs the colour pass).
     pub denoise: Option<Denoise>,
     /// Makes the worker crash or hang on this job: for testing crash handling only.
     pub fault: Option<Fault>,
@@ -74,6 +75,12 @@ pub struct Rendered {
     pub non_finite_pixels: u64,
 }
 
+/// From this many samples per pixel the filtered denoising guides count as noise-free for OIDN
+/// (`clean_aux`); below it OIDN prefilters them. On the study frame (living-room, 160×98, against
+/// a 1024-spp reference) treating them as clean cost 2.3 dB at 1 spp (23.73 against 26.02 dB)
+/// and gained 0.6 dB at 16 and 64 spp (31.67 against 31.10, 34.00 against 33.39 dB).
+const CLEAN_GUIDES_SPP: u32 = 16;
+
 const WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/mitsuba_worker.py");
 
 /// The Mitsuba 3 backend: a worker process and where its generated assets go.
@@ -115,7 +122,10 @@ impl Mitsuba {
     /// Translates and renders `scene` from its camera.
     pub fn render(&mut self, scene: &Scene, request: Request) -> Result<Rendered> {
         let start = Instant::now();
-        let translation = mitsuba::translate(scene, &self.asset_dir);
+        let mut translation = mitsuba::translate(scene, &self.asset_dir);
+        if request.denoise.is_some() && request.color.is_some() {
+            mitsuba::add_denoising_guides(&mut translation.dict);
+        }
         for asset in &translation.assets {
             asset.write().with_context(|| format!("cannot write {}", asset.path.display()))?;
         }
@@ -130,7 +140,11 @@ impl Mitsuba {
             "camera": {"position": camera.position.to_array(), "forward": forward.to_array()},
             "color": request.color.map(|c| json!({"spp": c.spp, "seed": c.seed})),
             "aux": request.auxiliary || request.denoise.is_some(),
-            "denoise": request.denoise.map(|d| json!({"quality": d.quality, "keep_noisy": d.keep_noisy})),
+            "denoise": request.denoise.map(|d| json!({
+                "quality": d.quality,
+                "keep_noisy": d.keep_noisy,
+                "clean_guides": request.color.is_some_and(|c| c.spp >= CLEAN_GUIDES_SPP),
+            })),
             "fault": request.fault.map(|f| match f {
                 Fault::Crash => "crash",
                 Fault::Hang => "hang",
