@@ -137,31 +137,54 @@ impl Image {
     /// Sharper than bilinear: a half-pixel shift of a box-filtered edge stays nearly as steep
     /// instead of spreading over two pixels, which is most of what a warp loses at edges.
     pub fn sample_bicubic(&self, x: f32, y: f32, out: &mut [f32]) {
-        let c = self.channels;
-        let out = &mut out[..c];
+        match self.channels {
+            3 => out[..3].copy_from_slice(&self.bicubic::<3>(x, y)),
+            1 => out[0] = self.bicubic::<1>(x, y)[0],
+            c => panic!("sample_bicubic takes 1- or 3-channel images, not {c}"),
+        }
+    }
+
+    /// [`Self::sample_bicubic`] for `C` channels: rows first (each of the four rows' horizontal
+    /// sum), then the vertical sum of those; the clamp range from the middle 2 × 2.
+    #[inline]
+    fn bicubic<const C: usize>(&self, x: f32, y: f32) -> [f32; C] {
         let (xs, wx) = cubic_axis(x, self.width);
         let (ys, wy) = cubic_axis(y, self.height);
-        out.fill(0.0);
-        let mut low = [f32::INFINITY; 4];
-        let mut high = [f32::NEG_INFINITY; 4];
-        for (j, (&yy, &wy)) in ys.iter().zip(&wy).enumerate() {
-            let row = yy * self.width;
-            for (i, (&xx, &wx)) in xs.iter().zip(&wx).enumerate() {
-                let p = (row + xx) * c;
-                let pixel = &self.data[p..p + c];
-                let w = wx * wy;
-                out.iter_mut().zip(pixel).for_each(|(o, v)| *o += w * v);
-                if (1..3).contains(&i) && (1..3).contains(&j) {
-                    for (ch, &v) in pixel.iter().enumerate().take(4) {
-                        low[ch] = low[ch].min(v);
-                        high[ch] = high[ch].max(v);
+        let pixel = |row: usize, column: usize| -> [f32; C] {
+            let p = (row * self.width + column) * C;
+            self.data[p..p + C].try_into().expect("C channels")
+        };
+        let mut sum = [0.0f32; C];
+        // Away from the border the four columns are consecutive: one slice per row.
+        let consecutive = xs[3] == xs[0] + 3;
+        for (&row, &weight_y) in ys.iter().zip(&wy) {
+            let mut across = [0.0f32; C];
+            if consecutive {
+                let start = (row * self.width + xs[0]) * C;
+                let block = &self.data[start..start + 4 * C];
+                for (i, &weight_x) in wx.iter().enumerate() {
+                    for c in 0..C {
+                        across[c] += weight_x * block[i * C + c];
+                    }
+                }
+            } else {
+                for (&column, &weight_x) in xs.iter().zip(&wx) {
+                    let value = pixel(row, column);
+                    for c in 0..C {
+                        across[c] += weight_x * value[c];
                     }
                 }
             }
+            for c in 0..C {
+                sum[c] += weight_y * across[c];
+            }
         }
-        for (ch, o) in out.iter_mut().enumerate().take(4) {
-            *o = o.clamp(low[ch], high[ch]);
-        }
+        let nearest = [pixel(ys[1], xs[1]), pixel(ys[1], xs[2]), pixel(ys[2], xs[1]), pixel(ys[2], xs[2])];
+        std::array::from_fn(|c| {
+            let low = nearest.iter().map(|p| p[c]).fold(f32::INFINITY, f32::min);
+            let high = nearest.iter().map(|p| p[c]).fold(f32::NEG_INFINITY, f32::max);
+            sum[c].max(low).min(high)
+        })
     }
 }
 

@@ -1,10 +1,10 @@
 //! The synthesis step of the aux methods: backward-warp both keys along frame K's motion and
 //! blend them per pixel by how well each warped key's features match frame K's own.
 //!
-//! Colour is sampled from the four bilinear taps re-weighted by how well each tap's features
-//! match frame K's (a joint bilateral sample): at an edge the taps on the far side drop out, so
-//! the warp does not blur edges the way a plain bilinear sample does (+2 dB PSNR on the quick
-//! dataset, `docs/interp.md`). A key's mismatch is that of its best-matching tap.
+//! Colour is sampled by clamped Catmull–Rom ([`Image::sample_bicubic`]), which keeps edges
+//! nearly as steep as the key frame had them where bilinear sampling at fractional positions
+//! blurs every edge. A key's feature mismatch is that of the best-matching of the four nearest
+//! pixels, since first-hit buffers are not to be blended across edges.
 //!
 //! Weight of key J at a pixel: `temporal_J · prior_J · exp(-mismatch_J)`, where `temporal` is
 //! 1 - t for key a and t for key b, `prior` is 1 where the
@@ -40,8 +40,9 @@ pub fn blend_by_features(target: &Frame, keys: [WarpSource; 2], scale: f32) -> I
         let mut scores = [0.0f32; 2];
         for (side, key) in keys.iter().enumerate() {
             let f = key.motion.flow.pixel(x, y);
-            let taps = BilinearTaps::new(x as f32 + f[0], y as f32 + f[1], w, h);
-            let found = sample_matching(key.frame, &taps, &wanted, scale, &mut colors[side]);
+            let (u, v) = (x as f32 + f[0], y as f32 + f[1]);
+            key.frame.color.sample_bicubic(u, v, &mut colors[side]);
+            let found = best_mismatch(key.frame, &BilinearTaps::new(u, v, w, h), &wanted, scale);
             let visible = key.motion.visible.pixel(x, y)[0] > 0.5;
             let log_prior = log_temporal[side] + if visible { 0.0 } else { log_occluded };
             scores[side] = found - log_prior;
@@ -57,30 +58,8 @@ pub fn blend_by_features(target: &Frame, keys: [WarpSource; 2], scale: f32) -> I
     })
 }
 
-/// The joint bilateral sample of `frame`'s colour at `taps`: bilinear weights times
-/// `exp(-mismatch)` of each tap's features against `wanted`, normalised; returns the smallest
-/// mismatch of the four taps. Mismatches are taken relative to that smallest one, so the
-/// weights cannot all underflow; where the best tap has bilinear weight 0 and the others
-/// vanish, its colour is taken as it is.
+/// The smallest feature mismatch between `wanted` and the four pixels of `taps`.
 #[inline]
-fn sample_matching(frame: &Frame, taps: &BilinearTaps, wanted: &Features, scale: f32, out: &mut [f32; 3]) -> f32 {
-    let mismatches = taps.pixels.map(|p| mismatch(wanted, &features_at(frame, p, scale)));
-    let (best, best_mismatch) =
-        mismatches.iter().copied().enumerate().min_by(|a, b| a.1.total_cmp(&b.1)).expect("four taps");
-    let colors = frame.color.data();
-    let mut sum = [0.0f32; 3];
-    let mut total = 0.0f32;
-    for ((&p, &bilinear), &m) in taps.pixels.iter().zip(&taps.weights).zip(&mismatches) {
-        // Most taps match as well as the best one (flat regions): skip the exp there.
-        let weight = if m == best_mismatch { bilinear } else { bilinear * (best_mismatch - m).exp() };
-        total += weight;
-        sum.iter_mut().zip(&colors[3 * p..3 * p + 3]).for_each(|(s, c)| *s += weight * c);
-    }
-    if total > 0.0 {
-        *out = sum.map(|s| s / total);
-    } else {
-        let p = taps.pixels[best];
-        out.copy_from_slice(&colors[3 * p..3 * p + 3]);
-    }
-    best_mismatch
+fn best_mismatch(frame: &Frame, taps: &BilinearTaps, wanted: &Features, scale: f32) -> f32 {
+    taps.pixels.iter().map(|&p| mismatch(wanted, &features_at(frame, p, scale))).fold(f32::INFINITY, f32::min)
 }
