@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use crate::frame::WriteStats;
-use crate::render::{ColorPass, Mitsuba, PassSeconds, Request};
+use crate::render::{Backend, ColorPass, PassSeconds, Renderer, Request};
 use crate::scene::{self, Scene};
 
 /// A `WxH` resolution argument.
@@ -27,6 +27,7 @@ pub struct RenderOptions {
     pub resolution: Option<(u32, u32)>,
     pub spp: Option<u32>,
     pub seed: u32,
+    pub backend: Backend,
 }
 
 /// What `quintet render` did.
@@ -61,17 +62,18 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
     if spp == 0 {
         bail!("--spp must be at least 1");
     }
-    progress("starting the Mitsuba worker");
-    let mut mitsuba = Mitsuba::start()?;
-    let approximations = crate::render::mitsuba::translate(&scene, Path::new("")).approximations;
+    progress(&format!("starting the {} worker", options.backend.name()));
+    let mut renderer = Renderer::start(options.backend)?;
+    let approximations = options.backend.approximations(&scene);
+    let (variant, variant_note) = renderer.configuration();
     let (w, h) = scene.camera.resolution;
-    progress(&format!("rendering colour, {w}×{h} at {spp} spp ({})", mitsuba.variant.name));
-    let color = mitsuba.render(
+    progress(&format!("rendering colour, {w}×{h} at {spp} spp ({variant})"));
+    let color = renderer.render(
         &scene,
         Request { color: Some(ColorPass { spp, seed: options.seed }), auxiliary: false, ..Request::default() },
     )?;
     progress("computing the auxiliary buffers");
-    let auxiliary = mitsuba.render(&scene, Request { color: None, auxiliary: true, ..Request::default() })?;
+    let auxiliary = renderer.render(&scene, Request { color: None, auxiliary: true, ..Request::default() })?;
     let mut frame = auxiliary.buffers;
     frame.color = color.buffers.color;
     std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
@@ -80,8 +82,8 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
     let stats = frame.write_exr(&exr)?;
     frame.write_png(&png)?;
     Ok(RenderReport {
-        variant: mitsuba.variant.name.clone(),
-        variant_note: mitsuba.variant.note.clone(),
+        variant,
+        variant_note,
         scene,
         approximations,
         spp,

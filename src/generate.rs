@@ -17,7 +17,7 @@ use crate::frame::{FlowBuffer, FrameBuffers, NO_ID};
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::package::{self, Summary};
 use crate::recipe::{LoadedRecipe, Recipe, Split};
-use crate::render::{self, ColorPass, Denoise, Fault, Mitsuba, Request};
+use crate::render::{self, Backend, ColorPass, Denoise, Fault, Renderer, Request};
 use crate::variant::{self, BaseScene, Rejection, Variant};
 
 /// Options of `quintet generate` beyond the recipe.
@@ -28,6 +28,8 @@ pub struct GenerateOptions {
     pub jobs: usize,
     /// This run's shard `(index, count)`: variants whose global index ≡ index (mod count).
     pub shard: (u32, u32),
+    /// The renderer.
+    pub backend: Backend,
 }
 
 /// One variant to make.
@@ -59,6 +61,7 @@ struct Shared {
     scenes: Vec<(BaseScene, Split)>,
     out: PathBuf,
     renderer: Value,
+    backend: Backend,
     /// Variant ids with an injected fault (tests of crash handling): `QUINTET_INJECT_FAULT`.
     faults: Vec<(String, Fault)>,
     cancelled: AtomicBool,
@@ -91,8 +94,13 @@ pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summ
         bail!("two scenes are both named `{}`; sample ids must be unique (rename a folder)", pair[0]);
     }
 
-    let variant_choice = render::variant::choose();
-    let renderer = json!({"backend": "mitsuba", "backend_version": mitsuba_version(), "variant": variant_choice.name});
+    let backend = options.backend;
+    let configuration = match backend {
+        Backend::Mitsuba => render::variant::choose().name,
+        Backend::Blender => "cycles".to_string(),
+    };
+    let renderer =
+        json!({"backend": backend.name(), "backend_version": backend.pinned_version(), "variant": configuration});
     let split = json!({
         "train": scenes.iter().filter(|(_, s)| *s == Split::Train).map(|(b, _)| b.scene.name.clone()).collect::<Vec<_>>(),
         "eval": scenes.iter().filter(|(_, s)| *s == Split::Eval).map(|(b, _)| b.scene.name.clone()).collect::<Vec<_>>(),
@@ -116,13 +124,14 @@ pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summ
     let todo = queue.len();
     eprintln!(
         "quintet: {todo} variant(s) to make in shard {shard}/{shards} ({planned_total} planned in all) with {jobs} worker(s), {}",
-        variant_choice.name
+        configuration
     );
     let shared = Arc::new(Shared {
         recipe: recipe.recipe.clone(),
         scenes,
         out: options.out.clone(),
         renderer,
+        backend,
         faults: injected_faults(),
         cancelled: AtomicBool::new(false),
         renderer_seconds: Mutex::new(0.0),
@@ -142,15 +151,6 @@ pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summ
         bail!("stopped by Ctrl-C; completed samples are kept: rerun the same command to resume");
     }
     package::finalize(&options.out)
-}
-
-/// The pinned Mitsuba version, from the embedded requirements.
-fn mitsuba_version() -> String {
-    render::python_env::MITSUBA_REQUIREMENTS
-        .lines()
-        .find_map(|l| l.trim().strip_prefix("mitsuba=="))
-        .unwrap_or("unknown")
-        .to_string()
 }
 
 fn injected_faults() -> Vec<(String, Fault)> {
@@ -242,7 +242,7 @@ async fn render_loop(
     to_packager: tokio::sync::mpsc::Sender<RenderedVariant>,
     progress: indicatif::ProgressBar,
 ) -> Result<()> {
-    let mut backend: Option<Mitsuba> = None;
+    let mut backend: Option<Renderer> = None;
     loop {
         if shared.cancelled.load(Ordering::SeqCst) {
             return Ok(());
@@ -286,7 +286,7 @@ fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) ->
 fn draw_and_render(
     shared: &Shared,
     planned: &Planned,
-    backend: &mut Option<Mitsuba>,
+    backend: &mut Option<Renderer>,
 ) -> Result<Result<RenderedVariant, Rejection>> {
     let recipe = &shared.recipe;
     let variant = match variant::draw(&shared.scenes[planned.scene].0, recipe, planned.seed) {
@@ -297,12 +297,12 @@ fn draw_and_render(
     let mut last_error = String::new();
     for _attempt in 0..=recipe.worker.retries {
         if backend.is_none() {
-            let mut mitsuba = Mitsuba::start()?;
-            mitsuba.timeout = Duration::from_secs_f64(recipe.worker.timeout_s);
-            *backend = Some(mitsuba);
+            let mut renderer = Renderer::start(shared.backend)?;
+            renderer.set_timeout(Duration::from_secs_f64(recipe.worker.timeout_s));
+            *backend = Some(renderer);
         }
-        let mitsuba = backend.as_mut().expect("started above");
-        match render_frames(mitsuba, recipe, &variant, planned.seed, fault, &shared.renderer_seconds) {
+        let renderer = backend.as_mut().expect("started above");
+        match render_frames(renderer, recipe, &variant, planned.seed, fault, &shared.renderer_seconds) {
             Ok((frames, seconds_per_frame, non_finite_pixels)) => {
                 return Ok(Ok(RenderedVariant {
                     planned: planned.clone(),
@@ -322,7 +322,7 @@ fn draw_and_render(
 }
 
 fn render_frames(
-    mitsuba: &mut Mitsuba,
+    renderer: &mut Renderer,
     recipe: &Recipe,
     variant: &Variant,
     seed: u64,
@@ -340,7 +340,7 @@ fn render_frames(
         let frame_seed = (seed as u32).wrapping_add(k as u32 * 7919);
         let request =
             Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
-        let rendered = mitsuba.render(&variant.frame_scene(k), request)?;
+        let rendered = renderer.render(&variant.frame_scene(k), request)?;
         non_finite += rendered.non_finite_pixels;
         let s = rendered.seconds;
         *renderer_seconds.lock().expect("timing lock") +=

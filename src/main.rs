@@ -43,12 +43,26 @@ struct GenerateArgs {
     /// shards can run anywhere into the same output, then `quintet finalize` joins them.
     #[arg(long, value_parser = quintet::generate::parse_shard, default_value = "0/1")]
     shard: (u32, u32),
+    /// Renderer.
+    #[arg(long, value_enum, default_value_t = Backend::Mitsuba)]
+    backend: Backend,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum Backend {
     /// Mitsuba 3 (through its Python package, in quintet's own environment).
     Mitsuba,
+    /// Blender's Cycles (through the `bpy` package, in its own environment; needs CPython 3.11).
+    Blender,
+}
+
+impl From<Backend> for quintet::render::Backend {
+    fn from(backend: Backend) -> Self {
+        match backend {
+            Backend::Mitsuba => quintet::render::Backend::Mitsuba,
+            Backend::Blender => quintet::render::Backend::Blender,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -114,8 +128,8 @@ fn main() -> ExitCode {
         Command::Eval(args) => quintet_interp::cli::run_eval(&args),
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
-        Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
-            render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
+        Command::Render { scene, out, resolution, spp, seed, backend } => {
+            render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed, backend: backend.into() })
         }
     };
     match result {
@@ -180,7 +194,12 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         seed: args.seed,
     };
     overrides.apply(&mut recipe, &std::env::current_dir()?)?;
-    let options = quintet::generate::GenerateOptions { out: args.out.clone(), jobs: args.jobs, shard: args.shard };
+    let options = quintet::generate::GenerateOptions {
+        out: args.out.clone(),
+        jobs: args.jobs,
+        shard: args.shard,
+        backend: args.backend.into(),
+    };
     let summary = quintet::generate::generate(&recipe, &options)?;
     print_summary(&args.out, &summary);
     Ok(())

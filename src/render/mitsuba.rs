@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DMat4, DVec3};
 use serde_json::{json, Map, Value};
-use sha2::{Digest, Sha256};
 
+pub use super::asset::Asset;
 use crate::scene::mesh::Mesh;
 use crate::scene::{
     metals, Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Metal,
@@ -31,28 +31,6 @@ pub struct Translation {
     pub assets: Vec<Asset>,
     /// Things this backend renders only approximately, one line per object.
     pub approximations: Vec<String>,
-}
-
-/// A generated file the dictionary refers to.
-#[derive(Debug, Clone)]
-pub struct Asset {
-    pub path: PathBuf,
-    pub bytes: Vec<u8>,
-}
-
-impl Asset {
-    /// Writes the asset unless an identical one is already there (names are content hashes).
-    pub fn write(&self) -> std::io::Result<()> {
-        if self.path.is_file() {
-            return Ok(());
-        }
-        let dir = self.path.parent().expect("assets live in a directory");
-        std::fs::create_dir_all(dir)?;
-        let tmp = tempfile::NamedTempFile::new_in(dir)?;
-        std::fs::write(tmp.path(), &self.bytes)?;
-        tmp.persist(&self.path).map_err(|e| e.error)?;
-        Ok(())
-    }
 }
 
 /// Translates `scene` as seen from its own camera. `asset_dir` is where generated mesh and
@@ -221,10 +199,9 @@ impl Translator<'_> {
     }
 
     fn add_asset(&mut self, extension: &str, bytes: Vec<u8>) -> PathBuf {
-        let digest = Sha256::digest(&bytes);
-        let hex: String = digest.iter().take(12).map(|b| format!("{b:02x}")).collect();
-        let path = self.asset_dir.join(format!("{hex}.{extension}"));
-        self.assets.entry(path.clone()).or_insert_with(|| Asset { path: path.clone(), bytes });
+        let asset = Asset::content_addressed(self.asset_dir, extension, bytes);
+        let path = asset.path.clone();
+        self.assets.entry(path.clone()).or_insert(asset);
         path
     }
 
@@ -523,7 +500,7 @@ impl Translator<'_> {
 
 /// Near and far clip distances that contain the whole scene, whatever its scale (Mitsuba's
 /// defaults, 0.01 and 10⁴, would clip scenes modelled in kilometres or micrometres).
-fn clip_range(scene: &Scene, camera: &Camera) -> (f64, f64) {
+pub(crate) fn clip_range(scene: &Scene, camera: &Camera) -> (f64, f64) {
     let bounds = scene.bounds();
     let reach = if bounds.is_empty() {
         (camera.look_at - camera.position).length()
@@ -536,11 +513,11 @@ fn clip_range(scene: &Scene, camera: &Camera) -> (f64, f64) {
 }
 
 /// The part of a linear map with its columns normalised (Tungsten's `extractRotation`).
-fn orthonormal_part(m: DMat3) -> DMat3 {
+pub(crate) fn orthonormal_part(m: DMat3) -> DMat3 {
     DMat3::from_cols(m.x_axis.normalize(), m.y_axis.normalize(), m.z_axis.normalize())
 }
 
-fn metal_ior(metal: &Metal) -> (DVec3, DVec3) {
+pub(crate) fn metal_ior(metal: &Metal) -> (DVec3, DVec3) {
     match metal {
         Metal::Named(name) => metals::lookup(name).expect("the loader accepts only known metals"),
         Metal::Explicit { eta, k } => (*eta, *k),
@@ -548,7 +525,7 @@ fn metal_ior(metal: &Metal) -> (DVec3, DVec3) {
 }
 
 /// A conductor's reflectance at normal incidence, ((η−1)² + k²) / ((η+1)² + k²).
-fn normal_reflectance(metal: &Metal) -> DVec3 {
+pub(crate) fn normal_reflectance(metal: &Metal) -> DVec3 {
     let (eta, k) = metal_ior(metal);
     let one = DVec3::ONE;
     ((eta - one) * (eta - one) + k * k) / ((eta + one) * (eta + one) + k * k)

@@ -11,6 +11,9 @@ use sha2::{Digest, Sha256};
 /// Pinned packages of the Mitsuba worker.
 pub const MITSUBA_REQUIREMENTS: &str = include_str!("../../python/requirements-mitsuba.txt");
 
+/// Pinned packages of the Blender worker (`bpy` needs CPython 3.11: see `QUINTET_PYTHON`).
+pub const BLENDER_REQUIREMENTS: &str = include_str!("../../python/requirements-blender.txt");
+
 /// A ready virtual environment.
 #[derive(Debug, Clone)]
 pub struct PythonEnv {

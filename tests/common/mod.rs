@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::{LazyLock, Mutex, MutexGuard};
 
-use quintet::render::Mitsuba;
+use quintet::render::{Blender, Mitsuba};
+
+pub mod contract;
 
 /// A real scene from `../shared/scenes/`, or `None` (with a note) where that folder is absent.
 pub fn shared_scene(relative: &str) -> Option<PathBuf> {
@@ -29,6 +31,19 @@ pub fn write_scene(json: &str) -> (tempfile::TempDir, PathBuf) {
 pub fn mitsuba() -> MutexGuard<'static, Mitsuba> {
     static WORKER: LazyLock<Mutex<Mitsuba>> = LazyLock::new(|| Mutex::new(Mitsuba::start().expect("Mitsuba starts")));
     WORKER.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// One Blender worker for the whole test binary, or `None` (with the reason printed) where
+/// its `bpy` environment cannot be set up here (no CPython 3.11, no package index).
+pub fn blender() -> Option<MutexGuard<'static, Blender>> {
+    static WORKER: LazyLock<Option<Mutex<Blender>>> = LazyLock::new(|| match Blender::start() {
+        Ok(blender) => Some(Mutex::new(blender)),
+        Err(error) => {
+            eprintln!("note: skipping the Blender renders: the Blender backend cannot start here: {error:#}");
+            None
+        }
+    });
+    WORKER.as_ref().map(|w| w.lock().unwrap_or_else(|poisoned| poisoned.into_inner()))
 }
 
 /// A camera at (0, 0, 5·s) looking at the origin (fov 60° along x) at a 4·s × 4·s quad in the

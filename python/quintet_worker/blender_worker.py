@@ -1,0 +1,623 @@
+"""quintet's Blender worker: a long-lived process that renders jobs with Cycles through `bpy`.
+
+Protocol: the Mitsuba worker's (one JSON object per line), with a Blender scene description
+built by `src/render/blender.rs` in place of Mitsuba's dictionary:
+  start-up   -> {"ready": true, "blender": "5.0.1", "device": "CPU"}
+  job        <- {"job": N, "scene": {...}, "camera": {"position": [...], "forward": [...]},
+                 "color": {"spp": S, "seed": K} or null, "aux": true|false,
+                 "denoise": {"quality": "high", "keep_noisy": false} or null,
+                 "vector": true|false, "out_dir": DIR}
+  reply      -> {"job": N, "ok": true, "seconds": {...}, "width": W, "height": H, ...}
+
+Buffers go to DIR as raw little-endian arrays, row 0 at the top, exactly as the Mitsuba worker
+writes them (color.f32, albedo.f32, normal.f32, depth.f32, id.u32, noisy.f32), plus
+vector.f32 (H*W*4, Cycles' Vector pass as it is) when the job asks for it.
+
+The scene is built in Blender's world axes as they are: Blender's z-up convention matters only
+to the environment lookup, which the description rotates itself, so positions, normals and
+depth come out in the scene's own (y-up) world space with no conversion.
+
+The colour is one Cycles render at the job's samples and seed (denoised by Cycles' built-in
+OIDN when asked). The auxiliary buffers are a second Cycles render of one sample with the lens
+closed: Cycles traces its first sample of every pixel through the pixel centre
+(`integrate_camera_sample`: rand_filter = (0.5, 0.5) for sample 0), so the Depth, Normal,
+Diffuse Color and the `quintet` AOV passes of that render are the pixel-centre first hit.
+The AOV carries (primitive id + 1, backfacing, 0): Cycles turns normals towards the viewer,
+the contract (and Mitsuba) keeps the surface's own orientation, so back-facing hits are
+flipped back here.
+"""
+
+import json
+import math
+import os
+import struct
+import sys
+import time
+
+NO_ID = 0xFFFFFFFF
+
+
+# --- reading Cycles' multilayer EXR (uncompressed scanlines, float channels) ---------------
+
+
+def read_exr(np, path):
+    """Channels of an uncompressed scanline EXR, single- or multi-part (Blender writes one part
+    per pass), as {name: (H, W) float32}, row 0 at the top."""
+    data = open(path, "rb").read()
+    if data[:4] != b"\x76\x2f\x31\x01":
+        raise ValueError(f"{path} is not an OpenEXR file")
+    (flags,) = struct.unpack_from("<I", data, 4)
+    multipart = bool(flags & 0x1000)
+    pos = 8
+    parts = []
+    while True:
+        header = {"channels": [], "chunks": None}
+        while data[pos] != 0:
+            end = data.index(b"\0", pos)
+            name = data[pos:end].decode()
+            end2 = data.index(b"\0", end + 1)
+            (size,) = struct.unpack_from("<i", data, end2 + 1)
+            value = data[end2 + 5 : end2 + 5 + size]
+            pos = end2 + 5 + size
+            if name == "channels":
+                p = 0
+                while value[p] != 0:
+                    e = value.index(b"\0", p)
+                    (kind,) = struct.unpack_from("<i", value, e + 1)
+                    header["channels"].append((value[p:e].decode(), kind))
+                    p = e + 1 + 16
+            elif name == "dataWindow":
+                header["window"] = struct.unpack("<4i", value)
+            elif name == "compression":
+                header["compression"] = value[0]
+            elif name == "chunkCount":
+                (header["chunks"],) = struct.unpack("<i", value)
+        pos += 1
+        parts.append(header)
+        if not multipart or data[pos] == 0:
+            break
+    if multipart:
+        pos += 1
+    dtypes = {0: "<u4", 1: "<f2", 2: "<f4"}
+    out = {}
+    for header in parts:
+        if header.get("compression") != 0:
+            raise ValueError(f"{path}: compression {header.get('compression')}, expected none")
+        xmin, ymin, xmax, ymax = header["window"]
+        header["size"] = (xmax - xmin + 1, ymax - ymin + 1)
+        for name, _ in header["channels"]:
+            out[name] = np.empty((header["size"][1], header["size"][0]), np.float32)
+    tables = []
+    for header in parts:
+        count = header["chunks"] or header["size"][1]
+        tables.append(np.frombuffer(data, dtype="<u8", count=count, offset=pos))
+        pos += 8 * count
+    for index, (header, table) in enumerate(zip(parts, tables)):
+        width = header["size"][0]
+        ymin = header["window"][1]
+        for offset in table:
+            p = int(offset)
+            if multipart:
+                p += 4  # the part number
+            (y,) = struct.unpack_from("<i", data, p)
+            p += 8
+            for name, kind in header["channels"]:
+                dtype = np.dtype(dtypes[kind])
+                out[name][y - ymin] = np.frombuffer(data, dtype=dtype, count=width, offset=p)
+                p += width * dtype.itemsize
+    return out
+
+
+def pass_of(channels, name, components):
+    """The (H, W, C) array of pass `name` (channels `…name.R/G/B` or `.X/Y/Z/W`)."""
+    found = []
+    for suffix in components:
+        matches = [k for k in channels if k.split(".")[-2:] == [name, suffix]]
+        if not matches:
+            raise KeyError(f"the render has no {name}.{suffix} (it has {sorted(channels)})")
+        found.append(channels[matches[0]])
+    return found
+
+
+# --- building the scene --------------------------------------------------------------------
+
+
+class Builder:
+    def __init__(self, bpy, np, mathutils):
+        self.bpy, self.np, self.Matrix = bpy, np, mathutils.Matrix
+        self.meshes = {}
+        self.materials = {}
+        self.images = {}
+
+    def image(self, texture):
+        key = (texture["file"], texture["color_space"])
+        if key not in self.images:
+            image = self.bpy.data.images.load(texture["file"], check_existing=False)
+            image.colorspace_settings.name = texture["color_space"]
+            self.images[key] = image
+        return self.images[key]
+
+    def texture(self, nodes, links, texture):
+        """An output socket for a texture description (a colour)."""
+        kind = texture["type"]
+        if kind == "constant":
+            node = nodes.new("ShaderNodeRGB")
+            node.outputs[0].default_value = (*texture["value"], 1.0)
+            return node.outputs[0]
+        if kind == "bitmap":
+            node = nodes.new("ShaderNodeTexImage")
+            node.image = self.image(texture)
+            node.interpolation = texture["interpolation"]
+            node.extension = texture["extension"]
+            return node.outputs["Color"]
+        if kind == "checker":
+            # `on` where floor(u·res_u) + floor(v·res_v) is even (Tungsten's definition).
+            uv = nodes.new("ShaderNodeTexCoord")
+            split = nodes.new("ShaderNodeSeparateXYZ")
+            links.new(uv.outputs["UV"], split.inputs[0])
+            cells = []
+            for axis, res in (("X", texture["res_u"]), ("Y", texture["res_v"])):
+                scaled = nodes.new("ShaderNodeMath")
+                scaled.operation = "MULTIPLY"
+                links.new(split.outputs[axis], scaled.inputs[0])
+                scaled.inputs[1].default_value = res
+                floor = nodes.new("ShaderNodeMath")
+                floor.operation = "FLOOR"
+                links.new(scaled.outputs[0], floor.inputs[0])
+                cells.append(floor.outputs[0])
+            total = nodes.new("ShaderNodeMath")
+            total.operation = "ADD"
+            links.new(cells[0], total.inputs[0])
+            links.new(cells[1], total.inputs[1])
+            parity = nodes.new("ShaderNodeMath")
+            parity.operation = "FLOORED_MODULO"
+            links.new(total.outputs[0], parity.inputs[0])
+            parity.inputs[1].default_value = 2.0
+            mix = nodes.new("ShaderNodeMix")
+            mix.data_type = "RGBA"
+            links.new(parity.outputs[0], mix.inputs["Factor"])
+            mix.inputs[6].default_value = (*texture["on"], 1.0)
+            mix.inputs[7].default_value = (*texture["off"], 1.0)
+            return mix.outputs[2]
+        raise ValueError(f"unknown texture type {kind}")
+
+    def scalar(self, nodes, links, texture):
+        """A scalar socket from a texture description (its first channel)."""
+        socket = self.texture(nodes, links, texture)
+        split = nodes.new("ShaderNodeSeparateColor")
+        links.new(socket, split.inputs[0])
+        return split.outputs[0]
+
+    def shader(self, nodes, links, desc):
+        """An output shader socket for a BSDF description."""
+        kind = desc["type"]
+        if kind == "diffuse":
+            node = nodes.new("ShaderNodeBsdfDiffuse")
+            links.new(self.texture(nodes, links, desc["color"]), node.inputs["Color"])
+            node.inputs["Roughness"].default_value = desc.get("roughness", 0.0)
+            return node.outputs[0]
+        if kind == "principled":
+            node = nodes.new("ShaderNodeBsdfPrincipled")
+            links.new(self.texture(nodes, links, desc["base_color"]), node.inputs["Base Color"])
+            for name in ("Metallic", "Roughness", "IOR", "Transmission Weight", "Specular IOR Level",
+                         "Coat Weight", "Coat Roughness", "Coat IOR"):
+                key = name.lower().replace(" ", "_")
+                if key in desc:
+                    node.inputs[name].default_value = desc[key]
+            if "coat_tint" in desc:
+                node.inputs["Coat Tint"].default_value = (*desc["coat_tint"], 1.0)
+            node.distribution = desc.get("distribution", "MULTI_GGX")
+            return node.outputs[0]
+        if kind == "conductor":
+            node = nodes.new("ShaderNodeBsdfMetallic")
+            node.distribution = desc["distribution"]
+            node.fresnel_type = "PHYSICAL_CONDUCTOR"
+            node.inputs["IOR"].default_value = desc["eta"]
+            node.inputs["Extinction"].default_value = desc["k"]
+            node.inputs["Roughness"].default_value = desc["roughness"]
+            return node.outputs[0]
+        if kind == "glass":
+            node = nodes.new("ShaderNodeBsdfGlass")
+            node.distribution = desc["distribution"]
+            links.new(self.texture(nodes, links, desc["color"]), node.inputs["Color"])
+            node.inputs["Roughness"].default_value = desc["roughness"]
+            node.inputs["IOR"].default_value = desc["ior"]
+            return node.outputs[0]
+        if kind == "transparent":
+            return nodes.new("ShaderNodeBsdfTransparent").outputs[0]
+        if kind == "black":
+            node = nodes.new("ShaderNodeBsdfDiffuse")
+            node.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+            return node.outputs[0]
+        if kind == "mix":
+            # Mix Shader: (1 − Fac)·first + Fac·second.
+            node = nodes.new("ShaderNodeMixShader")
+            links.new(self.scalar(nodes, links, desc["factor"]), node.inputs["Fac"])
+            links.new(self.shader(nodes, links, desc["first"]), node.inputs[1])
+            links.new(self.shader(nodes, links, desc["second"]), node.inputs[2])
+            return node.outputs[0]
+        raise ValueError(f"unknown BSDF type {kind}")
+
+    def material(self, desc, emission):
+        key = json.dumps([desc, emission], sort_keys=True)
+        if key in self.materials:
+            return self.materials[key]
+        material = self.bpy.data.materials.new(f"m{len(self.materials)}")
+        nodes, links = material.node_tree.nodes, material.node_tree.links
+        nodes.clear()
+        surface = self.shader(nodes, links, desc["bsdf"])
+        geometry = nodes.new("ShaderNodeNewGeometry")
+        if emission is not None:
+            # Cycles emits from both sides; Tungsten and Mitsuba from the front only.
+            front = nodes.new("ShaderNodeMath")
+            front.operation = "SUBTRACT"
+            front.inputs[0].default_value = 1.0
+            links.new(geometry.outputs["Backfacing"], front.inputs[1])
+            light = nodes.new("ShaderNodeEmission")
+            links.new(self.texture(nodes, links, emission), light.inputs["Color"])
+            links.new(front.outputs[0], light.inputs["Strength"])
+            add = nodes.new("ShaderNodeAddShader")
+            links.new(surface, add.inputs[0])
+            links.new(light.outputs[0], add.inputs[1])
+            surface = add.outputs[0]
+        out = nodes.new("ShaderNodeOutputMaterial")
+        out.target = "CYCLES"
+        links.new(surface, out.inputs["Surface"])
+        # The AOV that carries the primitive id (an object property) and the backfacing flag.
+        ident = nodes.new("ShaderNodeAttribute")
+        ident.attribute_type = "OBJECT"
+        ident.attribute_name = "quintet_id"
+        combine = nodes.new("ShaderNodeCombineXYZ")
+        links.new(ident.outputs["Fac"], combine.inputs[0])
+        links.new(geometry.outputs["Backfacing"], combine.inputs[1])
+        aov = nodes.new("ShaderNodeOutputAOV")
+        aov.aov_name = "quintet"
+        links.new(combine.outputs[0], aov.inputs["Color"])
+        self.materials[key] = material
+        return material
+
+    def mesh(self, path, smooth, materials):
+        key = (path, smooth, tuple(materials))
+        if key in self.meshes:
+            return self.meshes[key]
+        np = self.np
+        raw = open(path, "rb").read()
+        nv, nt, has_normals, has_uvs, has_materials = struct.unpack_from("<5I", raw, 0)
+        pos = 20
+
+        def take(dtype, count):
+            nonlocal pos
+            array = np.frombuffer(raw, dtype=dtype, count=count, offset=pos)
+            pos += array.nbytes
+            return array
+
+        positions = take("<f4", nv * 3)
+        normals = take("<f4", nv * 3).reshape(nv, 3) if has_normals else None
+        uvs = take("<f4", nv * 2).reshape(nv, 2) if has_uvs else None
+        indices = take("<u4", nt * 3).astype(np.int32)
+        slots = take("<u4", nt).astype(np.int32) if has_materials else None
+        mesh = self.bpy.data.meshes.new(f"mesh{len(self.meshes)}")
+        mesh.vertices.add(nv)
+        mesh.vertices.foreach_set("co", positions)
+        mesh.loops.add(nt * 3)
+        mesh.loops.foreach_set("vertex_index", indices)
+        mesh.polygons.add(nt)
+        mesh.polygons.foreach_set("loop_start", np.arange(0, nt * 3, 3, dtype=np.int32))
+        if uvs is not None:
+            layer = mesh.uv_layers.new(name="UVMap")
+            layer.data.foreach_set("uv", uvs[indices].astype(np.float32).ravel())
+        if slots is not None:
+            mesh.polygons.foreach_set("material_index", slots)
+        mesh.polygons.foreach_set("use_smooth", np.full(nt, bool(smooth)))
+        mesh.update()
+        if smooth and normals is not None:
+            mesh.normals_split_custom_set_from_vertices(normals)
+        for material in materials:
+            mesh.materials.append(material)
+        self.meshes[key] = mesh
+        return mesh
+
+
+def matrix(Matrix, rows):
+    return Matrix([list(r) for r in rows])
+
+
+def build(bpy, np, mathutils, description, job):
+    """A fresh Blender scene for the description; returns it."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    builder = Builder(bpy, np, mathutils)
+    Matrix = mathutils.Matrix
+    materials = description["materials"]
+    for index, obj in enumerate(description["objects"]):
+        slots = [builder.material(materials[m], obj.get("emission")) for m in obj["materials"]]
+        mesh = builder.mesh(obj["mesh"], obj["smooth"], slots)
+        blender_object = bpy.data.objects.new(f"p{obj['id']:05}_{index}", mesh)
+        blender_object.matrix_world = matrix(Matrix, obj["matrix"])
+        blender_object["quintet_id"] = float(obj["id"] + 1)
+        scene.collection.objects.link(blender_object)
+        motion = obj.get("motion")
+        if motion:
+            # The previous and next poses as keyframes 0 and 2 around frame 1 (the Vector pass).
+            for frame, rows in ((0, motion["previous"]), (1, obj["matrix"]), (2, motion["next"])):
+                blender_object.matrix_world = matrix(Matrix, rows)
+                blender_object.keyframe_insert("location", frame=frame)
+                blender_object.keyframe_insert("rotation_euler", frame=frame)
+                blender_object.keyframe_insert("scale", frame=frame)
+            blender_object.matrix_world = matrix(Matrix, obj["matrix"])
+    for index, light in enumerate(description["lights"]):
+        if light["type"] == "point":
+            data = bpy.data.lights.new(f"light{index}", type="POINT")
+            data.shadow_soft_size = 0.0
+            strength = light["power"]
+        else:  # a sun lamp shining along −towards, with a cone of `angle_deg`
+            data = bpy.data.lights.new(f"light{index}", type="SUN")
+            data.angle = math.radians(light["angle_deg"])
+            strength = light["irradiance"]
+        peak = max(strength)
+        data.energy = max(peak, 0.0)
+        data.color = [c / peak for c in strength] if peak > 0 else (0.0, 0.0, 0.0)
+        lamp = bpy.data.objects.new(f"light{index}", data)
+        if light["type"] == "point":
+            lamp.location = light["position"]
+        else:
+            lamp.rotation_mode = "QUATERNION"
+            lamp.rotation_quaternion = mathutils.Vector(light["direction"]).to_track_quat("Z", "Y")
+        scene.collection.objects.link(lamp)
+    world = bpy.data.worlds.new("world")
+    nodes, links = world.node_tree.nodes, world.node_tree.links
+    nodes.clear()
+    background = nodes.new("ShaderNodeBackground")
+    env = description.get("world")
+    if env is None:
+        background.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    elif env["type"] == "constant":
+        background.inputs["Color"].default_value = (*env["radiance"], 1.0)
+    elif env["type"] == "envmap":
+        coords = nodes.new("ShaderNodeTexCoord")
+        # The description's 3×3 maps a world direction to Blender's equirectangular frame.
+        rows = env["rotation"]
+        dots = []
+        for r in rows:
+            dot = nodes.new("ShaderNodeVectorMath")
+            dot.operation = "DOT_PRODUCT"
+            links.new(coords.outputs["Generated"], dot.inputs[0])
+            dot.inputs[1].default_value = r
+            dots.append(dot)
+        combine = nodes.new("ShaderNodeCombineXYZ")
+        for i, dot in enumerate(dots):
+            links.new(dot.outputs["Value"], combine.inputs[i])
+        texture = nodes.new("ShaderNodeTexEnvironment")
+        texture.image = builder.image({"file": env["file"], "color_space": "Non-Color"})
+        links.new(combine.outputs[0], texture.inputs["Vector"])
+        links.new(texture.outputs["Color"], background.inputs["Color"])
+        background.inputs["Strength"].default_value = env["scale"]
+    out = nodes.new("ShaderNodeOutputWorld")
+    links.new(background.outputs[0], out.inputs["Surface"])
+    scene.world = world
+
+    cam = description["camera"]
+    data = bpy.data.cameras.new("camera")
+    data.type = "PERSP"
+    data.sensor_fit = "HORIZONTAL"
+    # Blender's `angle` stops at 172.8°: set the horizontal fov through lens and sensor width.
+    # Blender renders at least 4×4 pixels: a smaller image is rendered with a symmetric border
+    # of whole pixels (the fov widened to keep the pixel size) and cropped back afterwards.
+    pad_x = max(0, (4 - cam["width"] + 1) // 2)
+    pad_y = max(0, (4 - cam["height"] + 1) // 2)
+    scene["quintet_pad"] = (pad_x, pad_y)
+    half = math.tan(math.radians(cam["fov_x_deg"]) / 2.0) * (cam["width"] + 2 * pad_x) / cam["width"]
+    lens = 36.0 / (2.0 * half)
+    sensor = 36.0
+    if lens < 1.0:
+        lens, sensor = 1.0, 2.0 * half
+    data.lens, data.sensor_width = lens, sensor
+    data.clip_start = max(cam["clip_start"], 1e-6)
+    data.clip_end = max(cam["clip_end"], data.clip_start * 2.0)
+    thin = cam.get("thin_lens")
+    if thin:
+        data.dof.use_dof = True
+        data.dof.focus_distance = thin["focus_distance"]
+        # Cycles: aperture radius = lens[mm]·1e-3 / (2·f-stop).
+        data.dof.aperture_fstop = lens * 1e-3 / (2.0 * max(thin["aperture_radius"], 1e-12))
+    camera = bpy.data.objects.new("camera", data)
+    camera.matrix_world = matrix(Matrix, cam["matrix"])
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+
+    render = scene.render
+    render.engine = "CYCLES"
+    render.resolution_x, render.resolution_y = cam["width"] + 2 * pad_x, cam["height"] + 2 * pad_y
+    render.resolution_percentage = 100
+    render.pixel_aspect_x = render.pixel_aspect_y = 1.0
+    render.film_transparent = False
+    render.use_compositing = False
+    render.use_sequencer = False
+    render.use_motion_blur = False
+    render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+    render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
+    render.image_settings.color_depth = "32"
+    render.image_settings.exr_codec = "NONE"
+    scene.view_settings.view_transform = "Standard"
+    cycles = scene.cycles
+    cycles.device = DEVICE
+    cycles.use_adaptive_sampling = False
+    cycles.pixel_filter_type = "BOX"
+    cycles.filter_width = 1.0
+    cycles.sample_clamp_direct = 0.0
+    cycles.sample_clamp_indirect = 0.0
+    cycles.blur_glossy = 0.0
+    cycles.light_sampling_threshold = 0.0
+    cycles.caustics_reflective = True
+    cycles.caustics_refractive = True
+    bounces = description["max_bounces"]
+    bounces = 1024 if bounces is None else bounces
+    for name in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
+                 "volume_bounces", "transparent_max_bounces"):
+        setattr(cycles, name, bounces)
+    layer = scene.view_layers[0]
+    layer.pass_alpha_threshold = 0.0
+    aov = layer.aovs.add()
+    aov.name = "quintet"
+    aov.type = "COLOR"
+    scene.frame_set(1)
+    return scene
+
+
+def render_passes(bpy, np, scene, path):
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    channels = read_exr(np, path)
+    os.remove(path)
+    pad_x, pad_y = scene["quintet_pad"]
+    if pad_x or pad_y:
+        height, width = next(iter(channels.values())).shape
+        channels = {k: v[pad_y : height - pad_y, pad_x : width - pad_x] for k, v in channels.items()}
+    return channels
+
+
+def render(bpy, np, mathutils, job):
+    seconds = {}
+    start = time.perf_counter()
+    description = job["scene"]
+    scene = build(bpy, np, mathutils, description, job)
+    seconds["load"] = time.perf_counter() - start
+    width, height = description["camera"]["width"], description["camera"]["height"]
+    out_dir = job["out_dir"]
+    layer = scene.view_layers[0]
+    cycles = scene.cycles
+    non_finite = 0
+    color = job.get("color")
+    if color is not None:
+        start = time.perf_counter()
+        denoise = job.get("denoise")
+        cycles.samples = color["spp"]
+        cycles.seed = color["seed"]
+        cycles.use_denoising = denoise is not None
+        if denoise is not None:
+            cycles.denoiser = "OPENIMAGEDENOISE"
+            cycles.denoising_input_passes = "RGB_ALBEDO_NORMAL"
+            cycles.denoising_prefilter = "ACCURATE"
+            cycles.denoising_quality = denoise["quality"].upper()
+            layer.cycles.denoising_store_passes = bool(denoise.get("keep_noisy"))
+        channels = render_passes(bpy, np, scene, os.path.join(out_dir, "color.exr"))
+        pixels = np.stack(pass_of(channels, "Combined", "RGB"), axis=-1)
+        non_finite = int(np.count_nonzero(~np.isfinite(pixels).all(axis=2)))
+        pixels.astype(np.float32).tofile(os.path.join(out_dir, "color.f32"))
+        if denoise is not None and denoise.get("keep_noisy"):
+            noisy = np.stack(pass_of(channels, "Noisy Image", "RGB"), axis=-1)
+            noisy.astype(np.float32).tofile(os.path.join(out_dir, "noisy.f32"))
+        elapsed = time.perf_counter() - start
+        seconds["color"] = elapsed
+        if denoise is not None:
+            seconds["denoise"] = 0.0  # inside Cycles' colour render
+        cycles.use_denoising = False
+        layer.cycles.denoising_store_passes = False
+    if job.get("aux") or job.get("vector"):
+        start = time.perf_counter()
+        cycles.samples = 1
+        cycles.seed = 0
+        for name in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces", "volume_bounces"):
+            setattr(cycles, name, 0)
+        scene.camera.data.dof.use_dof = False
+        layer.use_pass_z = True
+        layer.use_pass_normal = True
+        layer.use_pass_diffuse_color = True
+        layer.use_pass_vector = bool(job.get("vector"))
+        channels = render_passes(bpy, np, scene, os.path.join(out_dir, "aux.exr"))
+        marker = np.stack(pass_of(channels, "quintet", "RGB"), axis=-1).reshape(-1, 3)
+        hit = marker[:, 0] > 0.5
+        ids = np.where(hit, np.rint(marker[:, 0]) - 1, 0).astype(np.uint32)
+        ids[~hit] = NO_ID
+        depth = pass_of(channels, "Depth", "Z")[0].reshape(-1).astype(np.float32)
+        depth[~hit] = np.inf
+        normal = np.stack(pass_of(channels, "Normal", "XYZ"), axis=-1).reshape(-1, 3)
+        flip = np.where(marker[:, 1] > 0.5, -1.0, 1.0)[:, None]
+        normal = (normal * flip).astype(np.float32)
+        length = np.linalg.norm(normal, axis=1, keepdims=True)
+        normal = np.where(length > 0, normal / np.maximum(length, 1e-30), 0.0).astype(np.float32)
+        normal[~hit] = 0.0
+        albedo = np.stack(pass_of(channels, "Diffuse Color", "RGB"), axis=-1).reshape(-1, 3).astype(np.float32)
+        albedo[~hit] = 0.0
+        seconds["aux"] = time.perf_counter() - start
+        albedo.tofile(os.path.join(out_dir, "albedo.f32"))
+        normal.tofile(os.path.join(out_dir, "normal.f32"))
+        depth.tofile(os.path.join(out_dir, "depth.f32"))
+        ids.tofile(os.path.join(out_dir, "id.u32"))
+        if job.get("vector"):
+            vector = np.stack(pass_of(channels, "Vector", "XYZW"), axis=-1).astype(np.float32)
+            vector.tofile(os.path.join(out_dir, "vector.f32"))
+    return {
+        "job": job["job"],
+        "ok": True,
+        "seconds": seconds,
+        "width": width,
+        "height": height,
+        "non_finite_pixels": non_finite,
+    }
+
+
+DEVICE = "CPU"
+
+
+def choose_device(bpy):
+    """Cycles on a GPU when one is present (OptiX, CUDA, HIP, oneAPI, Metal), else the CPU."""
+    global DEVICE
+    try:
+        prefs = bpy.context.preferences.addons["cycles"].preferences
+        for kind in ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL"):
+            try:
+                prefs.compute_device_type = kind
+            except TypeError:
+                continue
+            prefs.get_devices()
+            gpus = [d for d in prefs.devices if d.type == kind]
+            if gpus:
+                for d in prefs.devices:
+                    d.use = d.type == kind
+                DEVICE = "GPU"
+                return kind
+    except Exception:  # no GPU support compiled in, or none present
+        pass
+    DEVICE = "CPU"
+    return "CPU"
+
+
+def main():
+    # Anything Blender or Python prints (Cycles writes progress to the C-level stdout) must not
+    # corrupt the protocol channel: keep the real stdout for replies, point fd 1 at stderr.
+    protocol = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+
+    def send(message):
+        protocol.write(json.dumps(message) + "\n")
+        protocol.flush()
+
+    import bpy
+    import mathutils
+    import numpy as np
+
+    if os.environ.get("QUINTET_BLENDER_DEVICE", "").upper() == "CPU":
+        device = "CPU"
+    else:
+        device = choose_device(bpy)
+    send({"ready": True, "blender": bpy.app.version_string, "device": device})
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        job = json.loads(line)
+        fault = job.get("fault")  # injected by tests of crash handling only
+        if fault == "crash":
+            os._exit(3)
+        if fault == "hang":
+            time.sleep(1e6)
+        try:
+            reply = render(bpy, np, mathutils, job)
+        except Exception as error:  # reported to the Rust side, which decides what to do
+            reply = {"job": job.get("job"), "ok": False, "error": f"{type(error).__name__}: {error}"}
+        send(reply)
+
+
+if __name__ == "__main__":
+    main()

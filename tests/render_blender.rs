@@ -1,0 +1,223 @@
+//! Rendering through the real Blender (Cycles on the CPU, through `bpy`) at tiny resolutions:
+//! the same contract checks and extremes as the Mitsuba backend (`common::contract`), the
+//! cross-check against Mitsuba on the shipped scenes and the Cornell box, and the conversion
+//! of Cycles' Vector pass to the contract's flow. Skipped, with the reason printed, where the
+//! `bpy` environment cannot be set up.
+
+mod common;
+
+use common::contract;
+use glam::{DMat4, DVec3};
+use quintet::frame::{tonemap, FrameBuffers, NO_ID};
+use quintet::motion::{self, CameraModel, FrameGeometry};
+use quintet::render::{ColorPass, Request};
+use quintet::scene::{self, Scene};
+
+type Check = fn(&mut dyn FnMut(&Scene, Request) -> FrameBuffers);
+
+fn with_blender(check: Check) {
+    let Some(mut blender) = common::blender() else { return };
+    check(&mut |scene, request| blender.render(scene, request).unwrap().buffers);
+}
+
+#[test]
+fn auxiliary_buffers_match_the_analytic_answer() {
+    with_blender(contract::auxiliary_buffers_match_the_analytic_answer);
+}
+
+#[test]
+fn the_same_scene_twice_gives_identical_auxiliary_buffers() {
+    with_blender(contract::the_same_scene_twice_gives_identical_auxiliary_buffers);
+}
+
+#[test]
+fn extreme_fields_of_view() {
+    with_blender(contract::extreme_fields_of_view);
+}
+
+#[test]
+fn tiny_and_odd_resolutions() {
+    with_blender(contract::tiny_and_odd_resolutions);
+}
+
+#[test]
+fn tiny_and_huge_scenes() {
+    with_blender(contract::tiny_and_huge_scenes);
+}
+
+#[test]
+fn up_parallel_to_the_view_renders() {
+    with_blender(contract::up_parallel_to_the_view_renders);
+}
+
+#[test]
+fn zero_and_huge_emission() {
+    with_blender(contract::zero_and_huge_emission);
+}
+
+#[test]
+fn textures_are_the_right_way_up() {
+    with_blender(contract::textures_are_the_right_way_up);
+}
+
+/// The scenes both backends are compared on: the shipped ones and the shared Cornell box.
+fn comparison_scenes() -> Vec<std::path::PathBuf> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut scenes: Vec<_> =
+        ["kitchen", "living-room", "study"].iter().map(|s| root.join("scenes").join(s).join("scene.json")).collect();
+    scenes.extend(common::shared_scene("cornell-box/scene.json"));
+    scenes
+}
+
+/// Per-pixel agreement of two renders' auxiliary buffers, and the colour PSNR.
+#[derive(Debug, Default)]
+struct Agreement {
+    id: f64,
+    depth: f64,
+    normal: f64,
+    psnr: f64,
+}
+
+fn agreement(a: &FrameBuffers, b: &FrameBuffers) -> Agreement {
+    let n = a.pixel_count() as f64;
+    let (ia, ib) = (a.id.as_ref().unwrap(), b.id.as_ref().unwrap());
+    let (da, db) = (a.depth.as_ref().unwrap(), b.depth.as_ref().unwrap());
+    let (na, nb) = (a.normal.as_ref().unwrap(), b.normal.as_ref().unwrap());
+    let id = ia.iter().zip(ib).filter(|(x, y)| x == y).count() as f64 / n;
+    let depth = da
+        .iter()
+        .zip(db)
+        .filter(|(&x, &y)| (x.is_infinite() && y.is_infinite()) || (x - y).abs() <= 1e-3 * x.abs().max(y.abs()))
+        .count() as f64
+        / n;
+    let cos_1deg = 1f32.to_radians().cos();
+    let normal = na
+        .iter()
+        .zip(nb)
+        .filter(|(x, y)| {
+            let dot = x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+            (*x == &[0.0; 3] && *y == &[0.0; 3]) || dot >= cos_1deg
+        })
+        .count() as f64
+        / n;
+    let (ca, cb) = (a.color.as_ref().unwrap(), b.color.as_ref().unwrap());
+    let mse = ca
+        .iter()
+        .flatten()
+        .zip(cb.iter().flatten())
+        .map(|(&x, &y)| (f64::from(tonemap(x)) / 255.0 - f64::from(tonemap(y)) / 255.0).powi(2))
+        .sum::<f64>()
+        / (3.0 * n);
+    Agreement { id, depth, normal, psnr: if mse == 0.0 { f64::INFINITY } else { -10.0 * mse.log10() } }
+}
+
+/// Both backends on the same scenes, same camera, same resolution: the auxiliary buffers
+/// agree per the thresholds, and the colour of the diffuse-only Cornell box within
+/// 30 dB PSNR. Prints the figures (`cargo test --release --test render_blender -- --nocapture`).
+#[test]
+fn agrees_with_mitsuba_on_the_shipped_scenes() {
+    let Some(mut blender) = common::blender() else { return };
+    let (w, h, spp) = (64, 40, 64);
+    let request = Request { color: Some(ColorPass { spp, seed: 3 }), auxiliary: true, ..Request::default() };
+    println!("scene | id equal | depth within 0.1% | normal within 1° | colour PSNR (dB) | Mitsuba s | Blender s");
+    for path in comparison_scenes() {
+        let mut scene = scene::load(&path).unwrap();
+        scene.camera.resolution = (w, h);
+        let mitsuba = common::mitsuba().render(&scene, request).unwrap();
+        let cycles = blender.render(&scene, request).unwrap();
+        let a = agreement(&mitsuba.buffers, &cycles.buffers);
+        println!(
+            "{} | {:.2}% | {:.2}% | {:.2}% | {:.1} | {:.2} | {:.2}",
+            scene.name,
+            100.0 * a.id,
+            100.0 * a.depth,
+            100.0 * a.normal,
+            a.psnr,
+            mitsuba.seconds.total,
+            cycles.seconds.total
+        );
+        assert!(a.id >= 0.995, "{}: id agrees on {:.2}% of pixels", scene.name, 100.0 * a.id);
+        assert!(a.depth >= 0.99, "{}: depth agrees on {:.2}% of pixels", scene.name, 100.0 * a.depth);
+        assert!(a.normal >= 0.99, "{}: normals agree on {:.2}% of pixels", scene.name, 100.0 * a.normal);
+        if scene.name == "cornell-box" {
+            assert!(a.psnr >= 30.0, "{}: colour PSNR {:.1} dB", scene.name, a.psnr);
+        }
+    }
+}
+
+/// Cycles' Vector pass converted to the contract's flow agrees with the project's own
+/// reprojection in the interior of moving objects. Cycles stores (R, G) = previous − current
+/// and (B, A) = current − next in pixels with y up, so the flow to the next frame is
+/// (−B, +A) in the contract's y-down pixels, and the flow to the previous frame is (R, −G).
+#[test]
+fn vector_pass_converts_to_the_projects_flow() {
+    let Some(mut blender) = common::blender() else { return };
+    let (w, h) = (48, 30);
+    let mut scene = contract::load(&common::quad_scene(1.0, (w, h), 60.0, 1.0));
+    scene.camera.resolution = (w, h);
+    // The facing quad (primitive 0) slides right and up and turns a little about the view axis.
+    let current = scene.primitives[0].to_world;
+    let motion_to = |t: f64| {
+        DMat4::from_translation(DVec3::new(0.12 * t, 0.05 * t, 0.0)) * DMat4::from_rotation_z(0.03 * t) * current
+    };
+    let previous: Vec<DMat4> = scene.primitives.iter().map(|p| p.to_world).collect();
+    let mut next = previous.clone();
+    let mut before = previous.clone();
+    before[0] = motion_to(-1.0);
+    next[0] = motion_to(1.0);
+    let (rendered, vector) = blender
+        .render_with_vector_pass(&scene, &before, &next, Request { auxiliary: true, ..Request::default() })
+        .unwrap();
+    let frame = rendered.buffers;
+    let camera = CameraModel::look_at(
+        scene.camera.position,
+        scene.camera.look_at,
+        scene.camera.up,
+        scene.camera.fov_x_deg,
+        w,
+        h,
+    )
+    .unwrap();
+    let depth = frame.depth.as_ref().unwrap();
+    let id = frame.id.as_ref().unwrap();
+    let current_poses: Vec<DMat4> = scene.primitives.iter().map(|p| p.to_world).collect();
+    let here = FrameGeometry { camera, depth, id, object_to_world: &current_poses };
+    // The project's flow to the next and the previous frame needs those frames' geometry
+    // only for visibility: render them too.
+    let mut check = |poses: &[DMat4], from_vector: &dyn Fn([f32; 4]) -> [f32; 2], what: &str| {
+        let mut moved = scene.clone();
+        for (p, m) in moved.primitives.iter_mut().zip(poses) {
+            p.to_world = *m;
+        }
+        let other = blender.render(&moved, Request { auxiliary: true, ..Request::default() }).unwrap().buffers;
+        let there = FrameGeometry {
+            camera,
+            depth: other.depth.as_ref().unwrap(),
+            id: other.id.as_ref().unwrap(),
+            object_to_world: poses,
+        };
+        let flow = motion::flow(&here, &there).unwrap();
+        let mut compared = 0;
+        let mut worst = 0.0f32;
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                let i = (y * w + x) as usize;
+                // The interior of the quad: the pixel and its 4 neighbours all see it.
+                let neighbours = [i, i - 1, i + 1, i - w as usize, i + w as usize];
+                if !neighbours.iter().all(|&j| id[j] == 0) || flow.visible[i] < 0.5 {
+                    continue;
+                }
+                let ours = flow.xy[i];
+                let theirs = from_vector(vector[i]);
+                worst = worst.max((ours[0] - theirs[0]).abs()).max((ours[1] - theirs[1]).abs());
+                compared += 1;
+            }
+        }
+        println!("{what}: {compared} interior pixels, largest difference {worst:.5} px");
+        assert!(compared > 100, "{what}: the quad's interior is in view ({compared} pixels)");
+        assert!(worst <= 0.01, "{what}: the Vector pass and the project's flow differ by {worst} px");
+    };
+    check(&next, &|v| [-v[2], v[3]], "to the next frame");
+    check(&before, &|v| [v[0], -v[1]], "to the previous frame");
+    assert!(id.iter().any(|&i| i == NO_ID), "the background is in view");
+}
