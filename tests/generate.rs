@@ -1,6 +1,7 @@
 //! `quintet generate` end to end with the real Mitsuba at a tiny resolution: every point of
 //! the data contract, exact flows, determinism across --jobs and --shard, resuming after
-//! SIGKILL, and a crashing or hanging worker.
+//! SIGKILL, and a crashing or hanging worker. The contract and the flows are also checked on
+//! a dataset made with `--backend blender` (where the `bpy` environment can be set up).
 
 mod common;
 
@@ -55,6 +56,17 @@ static DATASET: LazyLock<(tempfile::TempDir, PathBuf)> = LazyLock::new(|| {
     (dir, out)
 });
 
+/// The same recipe rendered by the Blender backend, or `None` (with the reason printed)
+/// where its environment cannot be set up.
+static BLENDER_DATASET: LazyLock<Option<(tempfile::TempDir, PathBuf)>> = LazyLock::new(|| {
+    drop(common::blender()?);
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = recipe_file(dir.path(), 3, "");
+    let out = dir.path().join("out");
+    generate(&out, &recipe, &["--jobs", "1", "--backend", "blender"]);
+    Some((dir, out))
+});
+
 fn json(path: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
 }
@@ -83,6 +95,16 @@ fn floats(samples: &FlatSamples) -> Vec<f32> {
 #[test]
 fn the_dataset_follows_the_contract() {
     let (_dir, out) = &*DATASET;
+    check_dataset(out, "mitsuba", "3.9.1");
+}
+
+#[test]
+fn the_blender_dataset_follows_the_contract() {
+    let Some((_dir, out)) = &*BLENDER_DATASET else { return };
+    check_dataset(out, "blender", "5.0.1");
+}
+
+fn check_dataset(out: &Path, backend: &str, version: &str) {
     let card = json(&out.join("dataset.json"));
     let manifest = lines(&out.join("manifest.jsonl"));
     let rejected = lines(&out.join("rejected.jsonl"));
@@ -118,8 +140,8 @@ fn the_dataset_follows_the_contract() {
         assert_eq!(meta["split"], if scene == SCENES[0] { "train" } else { "eval" });
         assert_eq!(meta["resolution"], serde_json::json!([W, H]));
         assert!(["move_camera", "move_look_at", "move_both"].contains(&meta["camera_path"].as_str().unwrap()));
-        assert_eq!(meta["render"]["backend"], "mitsuba");
-        assert_eq!(meta["render"]["backend_version"], "3.9.1");
+        assert_eq!(meta["render"]["backend"], backend);
+        assert_eq!(meta["render"]["backend_version"], version);
         assert_eq!(meta["render"]["spp"], 32);
         assert_eq!(meta["render"]["seconds_per_frame"].as_array().unwrap().len(), 5);
         for key in ["clamped_pixels", "environment_fraction", "max_flow_px"] {
@@ -248,6 +270,16 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
 #[test]
 fn flows_are_exact() {
     let (_dir, out) = &*DATASET;
+    check_flows(out);
+}
+
+#[test]
+fn blender_flows_are_exact() {
+    let Some((_dir, out)) = &*BLENDER_DATASET else { return };
+    check_flows(out);
+}
+
+fn check_flows(out: &Path) {
     let (mut static_errors, mut moving_errors, mut round_trip) = (Vec::new(), Vec::new(), Vec::new());
     let mut colour_ratios = Vec::new();
     for dir in sample_dirs(out) {

@@ -181,6 +181,14 @@ class Builder:
             return mix.outputs[2]
         raise ValueError(f"unknown texture type {kind}")
 
+    def feed(self, nodes, links, texture, socket):
+        """Connects a texture to an input: constants as the socket's own value (so Cycles folds
+        them and estimates lights' power exactly), others through their nodes."""
+        if texture["type"] == "constant":
+            socket.default_value = (*texture["value"], 1.0)
+        else:
+            links.new(self.texture(nodes, links, texture), socket)
+
     def scalar(self, nodes, links, texture):
         """A scalar socket from a texture description (its first channel)."""
         socket = self.texture(nodes, links, texture)
@@ -193,12 +201,12 @@ class Builder:
         kind = desc["type"]
         if kind == "diffuse":
             node = nodes.new("ShaderNodeBsdfDiffuse")
-            links.new(self.texture(nodes, links, desc["color"]), node.inputs["Color"])
+            self.feed(nodes, links, desc["color"], node.inputs["Color"])
             node.inputs["Roughness"].default_value = desc.get("roughness", 0.0)
             return node.outputs[0]
         if kind == "principled":
             node = nodes.new("ShaderNodeBsdfPrincipled")
-            links.new(self.texture(nodes, links, desc["base_color"]), node.inputs["Base Color"])
+            self.feed(nodes, links, desc["base_color"], node.inputs["Base Color"])
             for name in ("Metallic", "Roughness", "IOR", "Transmission Weight", "Specular IOR Level",
                          "Coat Weight", "Coat Roughness", "Coat IOR"):
                 key = name.lower().replace(" ", "_")
@@ -219,7 +227,7 @@ class Builder:
         if kind == "glass":
             node = nodes.new("ShaderNodeBsdfGlass")
             node.distribution = desc["distribution"]
-            links.new(self.texture(nodes, links, desc["color"]), node.inputs["Color"])
+            self.feed(nodes, links, desc["color"], node.inputs["Color"])
             node.inputs["Roughness"].default_value = desc["roughness"]
             node.inputs["IOR"].default_value = desc["ior"]
             return node.outputs[0]
@@ -243,22 +251,25 @@ class Builder:
         if key in self.materials:
             return self.materials[key]
         material = self.bpy.data.materials.new(f"m{len(self.materials)}")
+        if emission is not None:
+            # Sample the light from its front only, where it emits (see the Backfacing below).
+            material.cycles.emission_sampling = "FRONT"
         nodes, links = material.node_tree.nodes, material.node_tree.links
         nodes.clear()
         surface = self.shader(nodes, links, desc["bsdf"])
         geometry = nodes.new("ShaderNodeNewGeometry")
         if emission is not None:
-            # Cycles emits from both sides; Tungsten and Mitsuba from the front only.
-            front = nodes.new("ShaderNodeMath")
-            front.operation = "SUBTRACT"
-            front.inputs[0].default_value = 1.0
-            links.new(geometry.outputs["Backfacing"], front.inputs[1])
+            # Cycles emits from both sides, Tungsten and Mitsuba from the front only: the
+            # emission is mixed out on back faces (and lights are sampled from the front only).
             light = nodes.new("ShaderNodeEmission")
-            links.new(self.texture(nodes, links, emission), light.inputs["Color"])
-            links.new(front.outputs[0], light.inputs["Strength"])
+            self.feed(nodes, links, emission, light.inputs["Color"])
+            light.inputs["Strength"].default_value = 1.0
+            front_only = nodes.new("ShaderNodeMixShader")
+            links.new(geometry.outputs["Backfacing"], front_only.inputs["Fac"])
+            links.new(light.outputs[0], front_only.inputs[1])
             add = nodes.new("ShaderNodeAddShader")
             links.new(surface, add.inputs[0])
-            links.new(light.outputs[0], add.inputs[1])
+            links.new(front_only.outputs[0], add.inputs[1])
             surface = add.outputs[0]
         out = nodes.new("ShaderNodeOutputMaterial")
         out.target = "CYCLES"
@@ -480,6 +491,9 @@ def render(bpy, np, mathutils, job):
     seconds = {}
     start = time.perf_counter()
     description = job["scene"]
+    if os.environ.get("QUINTET_BLENDER_DUMP"):  # for debugging: the job as the worker got it
+        with open(os.environ["QUINTET_BLENDER_DUMP"], "w") as f:
+            json.dump(job, f)
     scene = build(bpy, np, mathutils, description, job)
     seconds["load"] = time.perf_counter() - start
     width, height = description["camera"]["width"], description["camera"]["height"]

@@ -372,7 +372,8 @@ impl Translator<'_> {
                     name,
                     "the environment map's orientation in Blender is derived, not yet checked against Mitsuba",
                 );
-                *world = json!({"type": "envmap", "file": bitmap.file, "scale": scale, "rotation": rows});
+                let file = std::path::absolute(&bitmap.file).unwrap_or_else(|_| bitmap.file.clone());
+                *world = json!({"type": "envmap", "file": file, "scale": scale, "rotation": rows});
             }
             Environment::Map { radiance: Texture::Checker { on, off, .. }, scale } => {
                 self.approximate(name, "a checkered environment is rendered as its average colour");
@@ -405,7 +406,8 @@ impl Translator<'_> {
                 let hdr = matches!(ext.as_str(), "exr" | "hdr" | "pfm");
                 json!({
                     "type": "bitmap",
-                    "file": bitmap.file,
+                    // Absolute, so that the worker's working directory does not matter.
+                    "file": std::path::absolute(&bitmap.file).unwrap_or_else(|_| bitmap.file.clone()),
                     "color_space": if bitmap.gamma_correct && !hdr { "sRGB" } else { "Non-Color" },
                     "interpolation": if bitmap.interpolate { "Linear" } else { "Closest" },
                     "extension": if bitmap.clamp { "EXTEND" } else { "REPEAT" },
