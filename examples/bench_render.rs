@@ -1,14 +1,16 @@
 //! Render-time benchmark: colour at several spp and the auxiliary buffers, per scene and per
-//! Mitsuba variant, medians of several warm runs (the first, which compiles kernels, is
-//! reported separately). Prints a Markdown table for `docs/benchmarks.md`.
+//! Mitsuba variant or the Blender backend (`--variants llvm_ad_rgb,blender`), medians of
+//! several warm runs (the first, which compiles kernels, is reported separately), and the
+//! median scene build (the backend's load of the scene, paid by every job). Prints a Markdown
+//! table for `docs/benchmarks.md`.
 //!
 //! cargo run --release --example bench_render -- [--runs N] [--spp 16,64,256]
-//!     [--resolution 320x195] [--variants llvm_ad_rgb,scalar_rgb] SCENE.json…
+//!     [--resolution 320x195] [--variants llvm_ad_rgb,scalar_rgb,blender] SCENE.json…
 
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use quintet::render::{variant, ColorPass, Mitsuba, Request};
+use quintet::render::{variant, Blender, ColorPass, Mitsuba, Renderer, Request};
 
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);
@@ -36,12 +38,16 @@ fn main() -> Result<()> {
             scene => scenes.push(std::path::PathBuf::from(scene)),
         }
     }
-    println!("| scene | variant | pass | first run (s) | median of {runs} warm runs (s) |");
-    println!("|---|---|---|---|---|");
+    println!("| scene | variant | pass | first run (s) | median of {runs} warm runs (s) | scene build median (s) |");
+    println!("|---|---|---|---|---|---|");
     for name in &variants {
-        let libllvm = variant::find_libllvm();
-        let chosen = variant::Variant { name: name.clone(), libllvm, note: String::new() };
-        let mut mitsuba = Mitsuba::start_variant(chosen)?;
+        let mut renderer = if name == "blender" {
+            Renderer::Blender(Blender::start()?)
+        } else {
+            let libllvm = variant::find_libllvm();
+            let chosen = variant::Variant { name: name.clone(), libllvm, note: String::new() };
+            Renderer::Mitsuba(Mitsuba::start_variant(chosen)?)
+        };
         for path in &scenes {
             let scene = quintet::commands::load_scene(path, Some(resolution))?;
             let passes = spps
@@ -57,16 +63,22 @@ fn main() -> Result<()> {
                     Request { color: None, auxiliary: true, ..Request::default() },
                 )));
             for (label, request) in passes {
-                let mut times = Vec::new();
+                let (mut times, mut loads) = (Vec::new(), Vec::new());
                 for _ in 0..=runs {
                     let start = Instant::now();
-                    let rendered = mitsuba.render(&scene, request)?;
+                    let rendered = renderer.render(&scene, request)?;
+                    loads.push(rendered.seconds.load);
                     let pass =
                         rendered.seconds.color.or(rendered.seconds.auxiliary).unwrap_or(start.elapsed().as_secs_f64());
                     times.push(pass);
                 }
                 let first = times.remove(0);
-                println!("| {} | {name} | {label} | {first:.3} | {:.3} |", scene.name, median(times));
+                println!(
+                    "| {} | {name} | {label} | {first:.3} | {:.3} | {:.3} |",
+                    scene.name,
+                    median(times),
+                    median(loads)
+                );
             }
         }
     }

@@ -219,5 +219,39 @@ fn vector_pass_converts_to_the_projects_flow() {
     };
     check(&next, &|v| [-v[2], v[3]], "to the next frame");
     check(&before, &|v| [v[0], -v[1]], "to the previous frame");
-    assert!(id.iter().any(|&i| i == NO_ID), "the background is in view");
+    assert!(id.contains(&NO_ID), "the background is in view");
+}
+
+/// The lights' units: a point light of intensity I over a Lambertian quad of albedo ρ at
+/// distance d gives radiance ρ/π · I/d²; an emitting quad seen face-on shows its radiance; a
+/// constant environment shows its radiance.
+#[test]
+fn lights_have_the_same_radiance() {
+    let Some(mut blender) = common::blender() else { return };
+    let scene = contract::load(
+        r#"{"bsdfs": [{"name": "paint", "type": "lambert", "albedo": 0.5}, {"name": "black", "type": "lambert", "albedo": 0}],
+            "primitives": [
+                {"type": "quad", "bsdf": "paint", "transform": {"scale": 4, "rotation": [90, 0, 0]}},
+                {"type": "point", "emission": 10, "transform": {"position": [0, 0, 2]}},
+                {"type": "quad", "bsdf": "black", "emission": 3, "transform": {"position": [-1.5, 0, 1], "scale": 1, "rotation": [90, 0, 0]}},
+                {"type": "infinite_sphere", "emission": 0.25}
+            ],
+            "camera": {"fov": 60, "resolution": [32, 32], "transform": {"position": [0, 0, 5], "look_at": [0, 0, 0]}},
+            "integrator": {"type": "path_tracer", "max_bounces": 1}}"#,
+    );
+    let request = Request { color: Some(ColorPass { spp: 64, seed: 0 }), auxiliary: true, ..Request::default() };
+    let frame = blender.render(&scene, request).unwrap().buffers;
+    let (color, id) = (frame.color.unwrap(), frame.id.unwrap());
+    let at = |x: usize, y: usize| color[y * 32 + x];
+    // The centre pixel sees the floor straight below the light, 2 away, plus the environment's
+    // 0.25·ρ (the emitting quad faces away from the floor and emits from its front only).
+    let point = 0.5 / std::f32::consts::PI * 10.0 / 4.0 + 0.25 * 0.5;
+    let centre = (at(15, 15)[0] + at(16, 15)[0] + at(15, 16)[0] + at(16, 16)[0]) / 4.0;
+    assert!((centre - point).abs() < 0.05 * point, "point light: {centre} not ≈ {point}");
+    // A pixel inside the emitting quad (its neighbours see it too: no edge blending).
+    let light = (33..32 * 31)
+        .find(|&i| [i, i - 1, i + 1, i - 32, i + 32].iter().all(|&j| id[j] == 2))
+        .expect("the emitting quad is in view");
+    assert!((color[light][0] - 3.0).abs() < 0.05, "emitting quad: {:?}", color[light]);
+    assert!((at(0, 0)[0] - 0.25).abs() < 1e-3, "environment: {:?}", at(0, 0));
 }

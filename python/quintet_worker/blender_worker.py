@@ -506,7 +506,7 @@ def render(bpy, np, mathutils, job):
         start = time.perf_counter()
         denoise = job.get("denoise")
         cycles.samples = color["spp"]
-        cycles.seed = color["seed"]
+        cycles.seed = color["seed"] & 0x7FFFFFFF  # Cycles takes a signed 32-bit seed
         cycles.use_denoising = denoise is not None
         if denoise is not None:
             cycles.denoiser = "OPENIMAGEDENOISE"

@@ -105,10 +105,11 @@ pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
     Translation { description, assets: t.assets.into_values().collect(), approximations: t.approximations }
 }
 
-/// A point light's power in Blender's watts for a radiant intensity in W/sr: Cycles divides a
-/// point light's power by 4π (the sphere of directions) and by π once more.
+/// A point light's power in Blender's watts for a radiant intensity in W/sr: Cycles spreads a
+/// point light's power over the sphere of directions, I = P / 4π (measured against Mitsuba
+/// and the analytic answer in `tests/render_blender.rs`).
 pub fn point_power(intensity: DVec3) -> DVec3 {
-    intensity * 4.0 * PI * PI
+    intensity * 4.0 * PI
 }
 
 /// Blender's camera-to-world: columns right, up, backward, origin (Blender cameras look

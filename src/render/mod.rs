@@ -177,16 +177,14 @@ impl Renderer {
 }
 
 /// Sends one job (the backend's scene description plus the request) to a worker and reads
-/// the buffers it wrote back.
+/// the buffers it wrote back; `seconds.total` counts from `start`.
 fn run_job(
     worker: &mut worker::Worker,
-    job_id: u64,
+    (job_id, timeout, start): (u64, Duration, Instant),
     scene_description: serde_json::Value,
     extra: serde_json::Value,
     scene: &Scene,
     request: Request,
-    timeout: Duration,
-    start: Instant,
 ) -> Result<(Rendered, tempfile::TempDir)> {
     let out_dir = tempfile::tempdir().context("cannot create a temporary directory for the buffers")?;
     let camera = &scene.camera;
@@ -300,7 +298,7 @@ impl Blender {
         self.next_job += 1;
         let extra = json!({"vector": motion.is_some()});
         let (rendered, out_dir) =
-            run_job(&mut self.worker, self.next_job, description, extra, scene, request, self.timeout, start)?;
+            run_job(&mut self.worker, (self.next_job, self.timeout, start), description, extra, scene, request)?;
         let vector = match motion {
             None => None,
             Some(_) => {
@@ -361,7 +359,7 @@ impl Mitsuba {
         self.next_job += 1;
         let extra = json!({"primitive_of_shape": translation.primitive_of_shape});
         let (rendered, _out_dir) =
-            run_job(&mut self.worker, self.next_job, translation.dict, extra, scene, request, self.timeout, start)?;
+            run_job(&mut self.worker, (self.next_job, self.timeout, start), translation.dict, extra, scene, request)?;
         Ok(rendered)
     }
 }
