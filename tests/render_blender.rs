@@ -111,6 +111,30 @@ fn agreement(a: &FrameBuffers, b: &FrameBuffers) -> Agreement {
     Agreement { id, depth, normal, psnr: if mse == 0.0 { f64::INFINITY } else { -10.0 * mse.log10() } }
 }
 
+/// The project's flow from `here` (rendered from `from`'s camera) to `there` (from `to`'s),
+/// objects still.
+fn flow_between(from: &Scene, to: &Scene, here: &FrameBuffers, there: &FrameBuffers) -> motion::Flow {
+    let (w, h) = from.camera.resolution;
+    let camera = |s: &Scene| {
+        let c = &s.camera;
+        CameraModel::look_at(c.position, c.look_at, c.up, c.fov_x_deg, w, h).unwrap()
+    };
+    let poses: Vec<DMat4> = from.primitives.iter().map(|p| p.to_world).collect();
+    let a = FrameGeometry {
+        camera: camera(from),
+        depth: here.depth.as_deref().unwrap(),
+        id: here.id.as_deref().unwrap(),
+        object_to_world: &poses,
+    };
+    let b = FrameGeometry {
+        camera: camera(to),
+        depth: there.depth.as_deref().unwrap(),
+        id: there.id.as_deref().unwrap(),
+        object_to_world: &poses,
+    };
+    motion::flow(&a, &b).unwrap()
+}
+
 /// Both backends on the same scenes, same camera, same resolution: the auxiliary buffers
 /// agree per the thresholds, and the colour of the diffuse-only Cornell box within
 /// 30 dB PSNR. Prints the figures (`cargo test --release --test render_blender -- --nocapture`).
@@ -119,23 +143,42 @@ fn agrees_with_mitsuba_on_the_shipped_scenes() {
     let Some(mut blender) = common::blender() else { return };
     let (w, h, spp) = (64, 40, 64);
     let request = Request { color: Some(ColorPass { spp, seed: 3 }), auxiliary: true, ..Request::default() };
-    println!("scene | id equal | depth within 0.1% | normal within 1° | colour PSNR (dB) | Mitsuba s | Blender s");
+    println!("scene | id equal | depth within 0.1% | normal within 1° | flow within 0.01 px | colour PSNR (dB)");
     for path in comparison_scenes() {
         let mut scene = scene::load(&path).unwrap();
         scene.camera.resolution = (w, h);
         let mitsuba = common::mitsuba().render(&scene, request).unwrap();
         let cycles = blender.render(&scene, request).unwrap();
         let a = agreement(&mitsuba.buffers, &cycles.buffers);
+        // Flows from each backend's own depth and ids to a second frame whose camera moved.
+        let mut moved = scene.clone();
+        let right = (scene.camera.look_at - scene.camera.position).cross(scene.camera.up).normalize();
+        moved.camera.position += 0.05 * right;
+        moved.camera.look_at += 0.05 * right;
+        let aux = Request { auxiliary: true, ..Request::default() };
+        let flow_m =
+            flow_between(&scene, &moved, &mitsuba.buffers, &common::mitsuba().render(&moved, aux).unwrap().buffers);
+        let flow_b = flow_between(&scene, &moved, &cycles.buffers, &blender.render(&moved, aux).unwrap().buffers);
+        let finite = |f: [f32; 2]| f[0].is_finite() && f[1].is_finite();
+        let flow = flow_m
+            .xy
+            .iter()
+            .zip(&flow_b.xy)
+            .filter(|(m, b)| {
+                (!finite(**m) && !finite(**b)) || ((m[0] - b[0]).abs() <= 0.01 && (m[1] - b[1]).abs() <= 0.01)
+            })
+            .count() as f64
+            / (w * h) as f64;
         println!(
-            "{} | {:.2}% | {:.2}% | {:.2}% | {:.1} | {:.2} | {:.2}",
+            "{} | {:.2}% | {:.2}% | {:.2}% | {:.2}% | {:.1}",
             scene.name,
             100.0 * a.id,
             100.0 * a.depth,
             100.0 * a.normal,
+            100.0 * flow,
             a.psnr,
-            mitsuba.seconds.total,
-            cycles.seconds.total
         );
+        assert!(flow >= 0.99, "{}: flows agree on {:.2}% of pixels", scene.name, 100.0 * flow);
         assert!(a.id >= 0.995, "{}: id agrees on {:.2}% of pixels", scene.name, 100.0 * a.id);
         assert!(a.depth >= 0.99, "{}: depth agrees on {:.2}% of pixels", scene.name, 100.0 * a.depth);
         assert!(a.normal >= 0.99, "{}: normals agree on {:.2}% of pixels", scene.name, 100.0 * a.normal);
