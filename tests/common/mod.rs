@@ -34,14 +34,15 @@ pub fn mitsuba() -> MutexGuard<'static, Mitsuba> {
 }
 
 /// One Blender worker for the whole test binary, or `None` (with the reason printed) where
-/// its `bpy` environment cannot be set up here (no CPython 3.11, no package index).
+/// its `bpy` environment cannot be set up here (no CPython 3.11, no package index). A worker
+/// that fails to start once its environment is ready is a failure, not a skip.
 pub fn blender() -> Option<MutexGuard<'static, Blender>> {
-    static WORKER: LazyLock<Option<Mutex<Blender>>> = LazyLock::new(|| match Blender::start() {
-        Ok(blender) => Some(Mutex::new(blender)),
-        Err(error) => {
-            eprintln!("note: skipping the Blender renders: the Blender backend cannot start here: {error:#}");
-            None
+    static WORKER: LazyLock<Option<Mutex<Blender>>> = LazyLock::new(|| {
+        if let Err(error) = quintet::render::python_env::ensure(quintet::render::python_env::BLENDER_REQUIREMENTS) {
+            eprintln!("note: skipping the Blender renders: its bpy environment cannot be set up here: {error:#}");
+            return None;
         }
+        Some(Mutex::new(Blender::start().expect("the Blender worker starts once its environment is ready")))
     });
     WORKER.as_ref().map(|w| w.lock().unwrap_or_else(|poisoned| poisoned.into_inner()))
 }
