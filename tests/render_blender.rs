@@ -298,3 +298,25 @@ fn lights_have_the_same_radiance() {
     assert!((color[light][0] - 3.0).abs() < 0.05, "emitting quad: {:?}", color[light]);
     assert!((at(0, 0)[0] - 0.25).abs() < 1e-3, "environment: {:?}", at(0, 0));
 }
+
+/// An environment map looks the same through both backends in several directions (its
+/// orientation in Blender is derived from Mitsuba's lookup; a wrong axis or a mirror shows as
+/// a much lower PSNR).
+#[test]
+fn environment_maps_face_the_same_way() {
+    let Some(map) = common::shared_scene("materialtest/envmap.hdr") else { return };
+    let Some(mut blender) = common::blender() else { return };
+    let request = Request { color: Some(ColorPass { spp: 4, seed: 0 }), auxiliary: true, ..Request::default() };
+    for look in ["0, 0, -1", "1, 0.3, 0", "0, 0.9, 0.3"] {
+        let scene = contract::load(&format!(
+            r#"{{"primitives": [{{"type": "infinite_sphere", "emission": "{}", "transform": {{"rotation": [0, -67.2614, 0]}}}}],
+                "camera": {{"fov": 90, "resolution": [64, 40], "transform": {{"position": [0, 0, 0], "look_at": [{look}]}}}}}}"#,
+            map.display()
+        ));
+        let mitsuba = common::mitsuba().render(&scene, request).unwrap().buffers;
+        let cycles = blender.render(&scene, request).unwrap().buffers;
+        let psnr = agreement(&mitsuba, &cycles).psnr;
+        println!("looking at ({look}): colour PSNR {psnr:.1} dB");
+        assert!(psnr >= 24.0, "looking at ({look}): the environment differs, PSNR {psnr:.1} dB");
+    }
+}

@@ -369,10 +369,6 @@ impl Translator<'_> {
                 let swap = DMat3::from_cols(DVec3::Y, DVec3::Z, DVec3::X);
                 let rotation = swap * frame.transpose();
                 let rows: Vec<[f64; 3]> = (0..3).map(|r| rotation.row(r).to_array()).collect();
-                self.approximate(
-                    name,
-                    "the environment map's orientation in Blender is derived, not yet checked against Mitsuba",
-                );
                 let file = std::path::absolute(&bitmap.file).unwrap_or_else(|_| bitmap.file.clone());
                 *world = json!({"type": "envmap", "file": file, "scale": scale, "rotation": rows});
             }
