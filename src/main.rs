@@ -48,6 +48,9 @@ struct GenerateArgs {
     /// counts instead.
     #[arg(long)]
     no_finalize: bool,
+    /// Renderer.
+    #[arg(long, value_enum, default_value_t = Backend::Mitsuba)]
+    backend: Backend,
 }
 
 /// Options of `quintet slurm submit`.
@@ -220,12 +223,26 @@ struct StudyArgs {
     /// temporary folder.
     #[arg(long)]
     keep_sequence: bool,
+    /// Renderer of every frame.
+    #[arg(long, value_enum, default_value_t = Backend::Mitsuba)]
+    backend: Backend,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum Backend {
     /// Mitsuba 3 (through its Python package, in quintet's own environment).
     Mitsuba,
+    /// Blender's Cycles (through the `bpy` package, in its own environment; needs CPython 3.11).
+    Blender,
+}
+
+impl From<Backend> for quintet::render::Backend {
+    fn from(backend: Backend) -> Self {
+        match backend {
+            Backend::Mitsuba => quintet::render::Backend::Mitsuba,
+            Backend::Blender => quintet::render::Backend::Blender,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -329,8 +346,8 @@ fn main() -> ExitCode {
             plan(recipe.as_deref(), frame_core_seconds, tasks, cpus_per_task, json)
         }
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
-        Command::Render { scene, out, resolution, spp, seed, backend: Backend::Mitsuba } => {
-            render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed })
+        Command::Render { scene, out, resolution, spp, seed, backend } => {
+            render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed, backend: backend.into() })
         }
     };
     match result {
@@ -395,6 +412,7 @@ fn study(args: StudyArgs) -> anyhow::Result<()> {
         aux_repeats: args.aux_repeats,
         seed: args.seed,
         keep_sequence: args.keep_sequence,
+        backend: args.backend.into(),
         ..quintet::study::StudyOptions::new(args.scene, args.out.clone())
     };
     let study = quintet::study::run(&options, |line| eprintln!("{line}"))?;
@@ -417,6 +435,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         jobs: args.jobs,
         shard: args.shard,
         finalize: !args.no_finalize,
+        backend: args.backend.into(),
     };
     let summary = quintet::generate::generate(&recipe, &options)?;
     if args.no_finalize {

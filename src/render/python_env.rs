@@ -4,3 +4,6 @@ pub use quintet_pyenv::{ensure, home, PythonEnv};
 
 /// Pinned packages of the Mitsuba worker.
 pub const MITSUBA_REQUIREMENTS: &str = include_str!("../../python/requirements-mitsuba.txt");
+
+/// Pinned packages of the Blender worker (`bpy` needs CPython 3.11: see `QUINTET_PYTHON`).
+pub const BLENDER_REQUIREMENTS: &str = include_str!("../../python/requirements-blender.txt");

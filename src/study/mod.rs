@@ -36,7 +36,7 @@ use serde_json::{json, Value};
 use crate::generate::{self, GenerateOptions, Overrides};
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::recipe::LoadedRecipe;
-use crate::render::{ColorPass, Denoise, Mitsuba, Request};
+use crate::render::{Backend, ColorPass, Denoise, Renderer, Request};
 use crate::scene::Scene;
 use crate::variant::{self, BaseScene};
 
@@ -87,6 +87,8 @@ pub struct StudyOptions {
     pub seed: u64,
     /// Keep the sequence's dataset in `out/sequence` instead of a temporary folder.
     pub keep_sequence: bool,
+    /// The renderer of every frame.
+    pub backend: Backend,
 }
 
 impl StudyOptions {
@@ -103,6 +105,7 @@ impl StudyOptions {
             aux_repeats: 3,
             seed: 1,
             keep_sequence: false,
+            backend: Backend::Mitsuba,
         }
     }
 
@@ -259,14 +262,18 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         "redrawing the variant gave another camera ({position:?}, the sample has {recorded}): draw is not deterministic"
     );
 
-    progress.say("starting the Mitsuba worker");
-    let mut mitsuba = Mitsuba::start()?;
-    let renderer = json!({"backend": "mitsuba", "variant": mitsuba.variant.name, "version": mitsuba.version()});
+    progress.say(&format!("starting the {} worker", options.backend.name()));
+    let mut renderer = Renderer::start(options.backend)?;
+    let renderer_info = json!({
+        "backend": options.backend.name(),
+        "variant": renderer.configuration().0,
+        "version": renderer.version(),
+    });
     let denoise = Some(Denoise { quality: DENOISE_QUALITY, keep_noisy: true });
 
     // Compile the kernels at this resolution before anything is timed.
     progress.say("warming up (kernel compilation, not timed)");
-    warm_up(&mut mitsuba, &middle)?;
+    warm_up(&mut renderer, &middle)?;
 
     // The reference.
     let passes = options.reference_spp.div_ceil(REFERENCE_PASS_SPP);
@@ -277,7 +284,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         let spp = (options.reference_spp - done).min(REFERENCE_PASS_SPP);
         progress.say(&format!("reference pass {}/{passes}: {spp} spp", pass + 1));
         let color = ColorPass { spp, seed: REFERENCE_SEED + pass };
-        let rendered = mitsuba.render(&middle, Request { color: Some(color), ..Request::default() })?;
+        let rendered = renderer.render(&middle, Request { color: Some(color), ..Request::default() })?;
         reference_seconds += rendered.seconds.color.unwrap_or(0.0);
         let pixels = rendered.buffers.color.context("the worker returned no colour")?;
         for (s, v) in sum.iter_mut().zip(pixels.iter().flatten()) {
@@ -295,7 +302,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         progress.say(&format!("spp {spp}: colour, auxiliary buffers, denoising"));
         let color = ColorPass { spp, seed: index as u32 };
         let rendered =
-            mitsuba.render(&middle, Request { color: Some(color), auxiliary: true, denoise, fault: None })?;
+            renderer.render(&middle, Request { color: Some(color), auxiliary: true, denoise, fault: None })?;
         let s = rendered.seconds;
         let (color_s, aux_s, denoise_s) =
             (s.color.unwrap_or(0.0), s.auxiliary.unwrap_or(0.0), s.denoise.unwrap_or(0.0));
@@ -320,7 +327,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     let mut aux_times = Vec::new();
     for repeat in 0..options.aux_repeats {
         progress.say(&format!("auxiliary buffers alone, {}/{}", repeat + 1, options.aux_repeats));
-        let rendered = mitsuba.render(&middle, Request { auxiliary: true, ..Request::default() })?;
+        let rendered = renderer.render(&middle, Request { auxiliary: true, ..Request::default() })?;
         aux_times.push(rendered.seconds.auxiliary.unwrap_or(0.0));
     }
     let auxiliary_seconds = median(&mut aux_times);
@@ -331,10 +338,10 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         let mut scene = middle.clone();
         scene.camera.resolution = (rw, rh);
         progress.say(&format!("resolution {rw}×{rh}: warm-up, then {} spp timed", options.sequence_spp));
-        warm_up(&mut mitsuba, &scene)?;
+        warm_up(&mut renderer, &scene)?;
         let color = ColorPass { spp: options.sequence_spp, seed: 0 };
         let request = Request { color: Some(color), auxiliary: true, denoise, fault: None };
-        let s = mitsuba.render(&scene, request)?.seconds;
+        let s = renderer.render(&scene, request)?.seconds;
         resolution_rows.push(ResolutionRow {
             width: rw,
             height: rh,
@@ -345,7 +352,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
             load_seconds: s.load,
         });
     }
-    drop(mitsuba);
+    drop(renderer);
 
     // The interpolation methods on the sequence.
     progress.say("interpolation methods on the middle frame");
@@ -380,7 +387,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         options,
         scene_path: &scene_path,
         scene_name: &scene_name,
-        renderer,
+        renderer: renderer_info,
         sample: &sample,
         reference_seconds,
         passes,
@@ -423,7 +430,13 @@ fn make_sequence(
             seed: Some(options.seed),
         };
         overrides.apply(&mut recipe, &std::env::current_dir()?)?;
-        let generate_options = GenerateOptions { out: out.to_path_buf(), jobs: 1, shard: (0, 1), finalize: true };
+        let generate_options = GenerateOptions {
+            out: out.to_path_buf(),
+            jobs: 1,
+            shard: (0, 1),
+            finalize: true,
+            backend: options.backend,
+        };
         let summary = generate::generate(&recipe, &generate_options)?;
         if summary.accepted > 0 {
             let entries = quintet_interp::eval::read_manifest(out)?;
@@ -440,11 +453,11 @@ fn make_sequence(
 }
 
 /// One untimed render of every pass, so that the timed ones find their kernels compiled.
-fn warm_up(mitsuba: &mut Mitsuba, scene: &Scene) -> Result<()> {
+fn warm_up(renderer: &mut Renderer, scene: &Scene) -> Result<()> {
     let denoise = Some(Denoise { quality: DENOISE_QUALITY, keep_noisy: true });
     let color = Some(ColorPass { spp: 1, seed: 0 });
-    mitsuba.render(scene, Request { color, auxiliary: true, denoise, fault: None })?;
-    mitsuba.render(scene, Request { auxiliary: true, ..Request::default() })?;
+    renderer.render(scene, Request { color, auxiliary: true, denoise, fault: None })?;
+    renderer.render(scene, Request { auxiliary: true, ..Request::default() })?;
     Ok(())
 }
 

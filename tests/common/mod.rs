@@ -6,8 +6,10 @@ use std::path::{Path, PathBuf};
 use std::sync::{LazyLock, Mutex, MutexGuard};
 
 use exr::prelude::{read_all_flat_layers_from_file, FlatSamples};
-use quintet::render::Mitsuba;
+use quintet::render::{Blender, Mitsuba};
 use serde_json::Value;
+
+pub mod contract;
 
 /// The shipped scenes the small test recipes use: the first for training, the second for eval.
 pub const SCENES: [&str; 2] = ["living-room", "study"];
@@ -100,6 +102,20 @@ pub fn write_scene(json: &str) -> (tempfile::TempDir, PathBuf) {
 pub fn mitsuba() -> MutexGuard<'static, Mitsuba> {
     static WORKER: LazyLock<Mutex<Mitsuba>> = LazyLock::new(|| Mutex::new(Mitsuba::start().expect("Mitsuba starts")));
     WORKER.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// One Blender worker for the whole test binary, or `None` (with the reason printed) where
+/// its `bpy` environment cannot be set up here (no CPython 3.11, no package index). A worker
+/// that fails to start once its environment is ready is a failure, not a skip.
+pub fn blender() -> Option<MutexGuard<'static, Blender>> {
+    static WORKER: LazyLock<Option<Mutex<Blender>>> = LazyLock::new(|| {
+        if let Err(error) = quintet::render::python_env::ensure(quintet::render::python_env::BLENDER_REQUIREMENTS) {
+            eprintln!("note: skipping the Blender renders: its bpy environment cannot be set up here: {error:#}");
+            return None;
+        }
+        Some(Mutex::new(Blender::start().expect("the Blender worker starts once its environment is ready")))
+    });
+    WORKER.as_ref().map(|w| w.lock().unwrap_or_else(|poisoned| poisoned.into_inner()))
 }
 
 /// A camera at (0, 0, 5·s) looking at the origin (fov 60° along x) at a 4·s × 4·s quad in the
