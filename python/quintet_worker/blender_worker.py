@@ -604,33 +604,18 @@ def main():
     os.dup2(2, 1)
     sys.stdout = sys.stderr
 
-    def send(message):
-        protocol.write(json.dumps(message) + "\n")
-        protocol.flush()
-
     import bpy
     import mathutils
     import numpy as np
+
+    from job_loop import serve
 
     if os.environ.get("QUINTET_BLENDER_DEVICE", "").upper() == "CPU":
         device = "CPU"
     else:
         device = choose_device(bpy)
-    send({"ready": True, "blender": bpy.app.version_string, "device": device})
-    for line in sys.stdin:
-        if not line.strip():
-            continue
-        job = json.loads(line)
-        fault = job.get("fault")  # injected by tests of crash handling only
-        if fault == "crash":
-            os._exit(3)
-        if fault == "hang":
-            time.sleep(1e6)
-        try:
-            reply = render(bpy, np, mathutils, job)
-        except Exception as error:  # reported to the Rust side, which decides what to do
-            reply = {"job": job.get("job"), "ok": False, "error": f"{type(error).__name__}: {error}"}
-        send(reply)
+    hello = {"ready": True, "blender": bpy.app.version_string, "device": device}
+    serve(protocol, hello, lambda job: render(bpy, np, mathutils, job))
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ Depth is measured from the camera position along its forward axis (not Mitsuba's
 distance, which starts at the near clip plane).
 """
 
-import json
 import os
 import sys
 import time
@@ -159,30 +158,15 @@ def main():
     # Anything Mitsuba or numpy prints must not corrupt the protocol channel.
     sys.stdout = sys.stderr
 
-    def send(message):
-        protocol.write(json.dumps(message) + "\n")
-        protocol.flush()
-
     import drjit as dr
     import mitsuba as mi
     import numpy as np
 
+    from job_loop import serve
+
     mi.set_variant(variant)
-    send({"ready": True, "variant": variant, "mitsuba": mi.__version__})
-    for line in sys.stdin:
-        if not line.strip():
-            continue
-        job = json.loads(line)
-        fault = job.get("fault")  # injected by tests of crash handling only
-        if fault == "crash":
-            os._exit(3)
-        if fault == "hang":
-            time.sleep(1e6)
-        try:
-            reply = render(mi, dr, np, job)
-        except Exception as error:  # reported to the Rust side, which decides what to do
-            reply = {"job": job.get("job"), "ok": False, "error": f"{type(error).__name__}: {error}"}
-        send(reply)
+    hello = {"ready": True, "variant": variant, "mitsuba": mi.__version__}
+    serve(protocol, hello, lambda job: render(mi, dr, np, job))
 
 
 if __name__ == "__main__":

@@ -416,19 +416,13 @@ impl Translator<'_> {
         }
     }
 
-    /// A scalar parameter as a number; textures reduced as the Mitsuba backend reduces them.
+    /// A scalar parameter as a number ([`Texture::as_constant`], with its warning).
     fn scalar(&mut self, name: &str, what: &str, texture: &Texture) -> f64 {
-        match texture {
-            Texture::Constant(c) => c.x,
-            Texture::Checker { on, off, .. } => {
-                self.approximate(name, format!("a checkered {what} is rendered as its average"));
-                (on.x + off.x) * 0.5
-            }
-            Texture::Bitmap(_) => {
-                self.approximate(name, format!("a bitmap {what} is rendered as 0.5"));
-                0.5
-            }
+        let (value, approximation) = texture.as_constant(what);
+        if let Some(message) = approximation {
+            self.approximate(name, message);
         }
+        value
     }
 
     /// Blender's roughness for a Tungsten roughness (= microfacet α): α = roughness².

@@ -291,20 +291,14 @@ impl Translator<'_> {
         }
     }
 
-    /// A scalar parameter that Mitsuba takes as a plain number (roughness): textures are
-    /// reduced to their mean with a warning.
+    /// A scalar parameter that Mitsuba takes as a plain number (roughness):
+    /// [`Texture::as_constant`], with its warning.
     fn scalar(&mut self, name: &str, what: &str, texture: &Texture) -> f64 {
-        match texture {
-            Texture::Constant(c) => c.x,
-            Texture::Checker { on, off, .. } => {
-                self.approximate(name, format!("a checkered {what} is rendered as its average"));
-                (on.x + off.x) * 0.5
-            }
-            Texture::Bitmap(_) => {
-                self.approximate(name, format!("a bitmap {what} is rendered as 0.5"));
-                0.5
-            }
+        let (value, approximation) = texture.as_constant(what);
+        if let Some(message) = approximation {
+            self.approximate(name, message);
         }
+        value
     }
 
     fn alpha(&mut self, name: &str, roughness: &Texture) -> f64 {

@@ -87,6 +87,8 @@ const CLEAN_GUIDES_SPP: u32 = 16;
 
 const WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/mitsuba_worker.py");
 const BLENDER_WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/blender_worker.py");
+/// The job loop both workers import from their own folder.
+const JOB_LOOP_SOURCE: &str = include_str!("../../python/quintet_worker/job_loop.py");
 
 /// Which renderer draws the frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -246,6 +248,7 @@ impl Blender {
     /// Sets up the `bpy` environment if needed (a 374 MB wheel, once) and starts a worker.
     pub fn start() -> Result<Blender> {
         let env = python_env::ensure(python_env::BLENDER_REQUIREMENTS)?;
+        env.script("job_loop.py", JOB_LOOP_SOURCE)?;
         let script = env.script("blender_worker.py", BLENDER_WORKER_SOURCE)?;
         let mut command = Command::new(env.python());
         command.arg(&script);
@@ -344,6 +347,7 @@ impl Mitsuba {
     /// Starts a worker on the given variant.
     pub fn start_variant(variant: variant::Variant) -> Result<Mitsuba> {
         let env = python_env::ensure(python_env::MITSUBA_REQUIREMENTS)?;
+        env.script("job_loop.py", JOB_LOOP_SOURCE)?;
         let script = env.script("mitsuba_worker.py", WORKER_SOURCE)?;
         let mut command = Command::new(env.python());
         command.arg(&script).arg(&variant.name);

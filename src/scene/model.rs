@@ -290,6 +290,21 @@ pub enum Texture {
     },
 }
 
+impl Texture {
+    /// The texture as one number (its first channel), for a parameter that a backend takes
+    /// only as a constant: a checker gives its average, a bitmap 0.5. `what` names the
+    /// parameter in the approximation message, which is `None` for a constant.
+    pub fn as_constant(&self, what: &str) -> (f64, Option<String>) {
+        match self {
+            Texture::Constant(c) => (c.x, None),
+            Texture::Checker { on, off, .. } => {
+                ((on.x + off.x) * 0.5, Some(format!("a checkered {what} is rendered as its average")))
+            }
+            Texture::Bitmap(_) => (0.5, Some(format!("a bitmap {what} is rendered as 0.5"))),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bitmap {
     pub file: PathBuf,
