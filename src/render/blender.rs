@@ -17,7 +17,10 @@ use glam::{DMat3, DMat4, DVec3};
 use serde_json::{json, Value};
 
 use super::asset::Asset;
-use super::mitsuba::{camera_to_world, clip_range, metal_ior, normal_reflectance, orthonormal_part};
+use super::mitsuba::{
+    camera_to_world, clip_range, coat_substrate, metal_ior, normal_reflectance, orthonormal_part, CoatSubstrate,
+    SubstrateSurface,
+};
 use crate::scene::mesh::Mesh;
 use crate::scene::{
     Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, PrimitiveKind, Scene, Shape, Texture,
@@ -583,16 +586,12 @@ impl Translator<'_> {
         roughness: Option<f64>,
     ) -> Value {
         let tint = (-2.0 * thickness * sigma_a).exp();
-        let constant = |t: &Texture| t.constant().unwrap_or(DVec3::splat(0.5));
-        let (base, metallic, base_roughness) = match &substrate.bsdf {
-            Bsdf::Conductor { albedo, metal } => (normal_reflectance(metal) * constant(albedo), 1.0, 0.0),
-            Bsdf::RoughConductor { albedo, metal, roughness, .. } => {
-                (normal_reflectance(metal) * constant(albedo), 1.0, self.roughness(name, roughness))
-            }
-            Bsdf::Lambert { albedo } | Bsdf::OrenNayar { albedo, .. } => (constant(albedo), 0.0, 1.0),
-            Bsdf::Plastic { albedo, .. } => (constant(albedo), 0.0, 0.0),
-            Bsdf::RoughPlastic { albedo, roughness, .. } => (constant(albedo), 0.0, self.roughness(name, roughness)),
-            _ => (DVec3::splat(0.5), 0.0, 0.7),
+        let CoatSubstrate { base, metallic, surface } = coat_substrate(&substrate.bsdf);
+        let base_roughness = match surface {
+            SubstrateSurface::Smooth => 0.0,
+            SubstrateSurface::Diffuse => 1.0,
+            SubstrateSurface::Rough(roughness) => self.roughness(name, roughness),
+            SubstrateSurface::Other => 0.7,
         };
         self.approximate(
             name,

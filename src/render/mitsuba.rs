@@ -478,16 +478,12 @@ impl Translator<'_> {
         coat_alpha: Option<f64>,
     ) -> Value {
         let tint = (-2.0 * thickness * sigma_a).exp();
-        let constant = |t: &Texture| t.constant().unwrap_or(DVec3::splat(0.5));
-        let (base, metallic, alpha) = match &substrate.bsdf {
-            Bsdf::Conductor { albedo, metal } => (normal_reflectance(metal) * constant(albedo), 1.0, 1e-3),
-            Bsdf::RoughConductor { albedo, metal, roughness, .. } => {
-                (normal_reflectance(metal) * constant(albedo), 1.0, self.alpha(name, roughness))
-            }
-            Bsdf::Lambert { albedo } | Bsdf::OrenNayar { albedo, .. } => (constant(albedo), 0.0, 1.0),
-            Bsdf::Plastic { albedo, .. } => (constant(albedo), 0.0, 1e-3),
-            Bsdf::RoughPlastic { albedo, roughness, .. } => (constant(albedo), 0.0, self.alpha(name, roughness)),
-            _ => (DVec3::splat(0.5), 0.0, 0.5),
+        let CoatSubstrate { base, metallic, surface } = coat_substrate(&substrate.bsdf);
+        let alpha = match surface {
+            SubstrateSurface::Smooth => 1e-3,
+            SubstrateSurface::Diffuse => 1.0,
+            SubstrateSurface::Rough(roughness) => self.alpha(name, roughness),
+            SubstrateSurface::Other => 0.5,
         };
         let coat_gloss = coat_alpha.map_or(1.0, |a| (1.0 - a.sqrt()).clamp(0.0, 1.0));
         self.approximate(
@@ -539,6 +535,40 @@ pub(crate) fn normal_reflectance(metal: &Metal) -> DVec3 {
     let (eta, k) = metal_ior(metal);
     let one = DVec3::ONE;
     ((eta - one) * (eta - one) + k * k) / ((eta + one) * (eta + one) + k * k)
+}
+
+/// A coat's substrate reduced to the base of a Principled-style BSDF, as both backends render
+/// a coat: base colour, metallic, and how rough the surface is (each backend turns that into
+/// its own roughness parameter). Textured colours count as their constant or 0.5 grey; BSDFs
+/// without an obvious base are grey, non-metallic and [`SubstrateSurface::Other`].
+pub(crate) struct CoatSubstrate<'a> {
+    pub base: DVec3,
+    pub metallic: f64,
+    pub surface: SubstrateSurface<'a>,
+}
+
+pub(crate) enum SubstrateSurface<'a> {
+    Smooth,
+    Diffuse,
+    Rough(&'a Texture),
+    Other,
+}
+
+pub(crate) fn coat_substrate(bsdf: &Bsdf) -> CoatSubstrate<'_> {
+    let constant = |t: &Texture| t.constant().unwrap_or(DVec3::splat(0.5));
+    let (base, metallic, surface) = match bsdf {
+        Bsdf::Conductor { albedo, metal } => {
+            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Smooth)
+        }
+        Bsdf::RoughConductor { albedo, metal, roughness, .. } => {
+            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Rough(roughness))
+        }
+        Bsdf::Lambert { albedo } | Bsdf::OrenNayar { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Diffuse),
+        Bsdf::Plastic { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Smooth),
+        Bsdf::RoughPlastic { albedo, roughness, .. } => (constant(albedo), 0.0, SubstrateSurface::Rough(roughness)),
+        _ => (DVec3::splat(0.5), 0.0, SubstrateSurface::Other),
+    };
+    CoatSubstrate { base, metallic, surface }
 }
 
 fn medium_dict(medium: &Medium) -> Value {
