@@ -149,9 +149,8 @@ impl Composite {
             mask_t: vec![0.0; size.len()],
             top: std::array::from_fn(|_| vec![0; size.len()]),
         };
-        let full = vec![1.0; size.len()];
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
-            composite.merge(frame, layer, 0, &full, full_rect(size));
+            composite.merge(frame, layer, 0, Coverage::Whole, full_rect(size));
         }
         composite
     }
@@ -170,55 +169,116 @@ impl Composite {
         let bounds = nonzero_bounds(&mask_t, self.size);
         let mask_0 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_0_to_t, self.size, layer.reach[0]);
         let mask_1 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_1_to_t, self.size, layer.reach[1]);
-        self.merge(FRAME_0, layer, id, &mask_0, nonzero_bounds(&mask_0, self.size));
-        self.merge(FRAME_T, layer, id, &mask_t, bounds);
-        self.merge(FRAME_1, layer, id, &mask_1, nonzero_bounds(&mask_1, self.size));
+        self.merge(FRAME_0, layer, id, Coverage::Mask(&mask_0), nonzero_bounds(&mask_0, self.size));
+        self.merge(FRAME_T, layer, id, Coverage::Mask(&mask_t), bounds);
+        self.merge(FRAME_1, layer, id, Coverage::Mask(&mask_1), nonzero_bounds(&mask_1, self.size));
         self.mask_t = mask_t;
     }
 
     /// Merge(dest, src, mask) at one frame: `dest = a·src + (1 − a)·dest` for every buffer and
-    /// the flow towards t, with `a` the mask; `src` is the layer's image warped by its flow.
-    /// Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every non-zero of `mask`) is
-    /// visited.
-    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, mask: &[f32], bounds: Rect) {
+    /// the flow towards t, with `a` the mask (1 for [`Coverage::Whole`]); `src` is the layer's
+    /// image warped by its flow. Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every
+    /// non-zero of the mask) is visited.
+    ///
+    /// Row by row: the layer's pixels of the row are sampled first, plane by plane, then each
+    /// destination plane takes its row in one branch-free pass that the compiler vectorizes.
+    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, coverage: Coverage, bounds: Rect) {
+        let [x0, y0, x1, y1] = bounds;
+        if x0 >= x1 || y0 >= y1 {
+            return;
+        }
         let size = self.size;
         let flow = layer.flow_to_t(frame);
-        let dest = &mut self.frames[frame];
-        let top = &mut self.top[frame];
         let mut dest_flow = match frame {
             FRAME_0 => Some(&mut self.flow_0_to_t),
             FRAME_1 => Some(&mut self.flow_1_to_t),
             _ => None,
         };
+        let (image, window, channels) = (layer.image, layer.window, layer.image.channels);
+        let span = x1 - x0;
+        // The layer's pixels of one row, plane after plane.
+        let mut src = vec![0.0f32; span * channels];
         let mut pixel = [0.0f32; PLANES_WITH_NORMALS];
-        let [x0, y0, x1, y1] = bounds;
+        let pixel = &mut pixel[..channels];
         for y in y0..y1 {
-            for x in x0..x1 {
-                let i = y * size.w + x;
-                let a = mask[i];
-                if a <= 0.0 {
-                    continue;
-                }
-                let src = &mut pixel[..layer.image.channels];
-                match flow {
-                    Some(f) => {
-                        layer.window.taps(x as f32 + f.x[i], y as f32 + f.y[i]).sample_pixels(&layer.image.data, src)
+            let row = y * size.w + x0..y * size.w + x1;
+            let alpha = match coverage {
+                Coverage::Whole => None,
+                Coverage::Mask(mask) => Some(&mask[row.clone()]),
+            };
+            match flow {
+                Some(f) => {
+                    let offsets = f.x[row.clone()].iter().zip(&f.y[row.clone()]);
+                    for (k, (&fx, &fy)) in offsets.enumerate() {
+                        if alpha.is_none_or(|alpha| alpha[k] > 0.0) {
+                            window.taps((x0 + k) as f32 + fx, y as f32 + fy).sample_pixels(&image.data, pixel);
+                            for (c, &v) in pixel.iter().enumerate() {
+                                src[c * span + k] = v;
+                            }
+                        }
                     }
-                    // At t the layer is its window itself (what a zero-flow warp reads exactly).
-                    None => {
-                        let w = layer.window;
-                        src.copy_from_slice(layer.image.pixel((w.y0 + y) * w.stride + w.x0 + x));
+                }
+                // At t the layer is its window itself (what a zero-flow warp reads exactly).
+                None => {
+                    let start = ((window.y0 + y) * window.stride + window.x0 + x0) * channels;
+                    let pixels = image.data[start..start + span * channels].chunks_exact(channels);
+                    for (k, pixel) in pixels.enumerate() {
+                        for (c, &v) in pixel.iter().enumerate() {
+                            src[c * span + k] = v;
+                        }
                     }
                 }
-                for (d, &s) in dest.iter_mut().zip(src.iter()) {
-                    d[i] = a * s + (1.0 - a) * d[i];
+            }
+            let planes = self.frames[frame].iter_mut().map(|dest| &mut dest[row.clone()]);
+            let flows = match (dest_flow.as_deref_mut(), flow) {
+                (Some(dest), Some(f)) => {
+                    Some([(&mut dest.x[row.clone()], &f.x[row.clone()]), (&mut dest.y[row.clone()], &f.y[row.clone()])])
                 }
-                if let (Some(df), Some(f)) = (dest_flow.as_deref_mut(), flow) {
-                    df.x[i] = a * f.x[i] + (1.0 - a) * df.x[i];
-                    df.y[i] = a * f.y[i] + (1.0 - a) * df.y[i];
+                _ => None,
+            };
+            let pairs = planes.zip(src.chunks_exact(span)).chain(flows.into_iter().flatten());
+            let top = &mut self.top[frame][row.clone()];
+            match alpha {
+                Some(alpha) => {
+                    for (dest, src) in pairs {
+                        blend_row(dest, alpha, src);
+                    }
+                    for (top, &a) in top.iter_mut().zip(alpha) {
+                        if a > 0.0 {
+                            *top = if a >= 1.0 { id } else { MIXED };
+                        }
+                    }
                 }
-                top[i] = if a >= 1.0 { id } else { MIXED };
+                None => {
+                    for (dest, src) in pairs {
+                        // What blending with a = 1 over the zero-initialised planes gives
+                        // (`s + 0·0`, so −0 becomes +0).
+                        for (d, &s) in dest.iter_mut().zip(src) {
+                            *d = s + 0.0;
+                        }
+                    }
+                    top.fill(id);
+                }
             }
         }
+    }
+}
+
+/// How much of a layer [`Composite::merge`] takes at each pixel.
+#[derive(Clone, Copy)]
+enum Coverage<'m> {
+    /// All of it, over the empty composite (the first layer).
+    Whole,
+    /// By a mask's alpha.
+    Mask(&'m [f32]),
+}
+
+/// `dest = a·src + (1 − a)·dest` along a row wherever `a > 0` (elsewhere `dest` is kept).
+#[inline(always)]
+fn blend_row(dest: &mut [f32], alpha: &[f32], src: &[f32]) {
+    for ((d, &a), &s) in dest.iter_mut().zip(alpha).zip(src) {
+        // Computed for every pixel and then selected, so that it vectorizes.
+        let mixed = a * s + (1.0 - a) * *d;
+        *d = if a > 0.0 { mixed } else { *d };
     }
 }

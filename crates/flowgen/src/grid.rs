@@ -153,15 +153,28 @@ pub fn backwarp_sparse(src: &[f32], window: Window, bounds: Rect, flow: &Flow, s
         return out;
     }
     let (w, h) = (window.size.w as f32, window.size.h as f32);
+    // Clamping maps far positions onto the edge, so compare after clamping.
+    let reaches = |x: usize, y: usize, fx: f32, fy: f32| {
+        let (u, v) = ((x as f32 + fx).clamp(0.0, w - 1.0), (y as f32 + fy).clamp(0.0, h - 1.0));
+        u > x0 - 1.0 && u < x1 && v > y0 - 1.0 && v < y1
+    };
+    const CHUNK: usize = 16;
     for y in region[1]..region[3] {
-        for x in region[0]..region[2] {
-            let i = y * size.w + x;
-            let (u, v) = (x as f32 + flow.x[i], y as f32 + flow.y[i]);
-            // Clamping maps far positions onto the edge, so compare after clamping.
-            let (cu, cv) = (u.clamp(0.0, w - 1.0), v.clamp(0.0, h - 1.0));
-            if cu > x0 - 1.0 && cu < x1 && cv > y0 - 1.0 && cv < y1 {
-                out[i] = window.taps(u, v).sample(src);
+        let mut x = region[0];
+        while x < region[2] {
+            let end = (x + CHUNK).min(region[2]);
+            let row = y * size.w + x..y * size.w + end;
+            // A branch-free test of the whole chunk first: most chunks reach nothing.
+            let offsets = flow.x[row.clone()].iter().zip(&flow.y[row.clone()]);
+            let any = offsets.clone().enumerate().fold(false, |any, (k, (&fx, &fy))| any | reaches(x + k, y, fx, fy));
+            if any {
+                for (k, (&fx, &fy)) in offsets.enumerate() {
+                    if reaches(x + k, y, fx, fy) {
+                        out[row.start + k] = window.taps((x + k) as f32 + fx, y as f32 + fy).sample(src);
+                    }
+                }
             }
+            x = end;
         }
     }
     out
@@ -169,12 +182,18 @@ pub fn backwarp_sparse(src: &[f32], window: Window, bounds: Rect, flow: &Flow, s
 
 /// The bounding rectangle `[x0, y0, x1, y1)` of the non-zero pixels of a plane of `size`.
 pub fn nonzero_bounds(plane: &[f32], size: Size) -> Rect {
+    const CHUNK: usize = 16;
+    // Branch-free per chunk, so that all-zero stretches are skipped 16 pixels at a time.
+    let any_nonzero = |chunk: &[f32]| chunk.iter().fold(false, |any, &v| any | (v != 0.0));
     let mut b = [size.w, size.h, 0, 0];
     for y in 0..size.h {
         let row = &plane[y * size.w..][..size.w];
-        if let (Some(first), Some(last)) = (row.iter().position(|&v| v != 0.0), row.iter().rposition(|&v| v != 0.0)) {
-            b = [b[0].min(first), b[1].min(y), b[2].max(last + 1), b[3].max(y + 1)];
-        }
+        let Some(first_chunk) = row.chunks(CHUNK).position(any_nonzero) else { continue };
+        let first =
+            first_chunk * CHUNK + row[first_chunk * CHUNK..].iter().position(|&v| v != 0.0).expect("a non-zero");
+        let last_chunk = row.rchunks(CHUNK).position(any_nonzero).expect("a non-zero");
+        let last = row[..row.len() - last_chunk * CHUNK].iter().rposition(|&v| v != 0.0).expect("a non-zero");
+        b = [b[0].min(first), b[1].min(y), b[2].max(last + 1), b[3].max(y + 1)];
     }
     b
 }

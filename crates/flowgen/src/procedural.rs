@@ -20,8 +20,9 @@ pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
 
     let channels = PLANES_WITHOUT_NORMALS;
     let mut data = vec![0.0f32; size.len() * channels];
-    for (i, pixel) in data.chunks_exact_mut(channels).enumerate() {
-        let (x, y) = (i % size.w, i / size.w);
+    let pixels = data.chunks_exact_mut(channels);
+    let coords = (0..size.h).flat_map(|y| (0..size.w).map(move |x| (x, y)));
+    for (pixel, (x, y)) in pixels.zip(coords) {
         let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
         let albedo = gradient(&palette, pattern.value(x, y, px, py));
         let shade = 0.55 + 0.6 * shading.value(x, y);
