@@ -20,18 +20,24 @@ pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
 
     let channels = PLANES_WITHOUT_NORMALS;
     let mut data = vec![0.0f32; size.len() * channels];
-    let pixels = data.chunks_exact_mut(channels);
-    let coords = (0..size.h).flat_map(|y| (0..size.w).map(move |x| (x, y)));
-    for (pixel, (x, y)) in pixels.zip(coords) {
-        let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
-        let albedo = gradient(&palette, pattern.value(x, y, px, py));
-        let shade = 0.55 + 0.6 * shading.value(x, y);
-        for c in 0..3 {
-            pixel[c] = albedo[c] * shade;
-            pixel[3 + c] = albedo[c];
+    let (mut pattern_rows, mut shading_row, mut relief_row) = Default::default();
+    let mut pattern_values = Vec::with_capacity(size.w);
+    for (y, row) in data.chunks_exact_mut(size.w * channels).enumerate() {
+        let py = y as f32 + 0.5;
+        pattern.row(y, size.w, &mut pattern_rows, &mut pattern_values);
+        let shades = shading.row(y, &mut shading_row);
+        let reliefs = relief.row(y, &mut relief_row);
+        for (x, pixel) in row.chunks_exact_mut(channels).enumerate() {
+            let px = x as f32 + 0.5;
+            let albedo = gradient(&palette, pattern_values[x]);
+            let shade = 0.55 + 0.6 * shades[x];
+            for c in 0..3 {
+                pixel[c] = albedo[c] * shade;
+                pixel[3 + c] = albedo[c];
+            }
+            let plane_offset = tx * (px - cx) + ty * (py - cy);
+            pixel[DEPTH] = base_depth * (1.0 + plane_offset + 0.3 * (reliefs[x] - 0.5));
         }
-        let plane_offset = tx * (px - cx) + ty * (py - cy);
-        pixel[DEPTH] = base_depth * (1.0 + plane_offset + 0.3 * (relief.value(x, y) - 0.5));
     }
     Appearance { size, channels, data }
 }
@@ -72,19 +78,26 @@ impl Pattern {
         }
     }
 
-    /// The pattern at pixel `(x, y)`, whose centre is `(px, py)`.
-    fn value(&self, x: usize, y: usize, px: f32, py: f32) -> f32 {
+    /// The pattern along pixel row `y` of an image `width` pixels wide into `out`.
+    fn row(&self, y: usize, width: usize, noise_rows: &mut [NoiseRow; 2], out: &mut Vec<f32>) {
+        out.clear();
+        let py = y as f32 + 0.5;
         match self {
-            Pattern::Noise(a, b) => 0.65 * a.value(x, y) + 0.35 * b.value(x, y),
-            Pattern::Stripes { dir, period, phase } => {
-                let u = px * dir[0] + py * dir[1];
-                0.5 + 0.5 * (u / period * std::f32::consts::TAU + phase).sin()
+            Pattern::Noise(a, b) => {
+                let [a_row, b_row] = noise_rows;
+                let (a, b) = (a.row(y, a_row), b.row(y, b_row));
+                out.extend(a.iter().zip(b).map(|(&a, &b)| 0.65 * a + 0.35 * b));
             }
-            Pattern::Checkers { dir, cell } => {
+            Pattern::Stripes { dir, period, phase } => out.extend((0..width).map(|x| {
+                let u = (x as f32 + 0.5) * dir[0] + py * dir[1];
+                0.5 + 0.5 * (u / period * std::f32::consts::TAU + phase).sin()
+            })),
+            Pattern::Checkers { dir, cell } => out.extend((0..width).map(|x| {
+                let px = x as f32 + 0.5;
                 let u = (px * dir[0] + py * dir[1]) / cell;
                 let v = (py * dir[0] - px * dir[1]) / cell;
                 ((floor_i32(u) + floor_i32(v)) & 1) as f32
-            }
+            })),
         }
     }
 }
@@ -132,13 +145,35 @@ impl ValueNoise {
         ValueNoise { cell, cols, values, columns: centres(size.w), rows: centres(size.h) }
     }
 
-    /// The noise at the centre of pixel `(x, y)`.
-    fn value(&self, x: usize, y: usize) -> f32 {
-        let (cx, cy) = (self.columns[x], self.rows[y]);
-        let (ix, iy, fx, fy) = (cx.cell, cy.cell, cx.t, cy.t);
-        let at = |i: usize, j: usize| self.values[j * self.cols + i];
-        let top = at(ix, iy) + (at(ix + 1, iy) - at(ix, iy)) * fx;
-        let bottom = at(ix, iy + 1) + (at(ix + 1, iy + 1) - at(ix, iy + 1)) * fx;
-        top + (bottom - top) * fy
+    /// The noise at the pixel centres of row `y`. Pixel rows within one lattice row share its
+    /// interpolation along x, which `row` keeps; the arithmetic per pixel is that of a plain
+    /// bilinear lookup (x first, then y).
+    fn row<'r>(&self, y: usize, row: &'r mut NoiseRow) -> &'r [f32] {
+        let cy = self.rows[y];
+        if row.lattice_row != Some(cy.cell) {
+            row.lattice_row = Some(cy.cell);
+            let iy = cy.cell;
+            let at = |i: usize, j: usize| self.values[j * self.cols + i];
+            let along_x = |j: usize| {
+                self.columns.iter().map(move |cx| at(cx.cell, j) + (at(cx.cell + 1, j) - at(cx.cell, j)) * cx.t)
+            };
+            row.top.clear();
+            row.top.extend(along_x(iy));
+            row.bottom.clear();
+            row.bottom.extend(along_x(iy + 1));
+        }
+        row.values.clear();
+        row.values.extend(row.top.iter().zip(&row.bottom).map(|(&top, &bottom)| top + (bottom - top) * cy.t));
+        &row.values
     }
+}
+
+/// The rows of one [`ValueNoise`] as [`ValueNoise::row`] computes them.
+#[derive(Debug, Default)]
+struct NoiseRow {
+    /// The lattice row that `top` and `bottom` interpolate along x.
+    lattice_row: Option<usize>,
+    top: Vec<f32>,
+    bottom: Vec<f32>,
+    values: Vec<f32>,
 }
