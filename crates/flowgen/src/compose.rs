@@ -4,7 +4,7 @@
 //! backward warps of a window of its static image, evaluated only where its mask is non-zero
 //! and merged straight into the composite.
 
-use crate::appearance::{Appearance, DEPTH, PLANES_WITH_NORMALS};
+use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
 use crate::grid::{backwarp_sparse, full_rect, nonzero_bounds, Flow, Rect, Size, Window};
@@ -198,8 +198,6 @@ impl Composite {
         let span = x1 - x0;
         // The layer's pixels of one row, plane after plane.
         let mut src = vec![0.0f32; span * channels];
-        let mut pixel = [0.0f32; PLANES_WITH_NORMALS];
-        let pixel = &mut pixel[..channels];
         for y in y0..y1 {
             let row = y * size.w + x0..y * size.w + x1;
             let alpha = match coverage {
@@ -208,15 +206,11 @@ impl Composite {
             };
             match flow {
                 Some(f) => {
-                    let offsets = f.x[row.clone()].iter().zip(&f.y[row.clone()]);
-                    for (k, (&fx, &fy)) in offsets.enumerate() {
-                        if alpha.is_none_or(|alpha| alpha[k] > 0.0) {
-                            window.taps((x0 + k) as f32 + fx, y as f32 + fy).sample_pixels(&image.data, pixel);
-                            for (c, &v) in pixel.iter().enumerate() {
-                                src[c * span + k] = v;
-                            }
-                        }
-                    }
+                    let warp = match channels {
+                        PLANES_WITHOUT_NORMALS => warp_row::<PLANES_WITHOUT_NORMALS>,
+                        _ => warp_row::<PLANES_WITH_NORMALS>,
+                    };
+                    warp(layer, [x0, y], alpha, [&f.x[row.clone()], &f.y[row.clone()]], &mut src);
                 }
                 // At t the layer is its window itself (what a zero-flow warp reads exactly).
                 None => {
@@ -259,6 +253,27 @@ impl Composite {
                     }
                     top.fill(id);
                 }
+            }
+        }
+    }
+}
+
+/// The layer's image warped by `flow` (`[x, y]` components of the row) at the pixels of row
+/// `y` from `x0` on where `alpha` is positive (all when there is none), into `src` plane after
+/// plane; for images of `N` channels, so that a pixel's taps are read and blended unrolled.
+fn warp_row<const N: usize>(
+    layer: &Layer,
+    [x0, y]: [usize; 2],
+    alpha: Option<&[f32]>,
+    [flow_x, flow_y]: [&[f32]; 2],
+    src: &mut [f32],
+) {
+    let span = flow_x.len();
+    for (k, (&fx, &fy)) in flow_x.iter().zip(flow_y).enumerate() {
+        if alpha.is_none_or(|alpha| alpha[k] > 0.0) {
+            let pixel = layer.window.taps((x0 + k) as f32 + fx, y as f32 + fy).sample_pixel::<N>(&layer.image.data);
+            for (c, v) in pixel.into_iter().enumerate() {
+                src[c * span + k] = v;
             }
         }
     }

@@ -105,9 +105,7 @@ impl Taps {
     /// The bilinear interpolation of `plane` at this position.
     #[inline]
     pub fn sample(&self, plane: &[f32]) -> f32 {
-        let top = plane[self.i00] * (1.0 - self.fx) + plane[self.i10] * self.fx;
-        let bottom = plane[self.i01] * (1.0 - self.fx) + plane[self.i11] * self.fx;
-        top * (1.0 - self.fy) + bottom * self.fy
+        self.mix([self.i00, self.i10, self.i01, self.i11].map(|i| plane[i]))
     }
 
     /// The bilinear interpolation of every channel of interleaved pixels (`out.len()` channels
@@ -116,12 +114,26 @@ impl Taps {
     pub fn sample_pixels(&self, data: &[f32], out: &mut [f32]) {
         let n = out.len();
         let pixel = |i: usize| &data[i * n..][..n];
-        let (p00, p10, p01, p11) = (pixel(self.i00), pixel(self.i10), pixel(self.i01), pixel(self.i11));
-        for c in 0..n {
-            let top = p00[c] * (1.0 - self.fx) + p10[c] * self.fx;
-            let bottom = p01[c] * (1.0 - self.fx) + p11[c] * self.fx;
-            out[c] = top * (1.0 - self.fy) + bottom * self.fy;
+        let corners = [self.i00, self.i10, self.i01, self.i11].map(pixel);
+        for (c, out) in out.iter_mut().enumerate() {
+            *out = self.mix(corners.map(|p| p[c]));
         }
+    }
+
+    /// [`Taps::sample_pixels`] for pixels of exactly `N` channels, unrolled.
+    #[inline(always)]
+    pub fn sample_pixel<const N: usize>(&self, data: &[f32]) -> [f32; N] {
+        let pixel = |i: usize| -> &[f32; N] { data[i * N..][..N].try_into().expect("N channels") };
+        let corners = [self.i00, self.i10, self.i01, self.i11].map(pixel);
+        std::array::from_fn(|c| self.mix(corners.map(|p| p[c])))
+    }
+
+    /// The bilinear blend of the values at the four taps `[00, 10, 01, 11]`.
+    #[inline(always)]
+    fn mix(&self, [v00, v10, v01, v11]: [f32; 4]) -> f32 {
+        let top = v00 * (1.0 - self.fx) + v10 * self.fx;
+        let bottom = v01 * (1.0 - self.fx) + v11 * self.fx;
+        top * (1.0 - self.fy) + bottom * self.fy
     }
 
     /// The four plane indices the sample reads.
