@@ -7,7 +7,7 @@
 use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
-use crate::grid::{backwarp_sparse, full_rect, nonzero_bounds, Flow, Rect, Size, Window};
+use crate::grid::{backwarp_sparse_row, full_rect, nonzero_bounds, Flow, Rect, Size, Window};
 use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
 
@@ -165,20 +165,19 @@ impl Composite {
                 *z += shift;
             }
         }
-        let full = Window::full(self.size);
         let bounds = nonzero_bounds(&mask_t, self.size);
-        let mask_0 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_0_to_t, self.size, layer.reach[0]);
-        let mask_1 = backwarp_sparse(&mask_t, full, bounds, &layer.flow_1_to_t, self.size, layer.reach[1]);
-        self.merge(FRAME_0, layer, id, Coverage::Mask(&mask_0), nonzero_bounds(&mask_0, self.size));
+        let warped = Coverage::Warped { mask_t: &mask_t, bounds };
+        self.merge(FRAME_0, layer, id, warped, layer.reach[0]);
         self.merge(FRAME_T, layer, id, Coverage::Mask(&mask_t), bounds);
-        self.merge(FRAME_1, layer, id, Coverage::Mask(&mask_1), nonzero_bounds(&mask_1, self.size));
+        self.merge(FRAME_1, layer, id, warped, layer.reach[1]);
         self.mask_t = mask_t;
     }
 
     /// Merge(dest, src, mask) at one frame: `dest = a·src + (1 − a)·dest` for every buffer and
-    /// the flow towards t, with `a` the mask (1 for [`Coverage::Whole`]); `src` is the layer's
-    /// image warped by its flow. Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every
-    /// non-zero of the mask) is visited.
+    /// the flow towards t, with `a` the mask given by `coverage`; `src` is the layer's image
+    /// warped by its flow. Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every
+    /// non-zero of the mask) is visited, and of a warped mask's rows only the columns between
+    /// its first and last non-zero.
     ///
     /// Row by row: the layer's pixels of the row are sampled first, plane by plane, then each
     /// destination plane takes its row in one branch-free pass that the compiler vectorizes.
@@ -196,13 +195,30 @@ impl Composite {
         };
         let (image, window, channels) = (layer.image, layer.window, layer.image.channels);
         let span = x1 - x0;
-        // The layer's pixels of one row, plane after plane.
+        // The layer's pixels of one row, plane after plane, and the row of a warped mask.
         let mut src = vec![0.0f32; span * channels];
+        let mut warped_alpha = vec![0.0f32; span];
         for y in y0..y1 {
-            let row = y * size.w + x0..y * size.w + x1;
+            // The columns of the row (from x0) that can take the layer.
+            let columns = match (coverage, flow) {
+                (Coverage::Warped { mask_t, bounds }, Some(f)) => {
+                    let row = y * size.w + x0..y * size.w + x1;
+                    let flow_row = [&f.x[row.clone()], &f.y[row]];
+                    match backwarp_sparse_row(mask_t, Window::full(size), bounds, flow_row, [x0, y], &mut warped_alpha)
+                    {
+                        Some(columns) => columns,
+                        None => continue,
+                    }
+                }
+                (Coverage::Warped { .. }, None) => unreachable!("frame t is not warped"),
+                _ => 0..span,
+            };
+            let (start, width) = (x0 + columns.start, columns.len());
+            let row = y * size.w + start..y * size.w + start + width;
             let alpha = match coverage {
                 Coverage::Whole => None,
                 Coverage::Mask(mask) => Some(&mask[row.clone()]),
+                Coverage::Warped { .. } => Some(&warped_alpha[columns]),
             };
             match flow {
                 Some(f) => {
@@ -210,15 +226,15 @@ impl Composite {
                         PLANES_WITHOUT_NORMALS => warp_row::<PLANES_WITHOUT_NORMALS>,
                         _ => warp_row::<PLANES_WITH_NORMALS>,
                     };
-                    warp(layer, [x0, y], alpha, [&f.x[row.clone()], &f.y[row.clone()]], &mut src);
+                    warp(layer, [start, y], alpha, [&f.x[row.clone()], &f.y[row.clone()]], &mut src);
                 }
                 // At t the layer is its window itself (what a zero-flow warp reads exactly).
                 None => {
-                    let start = ((window.y0 + y) * window.stride + window.x0 + x0) * channels;
-                    let pixels = image.data[start..start + span * channels].chunks_exact(channels);
+                    let first = ((window.y0 + y) * window.stride + window.x0 + start) * channels;
+                    let pixels = image.data[first..first + width * channels].chunks_exact(channels);
                     for (k, pixel) in pixels.enumerate() {
                         for (c, &v) in pixel.iter().enumerate() {
-                            src[c * span + k] = v;
+                            src[c * width + k] = v;
                         }
                     }
                 }
@@ -230,7 +246,7 @@ impl Composite {
                 }
                 _ => None,
             };
-            let pairs = planes.zip(src.chunks_exact(span)).chain(flows.into_iter().flatten());
+            let pairs = planes.zip(src.chunks_exact(width)).chain(flows.into_iter().flatten());
             let top = &mut self.top[frame][row.clone()];
             match alpha {
                 Some(alpha) => {
@@ -286,6 +302,9 @@ enum Coverage<'m> {
     Whole,
     /// By a mask's alpha.
     Mask(&'m [f32]),
+    /// By `mask_t` warped by the layer's flow towards t, `W_f(mask_t)`, computed row by row
+    /// ([`backwarp_sparse_row`]); `bounds` holds the non-zeros of `mask_t`.
+    Warped { mask_t: &'m [f32], bounds: Rect },
 }
 
 /// `dest = a·src + (1 − a)·dest` along a row wherever `a > 0` (elsewhere `dest` is kept).

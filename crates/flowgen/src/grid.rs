@@ -160,36 +160,57 @@ pub fn backwarp(src: &[f32], window: Window, flow: &Flow, size: Size) -> Vec<f32
 /// same result as [`backwarp`], faster for small masks.
 pub fn backwarp_sparse(src: &[f32], window: Window, bounds: Rect, flow: &Flow, size: Size, region: Rect) -> Vec<f32> {
     let mut out = vec![0.0; size.len()];
-    let [x0, y0, x1, y1] = bounds.map(|b| b as f32);
-    if x0 >= x1 || y0 >= y1 {
-        return out;
+    for y in region[1]..region[3] {
+        let row = y * size.w + region[0]..y * size.w + region[2];
+        let flow_row = [&flow.x[row.clone()], &flow.y[row.clone()]];
+        backwarp_sparse_row(src, window, bounds, flow_row, [region[0], y], &mut out[row]);
+    }
+    out
+}
+
+/// Row `y` of [`backwarp_sparse`] from column `x0` on, into `out`, given the row's flow
+/// `[x, y]` components (as long as `out`). Returns the range of `out` from its first to its
+/// last positive value, if it has one.
+pub fn backwarp_sparse_row(
+    src: &[f32],
+    window: Window,
+    bounds: Rect,
+    flow: [&[f32]; 2],
+    [x0, y]: [usize; 2],
+    out: &mut [f32],
+) -> Option<std::ops::Range<usize>> {
+    out.fill(0.0);
+    let [bx0, by0, bx1, by1] = bounds.map(|b| b as f32);
+    if bx0 >= bx1 || by0 >= by1 {
+        return None;
     }
     let (w, h) = (window.size.w as f32, window.size.h as f32);
     // Clamping maps far positions onto the edge, so compare after clamping.
-    let reaches = |x: usize, y: usize, fx: f32, fy: f32| {
+    let reaches = |x: usize, fx: f32, fy: f32| {
         let (u, v) = ((x as f32 + fx).clamp(0.0, w - 1.0), (y as f32 + fy).clamp(0.0, h - 1.0));
-        u > x0 - 1.0 && u < x1 && v > y0 - 1.0 && v < y1
+        u > bx0 - 1.0 && u < bx1 && v > by0 - 1.0 && v < by1
     };
     const CHUNK: usize = 16;
-    for y in region[1]..region[3] {
-        let mut x = region[0];
-        while x < region[2] {
-            let end = (x + CHUNK).min(region[2]);
-            let row = y * size.w + x..y * size.w + end;
-            // A branch-free test of the whole chunk first: most chunks reach nothing.
-            let offsets = flow.x[row.clone()].iter().zip(&flow.y[row.clone()]);
-            let any = offsets.clone().enumerate().fold(false, |any, (k, (&fx, &fy))| any | reaches(x + k, y, fx, fy));
-            if any {
-                for (k, (&fx, &fy)) in offsets.enumerate() {
-                    if reaches(x + k, y, fx, fy) {
-                        out[row.start + k] = window.taps((x + k) as f32 + fx, y as f32 + fy).sample(src);
-                    }
+    let mut positive: Option<std::ops::Range<usize>> = None;
+    let chunks = flow[0].chunks(CHUNK).zip(flow[1].chunks(CHUNK)).zip(out.chunks_mut(CHUNK));
+    for (c, ((flow_x, flow_y), out)) in chunks.enumerate() {
+        let x = x0 + c * CHUNK;
+        let offsets = flow_x.iter().zip(flow_y);
+        // A branch-free test of the whole chunk first: most chunks reach nothing.
+        if !offsets.clone().enumerate().fold(false, |any, (k, (&fx, &fy))| any | reaches(x + k, fx, fy)) {
+            continue;
+        }
+        for (k, ((&fx, &fy), out)) in offsets.zip(out).enumerate() {
+            if reaches(x + k, fx, fy) {
+                *out = window.taps((x + k) as f32 + fx, y as f32 + fy).sample(src);
+                if *out > 0.0 {
+                    let i = c * CHUNK + k;
+                    positive = Some(positive.map_or(i, |p| p.start)..i + 1);
                 }
             }
-            x = end;
         }
     }
-    out
+    positive
 }
 
 /// The bounding rectangle `[x0, y0, x1, y1)` of the non-zero pixels of a plane of `size`.
