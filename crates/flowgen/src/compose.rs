@@ -7,7 +7,7 @@
 use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
-use crate::grid::{backwarp_sparse_row, full_rect, nonzero_bounds, Flow, Rect, Size, Window};
+use crate::grid::{backwarp_sparse_row, coord, full_rect, nonzero_bounds, Flow, Rect, Size, Window};
 use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
 
@@ -287,7 +287,7 @@ fn warp_row<const N: usize>(
     let span = flow_x.len();
     for (k, (&fx, &fy)) in flow_x.iter().zip(flow_y).enumerate() {
         if alpha.is_none_or(|alpha| alpha[k] > 0.0) {
-            let pixel = layer.window.taps((x0 + k) as f32 + fx, y as f32 + fy).sample_pixel::<N>(&layer.image.data);
+            let pixel = layer.window.taps(coord(x0 + k) + fx, coord(y) + fy).sample_pixel::<N>(&layer.image.data);
             for (c, v) in pixel.into_iter().enumerate() {
                 src[c * span + k] = v;
             }

@@ -81,13 +81,22 @@ pub fn floor_i32(v: f32) -> i32 {
     t - i32::from((t as f32) > v)
 }
 
+/// A pixel index as a coordinate, exact for any image size here (< 2^24). Through `u32`,
+/// which converts in one instruction on x86-64 (`usize` does not).
+#[inline(always)]
+pub fn coord(i: usize) -> f32 {
+    i as u32 as f32
+}
+
 /// Clamps a coordinate into `[0, n-1]` and splits it into cell, fraction and step to the next cell.
 #[inline]
 fn axis(u: f32, n: usize) -> (usize, f32, usize) {
     let u = u.clamp(0.0, (n - 1) as f32);
-    let i = u as usize;
+    // In [0, n − 1], so converting through u32 (one instruction each way) is exact.
+    let cell = u as u32;
+    let i = cell as usize;
     let step = usize::from(i + 1 < n);
-    (i, u - i as f32, step)
+    (i, u - cell as f32, step)
 }
 
 /// A bilinear sample position resolved to plane indices and weights.
@@ -184,11 +193,17 @@ pub fn backwarp_sparse_row(
     if bx0 >= bx1 || by0 >= by1 {
         return None;
     }
-    let (w, h) = (window.size.w as f32, window.size.h as f32);
-    // Clamping maps far positions onto the edge, so compare after clamping.
+    debug_assert!(bounds[2] <= window.size.w && bounds[3] <= window.size.h, "bounds inside the window");
+    // A position reaches the bounds when its clamped coordinates lie in (lo − 1, hi) on both
+    // axes. Clamping maps far positions onto the edge pixels, so a bound at the window's edge
+    // is no bound at all; with that, the test compares the raw coordinates.
+    let open = |lo: f32, hi: f32, n: usize| {
+        [if lo <= 0.0 { f32::NEG_INFINITY } else { lo - 1.0 }, if hi >= n as f32 { f32::INFINITY } else { hi }]
+    };
+    let ([u_lo, u_hi], [v_lo, v_hi]) = (open(bx0, bx1, window.size.w), open(by0, by1, window.size.h));
     let reaches = |x: usize, fx: f32, fy: f32| {
-        let (u, v) = ((x as f32 + fx).clamp(0.0, w - 1.0), (y as f32 + fy).clamp(0.0, h - 1.0));
-        u > bx0 - 1.0 && u < bx1 && v > by0 - 1.0 && v < by1
+        let (u, v) = (coord(x) + fx, coord(y) + fy);
+        (u > u_lo) & (u < u_hi) & (v > v_lo) & (v < v_hi)
     };
     const CHUNK: usize = 16;
     let mut positive: Option<std::ops::Range<usize>> = None;
@@ -202,7 +217,7 @@ pub fn backwarp_sparse_row(
         }
         for (k, ((&fx, &fy), out)) in offsets.zip(out).enumerate() {
             if reaches(x + k, fx, fy) {
-                *out = window.taps((x + k) as f32 + fx, y as f32 + fy).sample(src);
+                *out = window.taps(coord(x + k) + fx, coord(y) + fy).sample(src);
                 if *out > 0.0 {
                     let i = c * CHUNK + k;
                     positive = Some(positive.map_or(i, |p| p.start)..i + 1);
