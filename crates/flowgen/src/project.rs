@@ -14,6 +14,7 @@ use crate::recipe::HoleFillParams;
 #[derive(Debug, Default)]
 pub struct Scratch {
     /// Per projection, interleaved (Σ w·vx, Σ w·vy, Σ w, unused): one aligned group per tap.
+    /// The normalisation turns it in place into the known values that the hole filling sums.
     acc: [Vec<[f32; 4]>; 2],
     known: Vec<bool>,
     fill: FillScratch,
@@ -38,29 +39,29 @@ pub fn project_both(
         acc.resize(rect_size(target).len(), [0.0; 4]);
     }
     let [back, forth] = &mut scratch.acc;
-    let [back_rect, forth_rect] = targets.map(Target::new);
+    let (mut back, mut forth) = (Splatter::new(back, targets[0]), Splatter::new(forth, targets[1]));
     for y in 0..size.h {
         let row = y * size.w..(y + 1) * size.w;
         for (x, (&fx, &fy)) in field.x[row.clone()].iter().zip(&field.y[row]).enumerate() {
             let (px, py) = (x as f32, y as f32);
             // g = −f: splat −g = f at p + g = p − f.
-            splat(back, &back_rect, px - fx, py - fy, fx, fy);
+            back.splat(px - fx, py - fy, fx, fy);
             // g = f: splat −f at p + f.
-            splat(forth, &forth_rect, px + fx, py + fy, -fx, -fy);
+            forth.splat(px + fx, py + fy, -fx, -fy);
         }
     }
+    back.flush();
+    forth.flush();
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
     let mean_f = || [mean(&field.x), mean(&field.y)];
-    let (acc, known, fill_scratch) = (&scratch.acc, &mut scratch.known, &mut scratch.fill);
+    let Scratch { acc, known, fill: fill_scratch } = scratch;
     [0, 1].map(|k| {
-        let (acc, target, mean_sign) = (&acc[k], targets[k], [1.0f32, -1.0][k]);
+        let (acc, target, mean_sign) = (&mut acc[k], targets[k], [1.0f32, -1.0][k]);
         let grid = rect_size(target);
-        known.clear();
-        known.extend(acc.iter().map(|a| a[2] > 0.0));
-        let mean_of = |a: &[f32; 4], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
-        let mut out =
-            Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
-        fill_holes(&mut out, known, grid, fill, fill_scratch, || mean_f().map(|m| mean_sign * m));
+        let mut out = Flow::zeros(grid.len());
+        normalize(acc, grid.w, &mut out, known, &mut fill_scratch.holes);
+        let fallback = || mean_f().map(|m| mean_sign * m);
+        fill_listed_holes(&mut out, acc, known, grid, fill, fill_scratch, fallback);
         if grid == size {
             return out;
         }
@@ -73,6 +74,123 @@ pub fn project_both(
         }
         frame
     })
+}
+
+/// The normalisation of one projection's accumulator `acc` (rows of width `w`), in one pass:
+/// `out` (zeros on entry) gets the weighted means where any weight landed and `known` marks
+/// those pixels; the others (holes, left 0) go to `holes` in raster order, and `acc` becomes
+/// the known values as the hole filling sums them ([`known_value`]).
+fn normalize(acc: &mut [[f32; 4]], w: usize, out: &mut Flow, known: &mut Vec<bool>, holes: &mut Vec<[u32; 2]>) {
+    known.clear();
+    known.resize(acc.len(), false);
+    holes.clear();
+    if w == 0 {
+        return;
+    }
+    let rows = acc.chunks_exact_mut(w).zip(out.x.chunks_exact_mut(w)).zip(out.y.chunks_exact_mut(w));
+    for (y, (((acc, xs), ys), known)) in rows.zip(known.chunks_exact_mut(w)).enumerate() {
+        for (x, (((a, vx), vy), known)) in acc.iter_mut().zip(xs).zip(ys).zip(known).enumerate() {
+            let weight = a[2];
+            if weight > 0.0 {
+                (*vx, *vy) = (a[0] / weight, a[1] / weight);
+                *known = true;
+                *a = known_value(*vx, *vy);
+            } else {
+                holes.push([x as u32, y as u32]);
+                *a = [0.0; 4];
+            }
+        }
+    }
+}
+
+/// A known pixel as the window sums of the hole filling take it: value, value, weight 1 and an
+/// unused 0 lane, so that a tap weight times it is one vector multiply (holes are all zeros).
+#[inline]
+fn known_value(vx: f32, vy: f32) -> [f32; 4] {
+    [vx, vy, 1.0, 0.0]
+}
+
+/// One projection's accumulator while the splats land in it, in source pixel order.
+///
+/// Consecutive splats along a row mostly hit the same 2 × 2 block of cells or the block one
+/// column to the right, so the latest block is carried in registers and written back only when
+/// the splats move on: no chain of stores and reloads of the same cells (store-to-load
+/// forwarding) from one pixel to the next. Every cell still receives the same additions in the
+/// same order, so the sums are bit-identical to adding in memory.
+struct Splatter<'a> {
+    acc: &'a mut [[f32; 4]],
+    target: Target,
+    /// Index of the carried block's top-left cell, `usize::MAX` when none is carried.
+    carried: usize,
+    /// The carried cells: top-left, top-right, bottom-left, bottom-right.
+    block: [[f32; 4]; 4],
+}
+
+impl<'a> Splatter<'a> {
+    fn new(acc: &'a mut [[f32; 4]], rect: Rect) -> Splatter<'a> {
+        Splatter { acc, target: Target::new(rect), carried: usize::MAX, block: [[0.0; 4]; 4] }
+    }
+
+    /// Writes the carried block back.
+    #[inline(always)]
+    fn flush(&mut self) {
+        if self.carried != usize::MAX {
+            let (i, w) = (self.carried, self.target.size.w);
+            let [tl, tr, bl, br] = self.block;
+            (self.acc[i], self.acc[i + 1], self.acc[i + w], self.acc[i + w + 1]) = (tl, tr, bl, br);
+            self.carried = usize::MAX;
+        }
+    }
+
+    /// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)`; taps outside
+    /// the target are dropped.
+    #[inline(always)]
+    fn splat(&mut self, u: f32, v: f32, vx: f32, vy: f32) {
+        let target = &self.target;
+        // Far-away targets are dropped before the integer conversion (which saturates).
+        if !(u > target.lo[0] && v > target.lo[1] && u < target.hi[0] && v < target.hi[1]) {
+            return;
+        }
+        let (x0, y0) = (floor_i32(u), floor_i32(v));
+        let (ax, ay) = (u - x0 as f32, v - y0 as f32);
+        let weights = [(1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay];
+        // Four lanes (the last unused) so that each tap is one vector multiply-add.
+        let value = [vx, vy, 1.0, 0.0];
+        let add = |a: &mut [f32; 4], w: f32| {
+            for (a, v) in a.iter_mut().zip(value) {
+                *a += w * v;
+            }
+        };
+        let (x0, y0) = (x0 - target.origin[0], y0 - target.origin[1]);
+        let (w, h) = (target.w, target.h);
+        let stride = target.size.w;
+        if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+            let i = y0 as usize * stride + x0 as usize;
+            if i != self.carried {
+                if self.carried != usize::MAX && i == self.carried + 1 {
+                    // One column on: the right-hand cells become the left-hand ones.
+                    let [tl, tr, bl, br] = self.block;
+                    (self.acc[i - 1], self.acc[i - 1 + stride]) = (tl, bl);
+                    self.block = [tr, self.acc[i + 1], br, self.acc[i + 1 + stride]];
+                } else {
+                    self.flush();
+                    self.block = [self.acc[i], self.acc[i + 1], self.acc[i + stride], self.acc[i + stride + 1]];
+                }
+                self.carried = i;
+            }
+            for (cell, weight) in self.block.iter_mut().zip(weights) {
+                add(cell, weight);
+            }
+            return;
+        }
+        self.flush();
+        for (k, weight) in weights.into_iter().enumerate() {
+            let (tx, ty) = (x0 + (k & 1) as i32, y0 + (k >> 1) as i32);
+            if tx >= 0 && ty >= 0 && tx < w && ty < h {
+                add(&mut self.acc[ty as usize * stride + tx as usize], weight);
+            }
+        }
+    }
 }
 
 /// The size of a rectangle.
@@ -105,43 +223,6 @@ impl Target {
     }
 }
 
-/// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)` into the accumulator
-/// of `target`; taps outside the target are dropped.
-#[inline(always)]
-fn splat(acc: &mut [[f32; 4]], target: &Target, u: f32, v: f32, vx: f32, vy: f32) {
-    // Far-away targets are dropped before the integer conversion (which saturates).
-    if !(u > target.lo[0] && v > target.lo[1] && u < target.hi[0] && v < target.hi[1]) {
-        return;
-    }
-    let (x0, y0) = (floor_i32(u), floor_i32(v));
-    let (ax, ay) = (u - x0 as f32, v - y0 as f32);
-    let weights = [(1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay];
-    // Four lanes (the last unused) so that each tap is one vector multiply-add.
-    let value = [vx, vy, 1.0, 0.0];
-    let add = |a: &mut [f32; 4], w: f32| {
-        for (a, v) in a.iter_mut().zip(value) {
-            *a += w * v;
-        }
-    };
-    let (x0, y0) = (x0 - target.origin[0], y0 - target.origin[1]);
-    let (w, h) = (target.w, target.h);
-    if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
-        let i = y0 as usize * target.size.w + x0 as usize;
-        let (top, bottom) = acc[i..].split_at_mut(target.size.w);
-        add(&mut top[0], weights[0]);
-        add(&mut top[1], weights[1]);
-        add(&mut bottom[0], weights[2]);
-        add(&mut bottom[1], weights[3]);
-        return;
-    }
-    for (k, weight) in weights.into_iter().enumerate() {
-        let (tx, ty) = (x0 + (k & 1) as i32, y0 + (k >> 1) as i32);
-        if tx >= 0 && ty >= 0 && tx < w && ty < h {
-            add(&mut acc[ty as usize * target.size.w + tx as usize], weight);
-        }
-    }
-}
-
 fn mean(v: &[f32]) -> f32 {
     (v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64) as f32
 }
@@ -149,9 +230,11 @@ fn mean(v: &[f32]) -> f32 {
 /// Reusable buffers of [`fill_holes`].
 #[derive(Debug, Default)]
 pub struct FillScratch {
-    /// Pixels already reached by the breadth-first search (known ones included).
-    reached: Vec<bool>,
-    /// The holes as `[x, y]`, in breadth-first order, then each pass sorted by column.
+    /// The known values as the window sums take them ([`known_value`]), for [`fill_holes`]
+    /// (ProjectFlow passes its accumulator instead).
+    values: Vec<[f32; 4]>,
+    /// The holes as `[x, y]`: first all of them in raster order, then in breadth-first order,
+    /// each pass sorted by column.
     holes: Vec<[u32; 2]>,
     /// End of each pass in `holes`.
     pass_ends: Vec<usize>,
@@ -160,7 +243,7 @@ pub struct FillScratch {
     /// Per row, the row sums of the column being visited (lanes as in [`row_sum`]).
     column_sums: Vec<[f32; 4]>,
     column_stamp: Vec<u32>,
-    updates: Vec<(usize, [f32; 3])>,
+    updates: Vec<(usize, [f32; 4])>,
 }
 
 /// The hole filling of ProjectFlow. `flow` holds values where `known`; on return every pixel is
@@ -180,10 +263,34 @@ pub fn fill_holes(
     scratch: &mut FillScratch,
     fallback: impl FnOnce() -> [f32; 2],
 ) {
-    if known.iter().all(|&k| k) {
+    let mut values = std::mem::take(&mut scratch.values);
+    values.clear();
+    scratch.holes.clear();
+    for (i, &k) in known.iter().enumerate() {
+        values.push(if k { known_value(flow.x[i], flow.y[i]) } else { [0.0; 4] });
+        if !k {
+            scratch.holes.push([(i % size.w) as u32, (i / size.w) as u32]);
+        }
+    }
+    fill_listed_holes(flow, &mut values, known, size, fill, scratch, fallback);
+    scratch.values = values;
+}
+
+/// [`fill_holes`] with the known values already in `values` (as [`known_value`], zeros at
+/// holes; updated as holes are filled) and the holes in `scratch.holes` in raster order.
+fn fill_listed_holes(
+    flow: &mut Flow,
+    values: &mut [[f32; 4]],
+    known: &mut [bool],
+    size: Size,
+    fill: &HoleFillParams,
+    scratch: &mut FillScratch,
+    fallback: impl FnOnce() -> [f32; 2],
+) {
+    if scratch.holes.is_empty() {
         return;
     }
-    if !known.iter().any(|&k| k) {
+    if scratch.holes.len() == size.len() {
         let [fx, fy] = fallback();
         flow.x.fill(fx);
         flow.y.fill(fy);
@@ -221,50 +328,54 @@ pub fn fill_holes(
             for yy in rows.clone().map(|t| y + t - r) {
                 if column_stamp[yy] != visit {
                     column_stamp[yy] = visit;
-                    column_sums[yy] = row_sum(flow, known, size.w, &taps, r, x, yy);
+                    column_sums[yy] = row_sum(values, size.w, &taps, r, x, yy);
                 }
             }
             let sums = &column_sums[y + rows.start - r..y + rows.end - r];
-            let (sx, sy, sw) = taps[rows].iter().zip(sums).fold((0.0f32, 0.0f32, 0.0f32), |(sx, sy, sw), (&wy, s)| {
-                (sx + wy * s[0], sy + wy * s[1], sw + wy * s[2])
+            let sum = taps[rows].iter().zip(sums).fold([0.0f32; 4], |mut sum, (&wy, s)| {
+                for (sum, s) in sum.iter_mut().zip(s) {
+                    *sum += wy * s;
+                }
+                sum
             });
-            debug_assert!(sw > 0.0, "a hole of this pass has a known neighbour");
-            updates.push((y * size.w + x, [sx, sy, sw]));
+            debug_assert!(sum[2] > 0.0, "a hole of this pass has a known neighbour");
+            updates.push((y * size.w + x, sum));
         }
-        for &(i, [sx, sy, w]) in updates.iter() {
-            flow.x[i] = sx / w;
-            flow.y[i] = sy / w;
-            known[i] = true;
+        for &(i, [sx, sy, w, _]) in updates.iter() {
+            (flow.x[i], flow.y[i]) = (sx / w, sy / w);
+            values[i] = known_value(flow.x[i], flow.y[i]);
         }
         start = end;
     }
 }
 
-/// The holes grouped by the pass that fills them, into `scratch.holes` and `scratch.pass_ends`:
-/// pass `p` (0-based) holds the holes at Chebyshev distance `d` from the known pixels with
-/// `ceil(d / r) = p + 1`. The distance is found by a breadth-first search over the holes only,
-/// in 8-neighbour steps, starting from the holes next to a known pixel; it is exact for the
-/// Chebyshev metric because a shortest Chebyshev path to the nearest known pixel runs through
-/// holes only. The search visits the holes in increasing distance, so each pass is a contiguous
-/// run of its order.
-fn holes_by_pass(known: &[bool], size: Size, r: usize, scratch: &mut FillScratch) {
-    let FillScratch { reached, holes, pass_ends, .. } = scratch;
-    holes.clear();
+/// The holes grouped by the pass that fills them, from `scratch.holes` (all holes, raster
+/// order) into `scratch.holes` and `scratch.pass_ends`: pass `p` (0-based) holds the holes at
+/// Chebyshev distance `d` from the known pixels with `ceil(d / r) = p + 1`. The distance is
+/// found by a breadth-first search over the holes only, in 8-neighbour steps, starting from the
+/// holes next to a known pixel; it is exact for the Chebyshev metric because a shortest
+/// Chebyshev path to the nearest known pixel runs through holes only. The search visits the
+/// holes in increasing distance, so each pass is a contiguous run of its order. `known` serves
+/// as the set of pixels reached and ends all true.
+fn holes_by_pass(known: &mut [bool], size: Size, r: usize, scratch: &mut FillScratch) {
+    let FillScratch { holes, pass_ends, .. } = scratch;
     pass_ends.clear();
-    for y in 0..size.h {
-        for x in (0..size.w).filter(|&x| !known[y * size.w + x]) {
-            let mut next_to_known = false;
-            for_neighbours(size, x, y, |nx, ny| next_to_known |= known[ny * size.w + nx]);
-            if next_to_known {
-                holes.push([x as u32, y as u32]);
-            }
+    // The holes next to a known pixel, kept in raster order at the front.
+    let mut seeds = 0;
+    for k in 0..holes.len() {
+        let [x, y] = holes[k];
+        let mut next_to_known = false;
+        for_neighbours(size, x as usize, y as usize, |nx, ny| next_to_known |= known[ny * size.w + nx]);
+        if next_to_known {
+            holes[seeds] = [x, y];
+            seeds += 1;
         }
     }
-    reached.clear();
-    reached.extend_from_slice(known);
+    holes.truncate(seeds);
     for &[x, y] in holes.iter() {
-        reached[y as usize * size.w + x as usize] = true;
+        known[y as usize * size.w + x as usize] = true;
     }
+    let reached = known;
     // holes[start..] is the frontier at distance d.
     let (mut start, mut d) = (0, 1usize);
     while start < holes.len() {
@@ -333,20 +444,17 @@ fn sort_by_column(pixels: &mut [[u32; 2]], size: Size, sorted: &mut Vec<[u32; 2]
 }
 
 /// The horizontal Gaussian sums of the known values around pixel `(x, y)` of rows of width `w`:
-/// weighted x, weighted y, weight, and an unused 0 lane (branch-free: unknown pixels count with
-/// weight 0).
-fn row_sum(flow: &Flow, known: &[bool], w: usize, taps: &[f32], r: usize, x: usize, y: usize) -> [f32; 4] {
+/// weighted x, weighted y, weight, and an unused 0 lane (holes are zeros, so they add nothing).
+fn row_sum(values: &[[f32; 4]], w: usize, taps: &[f32], r: usize, x: usize, y: usize) -> [f32; 4] {
     let row = y * w;
     let lo = x.saturating_sub(r);
     let hi = (x + r + 1).min(w);
     let taps = &taps[lo + r - x..][..hi - lo];
     let mut out = [0.0f32; 4];
-    let (xs, ys, ks) = (&flow.x[row + lo..row + hi], &flow.y[row + lo..row + hi], &known[row + lo..row + hi]);
-    for (((&t, &vx), &vy), &k) in taps.iter().zip(xs).zip(ys).zip(ks) {
-        let m = t * f32::from(u8::from(k));
-        out[0] += m * vx;
-        out[1] += m * vy;
-        out[2] += m;
+    for (&t, v) in taps.iter().zip(&values[row + lo..row + hi]) {
+        for (out, v) in out.iter_mut().zip(v) {
+            *out += t * v;
+        }
     }
     out
 }
