@@ -68,27 +68,43 @@ pub fn draw(rng: &mut SampleRng, recipe: &Recipe, size: Size) -> FlowDraw {
 
 impl FlowDraw {
     /// Renders the field at every pixel centre. The uniform, zoom and rotation terms sum to one
-    /// affine map `b + M·p`; the local grid is added by bilinear interpolation.
+    /// affine map `b + M·p`; the local grid is added by bilinear interpolation, whose
+    /// interpolation along x on the two grid rows around a pixel row is computed once per
+    /// column for all the pixel rows between the same two grid rows.
     pub fn render(&self, size: Size) -> Flow {
         let (m, b) = self.affine();
         let mut flow = Flow::zeros(size.len());
-        let columns = self.local.as_ref().map(|g| GridAxis::table(g.k, size.w));
-        let rows = self.local.as_ref().map(|g| GridAxis::table(g.k, size.h));
-        for y in 0..size.h {
+        let local = self.local.as_ref().map(|g| (g, GridAxis::table(g.k, size.w), GridAxis::table(g.k, size.h)));
+        // Per column, the grid interpolated along x on grid rows `node` and `node + 1`.
+        let (mut along_x, mut node) = (Vec::new(), usize::MAX);
+        let rows = flow.x.chunks_exact_mut(size.w.max(1)).zip(flow.y.chunks_exact_mut(size.w.max(1)));
+        for (y, (out_x, out_y)) in rows.enumerate() {
             let py = y as f64 + 0.5;
             let row_x = b[0] + m[0][1] * py;
             let row_y = b[1] + m[1][1] * py;
-            for x in 0..size.w {
+            let affine = |x: usize| {
                 let px = x as f64 + 0.5;
-                let mut f = [row_x + m[0][0] * px, row_y + m[1][0] * px];
-                if let (Some(grid), Some(columns), Some(rows)) = (&self.local, &columns, &rows) {
-                    let l = grid.sample(columns[x], rows[y]);
-                    f[0] += l[0];
-                    f[1] += l[1];
+                [row_x + m[0][0] * px, row_y + m[1][0] * px]
+            };
+            let Some((grid, columns, rows)) = &local else {
+                for (x, (out_x, out_y)) in out_x.iter_mut().zip(out_y).enumerate() {
+                    let f = affine(x);
+                    (*out_x, *out_y) = (f[0] as f32, f[1] as f32);
                 }
-                let i = y * size.w + x;
-                flow.x[i] = f[0] as f32;
-                flow.y[i] = f[1] as f32;
+                continue;
+            };
+            let cy = rows[y];
+            if cy.node != node {
+                node = cy.node;
+                along_x.clear();
+                along_x.extend(columns.iter().map(|&cx| [grid.along_x(cx, node), grid.along_x(cx, node + 1)]));
+            }
+            for (x, ((out_x, out_y), [top, bottom])) in out_x.iter_mut().zip(out_y).zip(&along_x).enumerate() {
+                let mut f = affine(x);
+                for d in 0..2 {
+                    f[d] += lerp(top[d], bottom[d], cy.frac);
+                }
+                (*out_x, *out_y) = (f[0] as f32, f[1] as f32);
             }
         }
         flow
@@ -141,13 +157,14 @@ impl GridAxis {
 }
 
 impl LocalGrid {
-    /// Bilinear interpolation of the grid vectors.
-    fn sample(&self, cx: GridAxis, cy: GridAxis) -> [f64; 2] {
-        let at = |i: usize, j: usize| self.vectors[j * self.k + i];
-        let (v00, v10) = (at(cx.node, cy.node), at(cx.node + 1, cy.node));
-        let (v01, v11) = (at(cx.node, cy.node + 1), at(cx.node + 1, cy.node + 1));
-        let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
-        let c = |d: usize| lerp(lerp(v00[d], v10[d], cx.frac), lerp(v01[d], v11[d], cx.frac), cy.frac);
-        [c(0), c(1)]
+    /// The linear interpolation of the vectors of grid row `j` at column position `cx` (the
+    /// first step of the bilinear interpolation).
+    fn along_x(&self, cx: GridAxis, j: usize) -> [f64; 2] {
+        let (v0, v1) = (self.vectors[j * self.k + cx.node], self.vectors[j * self.k + cx.node + 1]);
+        [lerp(v0[0], v1[0], cx.frac), lerp(v0[1], v1[1], cx.frac)]
     }
+}
+
+fn lerp(a: f64, b: f64, t: f64) -> f64 {
+    a + (b - a) * t
 }
