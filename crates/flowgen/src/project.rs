@@ -240,9 +240,11 @@ pub struct FillScratch {
     pass_ends: Vec<usize>,
     sorted: Vec<[u32; 2]>,
     column_starts: Vec<usize>,
-    /// Per row, the row sums of the column being visited (lanes as in [`row_sum`]).
+    /// Per row, the row sums of the column being visited (lanes as in [`row_sums`]).
     column_sums: Vec<[f32; 4]>,
     column_stamp: Vec<u32>,
+    /// The rows whose sums the column being visited needs and that are not cached yet.
+    needed_rows: Vec<usize>,
     updates: Vec<(usize, [f32; 4])>,
 }
 
@@ -305,41 +307,44 @@ fn fill_listed_holes(
         })
         .collect();
     holes_by_pass(known, size, r, scratch);
-    // Holes are visited column by column, so each column's row sums are computed once per
-    // pass and kept in a small per-row cache, stamped with the column visit they belong to.
-    let FillScratch { holes, pass_ends, column_sums, column_stamp, updates, .. } = scratch;
+    // Holes are visited column by column: per column, the row sums its holes need are computed
+    // once, several rows at a time, into a per-row cache stamped with the column visit.
+    let FillScratch { holes, pass_ends, column_sums, column_stamp, needed_rows, updates, .. } = scratch;
     column_sums.clear();
     column_sums.resize(size.h, [0.0; 4]);
     column_stamp.clear();
     column_stamp.resize(size.h, 0);
     let mut visit = 0u32;
     let mut start = 0;
+    // The taps whose rows lie inside the image for a hole in row y: rows y + t − r in 0..h.
+    let tap_rows = |y: usize| r.saturating_sub(y)..(size.h + r - y).min(taps.len());
     for &end in pass_ends.iter() {
         updates.clear();
-        let mut column = usize::MAX;
-        for &[x, y] in &holes[start..end] {
-            let (x, y) = (x as usize, y as usize);
-            if x != column {
-                column = x;
-                visit += 1;
-            }
-            // The taps whose rows lie inside the image: rows y + t − r in 0..h.
-            let rows = r.saturating_sub(y)..(size.h + r - y).min(taps.len());
-            for yy in rows.clone().map(|t| y + t - r) {
-                if column_stamp[yy] != visit {
-                    column_stamp[yy] = visit;
-                    column_sums[yy] = row_sum(values, size.w, &taps, r, x, yy);
+        for column in holes[start..end].chunk_by(|a, b| a[0] == b[0]) {
+            let x = column[0][0] as usize;
+            visit += 1;
+            needed_rows.clear();
+            for &[_, y] in column {
+                for yy in tap_rows(y as usize).map(|t| y as usize + t - r) {
+                    if column_stamp[yy] != visit {
+                        column_stamp[yy] = visit;
+                        needed_rows.push(yy);
+                    }
                 }
             }
-            let sums = &column_sums[y + rows.start - r..y + rows.end - r];
-            let sum = taps[rows].iter().zip(sums).fold([0.0f32; 4], |mut sum, (&wy, s)| {
-                for (sum, s) in sum.iter_mut().zip(s) {
-                    *sum += wy * s;
-                }
-                sum
-            });
-            debug_assert!(sum[2] > 0.0, "a hole of this pass has a known neighbour");
-            updates.push((y * size.w + x, sum));
+            row_sums(values, size.w, &taps, r, x, needed_rows, column_sums);
+            for &[_, y] in column {
+                let (y, rows) = (y as usize, tap_rows(y as usize));
+                let sums = &column_sums[y + rows.start - r..y + rows.end - r];
+                let sum = taps[rows].iter().zip(sums).fold([0.0f32; 4], |mut sum, (&wy, s)| {
+                    for (sum, s) in sum.iter_mut().zip(s) {
+                        *sum += wy * s;
+                    }
+                    sum
+                });
+                debug_assert!(sum[2] > 0.0, "a hole of this pass has a known neighbour");
+                updates.push((y * size.w + x, sum));
+            }
         }
         for &(i, [sx, sy, w, _]) in updates.iter() {
             (flow.x[i], flow.y[i]) = (sx / w, sy / w);
@@ -443,18 +448,37 @@ fn sort_by_column(pixels: &mut [[u32; 2]], size: Size, sorted: &mut Vec<[u32; 2]
     pixels.copy_from_slice(sorted);
 }
 
-/// The horizontal Gaussian sums of the known values around pixel `(x, y)` of rows of width `w`:
-/// weighted x, weighted y, weight, and an unused 0 lane (holes are zeros, so they add nothing).
-fn row_sum(values: &[[f32; 4]], w: usize, taps: &[f32], r: usize, x: usize, y: usize) -> [f32; 4] {
-    let row = y * w;
+/// The horizontal Gaussian sums of the known values around pixel `(x, y)` of rows of width `w`,
+/// for every `y` of `rows`, into `sums[y]`: weighted x, weighted y, weight, and an unused 0 lane
+/// (holes are zeros, so they add nothing). Four rows are summed side by side, each in tap
+/// order, so that their chains of additions overlap instead of waiting on each other.
+fn row_sums(values: &[[f32; 4]], w: usize, taps: &[f32], r: usize, x: usize, rows: &[usize], sums: &mut [[f32; 4]]) {
     let lo = x.saturating_sub(r);
     let hi = (x + r + 1).min(w);
     let taps = &taps[lo + r - x..][..hi - lo];
-    let mut out = [0.0f32; 4];
-    for (&t, v) in taps.iter().zip(&values[row + lo..row + hi]) {
-        for (out, v) in out.iter_mut().zip(v) {
-            *out += t * v;
+    let row = |y: usize| &values[y * w + lo..y * w + hi];
+    let mut quads = rows.chunks_exact(4);
+    for quad in &mut quads {
+        let cells = [row(quad[0]), row(quad[1]), row(quad[2]), row(quad[3])];
+        let mut out = [[0.0f32; 4]; 4];
+        for (k, &t) in taps.iter().enumerate() {
+            for (out, cells) in out.iter_mut().zip(&cells) {
+                for (out, v) in out.iter_mut().zip(&cells[k]) {
+                    *out += t * v;
+                }
+            }
+        }
+        for (&y, out) in quad.iter().zip(out) {
+            sums[y] = out;
         }
     }
-    out
+    for &y in quads.remainder() {
+        let mut out = [0.0f32; 4];
+        for (&t, v) in taps.iter().zip(row(y)) {
+            for (out, v) in out.iter_mut().zip(v) {
+                *out += t * v;
+            }
+        }
+        sums[y] = out;
+    }
 }
