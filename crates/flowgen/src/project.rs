@@ -39,19 +39,17 @@ pub fn project_both(
         acc.resize(rect_size(target).len(), [0.0; 4]);
     }
     let [back, forth] = &mut scratch.acc;
-    let (mut back, mut forth) = (Splatter::new(back, targets[0]), Splatter::new(forth, targets[1]));
+    let [back_rect, forth_rect] = targets.map(Target::new);
     for y in 0..size.h {
         let row = y * size.w..(y + 1) * size.w;
         for (x, (&fx, &fy)) in field.x[row.clone()].iter().zip(&field.y[row]).enumerate() {
             let (px, py) = (x as f32, y as f32);
             // g = −f: splat −g = f at p + g = p − f.
-            back.splat(px - fx, py - fy, fx, fy);
+            splat(back, &back_rect, px - fx, py - fy, fx, fy);
             // g = f: splat −f at p + f.
-            forth.splat(px + fx, py + fy, -fx, -fy);
+            splat(forth, &forth_rect, px + fx, py + fy, -fx, -fy);
         }
     }
-    back.flush();
-    forth.flush();
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
     let mean_f = || [mean(&field.x), mean(&field.y)];
     let Scratch { acc, known, fill: fill_scratch } = scratch;
@@ -110,85 +108,39 @@ fn known_value(vx: f32, vy: f32) -> [f32; 4] {
     [vx, vy, 1.0, 0.0]
 }
 
-/// One projection's accumulator while the splats land in it, in source pixel order.
-///
-/// Consecutive splats along a row mostly hit the same 2 × 2 block of cells or the block one
-/// column to the right, so the latest block is carried in registers and written back only when
-/// the splats move on: no chain of stores and reloads of the same cells (store-to-load
-/// forwarding) from one pixel to the next. Every cell still receives the same additions in the
-/// same order, so the sums are bit-identical to adding in memory.
-struct Splatter<'a> {
-    acc: &'a mut [[f32; 4]],
-    target: Target,
-    /// Index of the carried block's top-left cell, `usize::MAX` when none is carried.
-    carried: usize,
-    /// The carried cells: top-left, top-right, bottom-left, bottom-right.
-    block: [[f32; 4]; 4],
-}
-
-impl<'a> Splatter<'a> {
-    fn new(acc: &'a mut [[f32; 4]], rect: Rect) -> Splatter<'a> {
-        Splatter { acc, target: Target::new(rect), carried: usize::MAX, block: [[0.0; 4]; 4] }
+/// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)` into the accumulator
+/// of `target`; taps outside the target are dropped.
+#[inline(always)]
+fn splat(acc: &mut [[f32; 4]], target: &Target, u: f32, v: f32, vx: f32, vy: f32) {
+    // Far-away targets are dropped before the integer conversion (which saturates).
+    if !(u > target.lo[0] && v > target.lo[1] && u < target.hi[0] && v < target.hi[1]) {
+        return;
     }
-
-    /// Writes the carried block back.
-    #[inline(always)]
-    fn flush(&mut self) {
-        if self.carried != usize::MAX {
-            let (i, w) = (self.carried, self.target.size.w);
-            let [tl, tr, bl, br] = self.block;
-            (self.acc[i], self.acc[i + 1], self.acc[i + w], self.acc[i + w + 1]) = (tl, tr, bl, br);
-            self.carried = usize::MAX;
+    let (x0, y0) = (floor_i32(u), floor_i32(v));
+    let (ax, ay) = (u - x0 as f32, v - y0 as f32);
+    let weights = [(1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay];
+    // Four lanes (the last unused) so that each tap is one vector multiply-add.
+    let value = [vx, vy, 1.0, 0.0];
+    let add = |a: &mut [f32; 4], w: f32| {
+        for (a, v) in a.iter_mut().zip(value) {
+            *a += w * v;
         }
+    };
+    let (x0, y0) = (x0 - target.origin[0], y0 - target.origin[1]);
+    let (w, h) = (target.w, target.h);
+    if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+        let i = y0 as usize * target.size.w + x0 as usize;
+        let (top, bottom) = acc[i..].split_at_mut(target.size.w);
+        add(&mut top[0], weights[0]);
+        add(&mut top[1], weights[1]);
+        add(&mut bottom[0], weights[2]);
+        add(&mut bottom[1], weights[3]);
+        return;
     }
-
-    /// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)`; taps outside
-    /// the target are dropped.
-    #[inline(always)]
-    fn splat(&mut self, u: f32, v: f32, vx: f32, vy: f32) {
-        let target = &self.target;
-        // Far-away targets are dropped before the integer conversion (which saturates).
-        if !(u > target.lo[0] && v > target.lo[1] && u < target.hi[0] && v < target.hi[1]) {
-            return;
-        }
-        let (x0, y0) = (floor_i32(u), floor_i32(v));
-        let (ax, ay) = (u - x0 as f32, v - y0 as f32);
-        let weights = [(1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay];
-        // Four lanes (the last unused) so that each tap is one vector multiply-add.
-        let value = [vx, vy, 1.0, 0.0];
-        let add = |a: &mut [f32; 4], w: f32| {
-            for (a, v) in a.iter_mut().zip(value) {
-                *a += w * v;
-            }
-        };
-        let (x0, y0) = (x0 - target.origin[0], y0 - target.origin[1]);
-        let (w, h) = (target.w, target.h);
-        let stride = target.size.w;
-        if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
-            let i = y0 as usize * stride + x0 as usize;
-            if i != self.carried {
-                if self.carried != usize::MAX && i == self.carried + 1 {
-                    // One column on: the right-hand cells become the left-hand ones.
-                    let [tl, tr, bl, br] = self.block;
-                    (self.acc[i - 1], self.acc[i - 1 + stride]) = (tl, bl);
-                    self.block = [tr, self.acc[i + 1], br, self.acc[i + 1 + stride]];
-                } else {
-                    self.flush();
-                    self.block = [self.acc[i], self.acc[i + 1], self.acc[i + stride], self.acc[i + stride + 1]];
-                }
-                self.carried = i;
-            }
-            for (cell, weight) in self.block.iter_mut().zip(weights) {
-                add(cell, weight);
-            }
-            return;
-        }
-        self.flush();
-        for (k, weight) in weights.into_iter().enumerate() {
-            let (tx, ty) = (x0 + (k & 1) as i32, y0 + (k >> 1) as i32);
-            if tx >= 0 && ty >= 0 && tx < w && ty < h {
-                add(&mut self.acc[ty as usize * stride + tx as usize], weight);
-            }
+    for (k, weight) in weights.into_iter().enumerate() {
+        let (tx, ty) = (x0 + (k & 1) as i32, y0 + (k >> 1) as i32);
+        if tx >= 0 && ty >= 0 && tx < w && ty < h {
+            add(&mut acc[ty as usize * target.size.w + tx as usize], weight);
         }
     }
 }
