@@ -14,6 +14,7 @@ use crate::recipe::HoleFillParams;
 #[derive(Debug, Default)]
 pub struct Scratch {
     /// Per projection, interleaved (Σ w·vx, Σ w·vy, Σ w, unused): one aligned group per tap.
+    /// The normalisation turns it in place into the known values that the hole filling sums.
     acc: [Vec<[f32; 4]>; 2],
     known: Vec<bool>,
     fill: FillScratch,
@@ -51,16 +52,14 @@ pub fn project_both(
     }
     // When nothing landed (every target outside the image), the mean of −g stands in for it.
     let mean_f = || [mean(&field.x), mean(&field.y)];
-    let (acc, known, fill_scratch) = (&scratch.acc, &mut scratch.known, &mut scratch.fill);
+    let Scratch { acc, known, fill: fill_scratch } = scratch;
     [0, 1].map(|k| {
-        let (acc, target, mean_sign) = (&acc[k], targets[k], [1.0f32, -1.0][k]);
+        let (acc, target, mean_sign) = (&mut acc[k], targets[k], [1.0f32, -1.0][k]);
         let grid = rect_size(target);
-        known.clear();
-        known.extend(acc.iter().map(|a| a[2] > 0.0));
-        let mean_of = |a: &[f32; 4], c: usize| if a[2] > 0.0 { a[c] / a[2] } else { 0.0 };
-        let mut out =
-            Flow { x: acc.iter().map(|a| mean_of(a, 0)).collect(), y: acc.iter().map(|a| mean_of(a, 1)).collect() };
-        fill_holes(&mut out, known, grid, fill, fill_scratch, || mean_f().map(|m| mean_sign * m));
+        let mut out = Flow::zeros(grid.len());
+        normalize(acc, grid.w, &mut out, known, &mut fill_scratch.holes);
+        let fallback = || mean_f().map(|m| mean_sign * m);
+        fill_listed_holes(&mut out, acc, known, grid, fill, fill_scratch, fallback);
         if grid == size {
             return out;
         }
@@ -75,34 +74,38 @@ pub fn project_both(
     })
 }
 
-/// The size of a rectangle.
-fn rect_size([x0, y0, x1, y1]: Rect) -> Size {
-    Size { w: x1.saturating_sub(x0), h: y1.saturating_sub(y0) }
-}
-
-/// A splat target rectangle, with its bounds in the forms the splat compares and indexes with.
-struct Target {
-    lo: [f32; 2],
-    hi: [f32; 2],
-    origin: [i32; 2],
-    size: Size,
-    w: i32,
-    h: i32,
-}
-
-impl Target {
-    fn new(rect: Rect) -> Target {
-        let size = rect_size(rect);
-        let [x0, y0, x1, y1] = rect;
-        Target {
-            lo: [x0 as f32 - 1.0, y0 as f32 - 1.0],
-            hi: [x1 as f32, y1 as f32],
-            origin: [x0 as i32, y0 as i32],
-            size,
-            w: size.w as i32,
-            h: size.h as i32,
+/// The normalisation of one projection's accumulator `acc` (rows of width `w`), in one pass:
+/// `out` (zeros on entry) gets the weighted means where any weight landed and `known` marks
+/// those pixels; the others (holes, left 0) go to `holes` in raster order, and `acc` becomes
+/// the known values as the hole filling sums them ([`known_value`]).
+fn normalize(acc: &mut [[f32; 4]], w: usize, out: &mut Flow, known: &mut Vec<bool>, holes: &mut Vec<[u32; 2]>) {
+    known.clear();
+    known.resize(acc.len(), false);
+    holes.clear();
+    if w == 0 {
+        return;
+    }
+    let rows = acc.chunks_exact_mut(w).zip(out.x.chunks_exact_mut(w)).zip(out.y.chunks_exact_mut(w));
+    for (y, (((acc, xs), ys), known)) in rows.zip(known.chunks_exact_mut(w)).enumerate() {
+        for (x, (((a, vx), vy), known)) in acc.iter_mut().zip(xs).zip(ys).zip(known).enumerate() {
+            let weight = a[2];
+            if weight > 0.0 {
+                (*vx, *vy) = (a[0] / weight, a[1] / weight);
+                *known = true;
+                *a = known_value(*vx, *vy);
+            } else {
+                holes.push([x as u32, y as u32]);
+                *a = [0.0; 4];
+            }
         }
     }
+}
+
+/// A known pixel as the window sums of the hole filling take it: value, value, weight 1 and an
+/// unused 0 lane, so that a tap weight times it is one vector multiply (holes are all zeros).
+#[inline]
+fn known_value(vx: f32, vy: f32) -> [f32; 4] {
+    [vx, vy, 1.0, 0.0]
 }
 
 /// Adds `(vx, vy)` with bilinear weights at pixel-index position `(u, v)` into the accumulator
@@ -142,6 +145,36 @@ fn splat(acc: &mut [[f32; 4]], target: &Target, u: f32, v: f32, vx: f32, vy: f32
     }
 }
 
+/// The size of a rectangle.
+fn rect_size([x0, y0, x1, y1]: Rect) -> Size {
+    Size { w: x1.saturating_sub(x0), h: y1.saturating_sub(y0) }
+}
+
+/// A splat target rectangle, with its bounds in the forms the splat compares and indexes with.
+struct Target {
+    lo: [f32; 2],
+    hi: [f32; 2],
+    origin: [i32; 2],
+    size: Size,
+    w: i32,
+    h: i32,
+}
+
+impl Target {
+    fn new(rect: Rect) -> Target {
+        let size = rect_size(rect);
+        let [x0, y0, x1, y1] = rect;
+        Target {
+            lo: [x0 as f32 - 1.0, y0 as f32 - 1.0],
+            hi: [x1 as f32, y1 as f32],
+            origin: [x0 as i32, y0 as i32],
+            size,
+            w: size.w as i32,
+            h: size.h as i32,
+        }
+    }
+}
+
 fn mean(v: &[f32]) -> f32 {
     (v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64) as f32
 }
@@ -149,18 +182,22 @@ fn mean(v: &[f32]) -> f32 {
 /// Reusable buffers of [`fill_holes`].
 #[derive(Debug, Default)]
 pub struct FillScratch {
-    /// Pixels already reached by the breadth-first search (known ones included).
-    reached: Vec<bool>,
-    /// The holes as `[x, y]`, in breadth-first order, then each pass sorted by column.
+    /// The known values as the window sums take them ([`known_value`]), for [`fill_holes`]
+    /// (ProjectFlow passes its accumulator instead).
+    values: Vec<[f32; 4]>,
+    /// The holes as `[x, y]`: first all of them in raster order, then in breadth-first order,
+    /// each pass sorted by column.
     holes: Vec<[u32; 2]>,
     /// End of each pass in `holes`.
     pass_ends: Vec<usize>,
     sorted: Vec<[u32; 2]>,
     column_starts: Vec<usize>,
-    /// Per row, the row sums of the column being visited (lanes as in [`row_sum`]).
+    /// Per row, the row sums of the column being visited (lanes as in [`row_sums`]).
     column_sums: Vec<[f32; 4]>,
     column_stamp: Vec<u32>,
-    updates: Vec<(usize, [f32; 3])>,
+    /// The rows whose sums the column being visited needs and that are not cached yet.
+    needed_rows: Vec<usize>,
+    updates: Vec<(usize, [f32; 4])>,
 }
 
 /// The hole filling of ProjectFlow. `flow` holds values where `known`; on return every pixel is
@@ -180,10 +217,34 @@ pub fn fill_holes(
     scratch: &mut FillScratch,
     fallback: impl FnOnce() -> [f32; 2],
 ) {
-    if known.iter().all(|&k| k) {
+    let mut values = std::mem::take(&mut scratch.values);
+    values.clear();
+    scratch.holes.clear();
+    for (i, &k) in known.iter().enumerate() {
+        values.push(if k { known_value(flow.x[i], flow.y[i]) } else { [0.0; 4] });
+        if !k {
+            scratch.holes.push([(i % size.w) as u32, (i / size.w) as u32]);
+        }
+    }
+    fill_listed_holes(flow, &mut values, known, size, fill, scratch, fallback);
+    scratch.values = values;
+}
+
+/// [`fill_holes`] with the known values already in `values` (as [`known_value`], zeros at
+/// holes; updated as holes are filled) and the holes in `scratch.holes` in raster order.
+fn fill_listed_holes(
+    flow: &mut Flow,
+    values: &mut [[f32; 4]],
+    known: &mut [bool],
+    size: Size,
+    fill: &HoleFillParams,
+    scratch: &mut FillScratch,
+    fallback: impl FnOnce() -> [f32; 2],
+) {
+    if scratch.holes.is_empty() {
         return;
     }
-    if !known.iter().any(|&k| k) {
+    if scratch.holes.len() == size.len() {
         let [fx, fy] = fallback();
         flow.x.fill(fx);
         flow.y.fill(fy);
@@ -198,73 +259,80 @@ pub fn fill_holes(
         })
         .collect();
     holes_by_pass(known, size, r, scratch);
-    // Holes are visited column by column, so each column's row sums are computed once per
-    // pass and kept in a small per-row cache, stamped with the column visit they belong to.
-    let FillScratch { holes, pass_ends, column_sums, column_stamp, updates, .. } = scratch;
+    // Holes are visited column by column: per column, the row sums its holes need are computed
+    // once, several rows at a time, into a per-row cache stamped with the column visit.
+    let FillScratch { holes, pass_ends, column_sums, column_stamp, needed_rows, updates, .. } = scratch;
     column_sums.clear();
     column_sums.resize(size.h, [0.0; 4]);
     column_stamp.clear();
     column_stamp.resize(size.h, 0);
     let mut visit = 0u32;
     let mut start = 0;
+    // The taps whose rows lie inside the image for a hole in row y: rows y + t − r in 0..h.
+    let tap_rows = |y: usize| r.saturating_sub(y)..(size.h + r - y).min(taps.len());
     for &end in pass_ends.iter() {
         updates.clear();
-        let mut column = usize::MAX;
-        for &[x, y] in &holes[start..end] {
-            let (x, y) = (x as usize, y as usize);
-            if x != column {
-                column = x;
-                visit += 1;
-            }
-            // The taps whose rows lie inside the image: rows y + t − r in 0..h.
-            let rows = r.saturating_sub(y)..(size.h + r - y).min(taps.len());
-            for yy in rows.clone().map(|t| y + t - r) {
-                if column_stamp[yy] != visit {
-                    column_stamp[yy] = visit;
-                    column_sums[yy] = row_sum(flow, known, size.w, &taps, r, x, yy);
+        for column in holes[start..end].chunk_by(|a, b| a[0] == b[0]) {
+            let x = column[0][0] as usize;
+            visit += 1;
+            needed_rows.clear();
+            for &[_, y] in column {
+                for yy in tap_rows(y as usize).map(|t| y as usize + t - r) {
+                    if column_stamp[yy] != visit {
+                        column_stamp[yy] = visit;
+                        needed_rows.push(yy);
+                    }
                 }
             }
-            let sums = &column_sums[y + rows.start - r..y + rows.end - r];
-            let (sx, sy, sw) = taps[rows].iter().zip(sums).fold((0.0f32, 0.0f32, 0.0f32), |(sx, sy, sw), (&wy, s)| {
-                (sx + wy * s[0], sy + wy * s[1], sw + wy * s[2])
-            });
-            debug_assert!(sw > 0.0, "a hole of this pass has a known neighbour");
-            updates.push((y * size.w + x, [sx, sy, sw]));
+            row_sums(values, size.w, &taps, r, x, needed_rows, column_sums);
+            for &[_, y] in column {
+                let (y, rows) = (y as usize, tap_rows(y as usize));
+                let sums = &column_sums[y + rows.start - r..y + rows.end - r];
+                let sum = taps[rows].iter().zip(sums).fold([0.0f32; 4], |mut sum, (&wy, s)| {
+                    for (sum, s) in sum.iter_mut().zip(s) {
+                        *sum += wy * s;
+                    }
+                    sum
+                });
+                debug_assert!(sum[2] > 0.0, "a hole of this pass has a known neighbour");
+                updates.push((y * size.w + x, sum));
+            }
         }
-        for &(i, [sx, sy, w]) in updates.iter() {
-            flow.x[i] = sx / w;
-            flow.y[i] = sy / w;
-            known[i] = true;
+        for &(i, [sx, sy, w, _]) in updates.iter() {
+            (flow.x[i], flow.y[i]) = (sx / w, sy / w);
+            values[i] = known_value(flow.x[i], flow.y[i]);
         }
         start = end;
     }
 }
 
-/// The holes grouped by the pass that fills them, into `scratch.holes` and `scratch.pass_ends`:
-/// pass `p` (0-based) holds the holes at Chebyshev distance `d` from the known pixels with
-/// `ceil(d / r) = p + 1`. The distance is found by a breadth-first search over the holes only,
-/// in 8-neighbour steps, starting from the holes next to a known pixel; it is exact for the
-/// Chebyshev metric because a shortest Chebyshev path to the nearest known pixel runs through
-/// holes only. The search visits the holes in increasing distance, so each pass is a contiguous
-/// run of its order.
-fn holes_by_pass(known: &[bool], size: Size, r: usize, scratch: &mut FillScratch) {
-    let FillScratch { reached, holes, pass_ends, .. } = scratch;
-    holes.clear();
+/// The holes grouped by the pass that fills them, from `scratch.holes` (all holes, raster
+/// order) into `scratch.holes` and `scratch.pass_ends`: pass `p` (0-based) holds the holes at
+/// Chebyshev distance `d` from the known pixels with `ceil(d / r) = p + 1`. The distance is
+/// found by a breadth-first search over the holes only, in 8-neighbour steps, starting from the
+/// holes next to a known pixel; it is exact for the Chebyshev metric because a shortest
+/// Chebyshev path to the nearest known pixel runs through holes only. The search visits the
+/// holes in increasing distance, so each pass is a contiguous run of its order. `known` serves
+/// as the set of pixels reached and ends all true.
+fn holes_by_pass(known: &mut [bool], size: Size, r: usize, scratch: &mut FillScratch) {
+    let FillScratch { holes, pass_ends, .. } = scratch;
     pass_ends.clear();
-    for y in 0..size.h {
-        for x in (0..size.w).filter(|&x| !known[y * size.w + x]) {
-            let mut next_to_known = false;
-            for_neighbours(size, x, y, |nx, ny| next_to_known |= known[ny * size.w + nx]);
-            if next_to_known {
-                holes.push([x as u32, y as u32]);
-            }
+    // The holes next to a known pixel, kept in raster order at the front.
+    let mut seeds = 0;
+    for k in 0..holes.len() {
+        let [x, y] = holes[k];
+        let mut next_to_known = false;
+        for_neighbours(size, x as usize, y as usize, |nx, ny| next_to_known |= known[ny * size.w + nx]);
+        if next_to_known {
+            holes[seeds] = [x, y];
+            seeds += 1;
         }
     }
-    reached.clear();
-    reached.extend_from_slice(known);
+    holes.truncate(seeds);
     for &[x, y] in holes.iter() {
-        reached[y as usize * size.w + x as usize] = true;
+        known[y as usize * size.w + x as usize] = true;
     }
+    let reached = known;
     // holes[start..] is the frontier at distance d.
     let (mut start, mut d) = (0, 1usize);
     while start < holes.len() {
@@ -332,21 +400,37 @@ fn sort_by_column(pixels: &mut [[u32; 2]], size: Size, sorted: &mut Vec<[u32; 2]
     pixels.copy_from_slice(sorted);
 }
 
-/// The horizontal Gaussian sums of the known values around pixel `(x, y)` of rows of width `w`:
-/// weighted x, weighted y, weight, and an unused 0 lane (branch-free: unknown pixels count with
-/// weight 0).
-fn row_sum(flow: &Flow, known: &[bool], w: usize, taps: &[f32], r: usize, x: usize, y: usize) -> [f32; 4] {
-    let row = y * w;
+/// The horizontal Gaussian sums of the known values around pixel `(x, y)` of rows of width `w`,
+/// for every `y` of `rows`, into `sums[y]`: weighted x, weighted y, weight, and an unused 0 lane
+/// (holes are zeros, so they add nothing). Four rows are summed side by side, each in tap
+/// order, so that their chains of additions overlap instead of waiting on each other.
+fn row_sums(values: &[[f32; 4]], w: usize, taps: &[f32], r: usize, x: usize, rows: &[usize], sums: &mut [[f32; 4]]) {
     let lo = x.saturating_sub(r);
     let hi = (x + r + 1).min(w);
     let taps = &taps[lo + r - x..][..hi - lo];
-    let mut out = [0.0f32; 4];
-    let (xs, ys, ks) = (&flow.x[row + lo..row + hi], &flow.y[row + lo..row + hi], &known[row + lo..row + hi]);
-    for (((&t, &vx), &vy), &k) in taps.iter().zip(xs).zip(ys).zip(ks) {
-        let m = t * f32::from(u8::from(k));
-        out[0] += m * vx;
-        out[1] += m * vy;
-        out[2] += m;
+    let row = |y: usize| &values[y * w + lo..y * w + hi];
+    let mut quads = rows.chunks_exact(4);
+    for quad in &mut quads {
+        let cells = [row(quad[0]), row(quad[1]), row(quad[2]), row(quad[3])];
+        let mut out = [[0.0f32; 4]; 4];
+        for (k, &t) in taps.iter().enumerate() {
+            for (out, cells) in out.iter_mut().zip(&cells) {
+                for (out, v) in out.iter_mut().zip(&cells[k]) {
+                    *out += t * v;
+                }
+            }
+        }
+        for (&y, out) in quad.iter().zip(out) {
+            sums[y] = out;
+        }
     }
-    out
+    for &y in quads.remainder() {
+        let mut out = [0.0f32; 4];
+        for (&t, v) in taps.iter().zip(row(y)) {
+            for (out, v) in out.iter_mut().zip(v) {
+                *out += t * v;
+            }
+        }
+        sums[y] = out;
+    }
 }
