@@ -10,6 +10,7 @@ pub mod channels;
 pub mod cli;
 pub mod coco;
 pub mod compose;
+pub mod deflate;
 pub mod dist;
 pub mod exr_write;
 pub mod files;
