@@ -163,6 +163,9 @@ impl<const N: usize> Compressor<N> {
         let limit = (start + BLOCK_INPUT).min(input.len());
         let mut window = usize::MAX;
         let mut next = [0u64; N];
+        // Per candidate, the equality masks of this window and the next, and the positions
+        // where a match of at least its minimum length starts.
+        let mut equal = [0u128; N];
         let mut starts = [0u64; N];
         let mut any = 0u64;
         let mut i = start;
@@ -173,19 +176,20 @@ impl<const N: usize> Compressor<N> {
                 next = self.equal_masks(input, base + 64);
                 any = 0;
                 for (k, c) in self.candidates.iter().enumerate() {
-                    let both = (next[k] as u128) << 64 | current[k] as u128;
-                    let mut run = both;
+                    equal[k] = (next[k] as u128) << 64 | current[k] as u128;
+                    let mut run = equal[k];
                     for shift in 1..c.min_length {
-                        run &= both >> shift;
+                        run &= equal[k] >> shift;
                     }
                     starts[k] = run as u64;
                     any |= run as u64;
                 }
                 window = base;
             }
-            let ahead = any >> (i - base);
+            let offset = (i - base) as u32;
+            let ahead = any >> offset;
             if ahead & 1 == 0 {
-                let run = if ahead == 0 { 64 - (i - base) } else { ahead.trailing_zeros() as usize };
+                let run = if ahead == 0 { 64 - offset } else { ahead.trailing_zeros() } as usize;
                 let run = run.min(limit - i);
                 for &byte in &input[i..i + run] {
                     self.litlen_freq[byte as usize] += 1;
@@ -197,16 +201,21 @@ impl<const N: usize> Compressor<N> {
                 i += run;
                 continue;
             }
-            let mut best = (0, 0);
-            for (k, c) in self.candidates.iter().enumerate() {
-                if starts[k] >> (i - base) & 1 != 0 {
-                    let length = extend(input, i, i - c.distance, c.min_length as usize);
-                    if length > best.0 {
-                        best = (length, k);
-                    }
-                }
+            // The longest match, read off the masks without branches (a maximum of
+            // `length << 4 | (15 - candidate)` prefers earlier candidates on ties); only a
+            // match of 64 bytes or more is extended by comparing bytes.
+            let mut best = 0u32;
+            for (k, (&e, &s)) in equal.iter().zip(&starts).enumerate() {
+                let length = (!((e >> offset) as u64)).trailing_zeros();
+                let length = if s >> offset & 1 != 0 { length } else { 0 };
+                best = best.max(length << 4 | (15 - k as u32));
             }
-            let (length, k) = best;
+            let k = 15 - (best & 15) as usize;
+            let mut length = (best >> 4) as usize;
+            if length == 64 {
+                length = extend(input, i, i - self.candidates[k].distance, length);
+            }
+            let length = length.min(MAX_MATCH);
             self.symbols.push(MATCH_FLAG | (length as u32) << 8 | k as u32);
             self.litlen_freq[257 + LENGTH_CODE[length] as usize] += 1;
             self.dist_freq[self.candidates[k].code] += 1;
@@ -217,7 +226,8 @@ impl<const N: usize> Compressor<N> {
 
     /// Per candidate, the bitmask of the positions `base..base + 64` whose byte equals the
     /// one the candidate's distance back (positions outside the input, or whose distance
-    /// reaches before its start, are unequal).
+    /// reaches before its start, are unequal). Only the windows at the ends of the input take
+    /// the bytewise path.
     #[inline(always)]
     fn equal_masks(&self, input: &[u8], base: usize) -> [u64; N] {
         let mut masks = [0u64; N];
@@ -227,7 +237,7 @@ impl<const N: usize> Compressor<N> {
                 let here: &[u8; 64] = input[base..base + 64].try_into().expect("64 bytes");
                 let back: &[u8; 64] = input[base - c.distance..base - c.distance + 64].try_into().expect("64 bytes");
                 *mask = equal_mask(here, back);
-            } else {
+            } else if base + 64 > c.distance {
                 for j in 0..64 {
                     let p = base + j;
                     if p >= c.distance && p < input.len() && input[p] == input[p - c.distance] {
@@ -277,14 +287,10 @@ impl<const N: usize> Compressor<N> {
             let extra = (length - LENGTH_BASE[code] as usize) as u64;
             *entry = (huffman | extra << n, n + LENGTH_EXTRA[code] as u32);
         }
-        let distance_codes: Vec<(u64, u32)> = self
-            .candidates
-            .iter()
-            .map(|c| {
-                let (huffman, n) = dist_codes[c.code];
-                (huffman | c.extra_value << n, n + c.extra_bits)
-            })
-            .collect();
+        let distance_codes = self.candidates.map(|c| {
+            let (huffman, n) = dist_codes[c.code];
+            (huffman | c.extra_value << n, n + c.extra_bits)
+        });
         // A local writer, so that its state stays in registers.
         let mut w = BitWriter { out: std::mem::take(&mut bits.out), ..*bits };
         let mut p = range.start;
@@ -323,9 +329,30 @@ impl<const N: usize> Compressor<N> {
     }
 }
 
+/// Bit `j` set where `a[j] == b[j]`: on x86-64, 16 bytes at a time with SSE2 (compare and
+/// move-mask), about four times fewer operations than the portable version below. The vectors
+/// are built from two 8-byte loads, which the compiler merges into one.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn equal_mask(a: &[u8; 64], b: &[u8; 64]) -> u64 {
+    use std::arch::x86_64::{_mm_cmpeq_epi8, _mm_movemask_epi8, _mm_set_epi64x};
+    let half = |s: &[u8], at: usize| i64::from_le_bytes(s[at..at + 8].try_into().expect("8 bytes"));
+    let mut mask = 0;
+    for (j, (a, b)) in a.chunks_exact(16).zip(b.chunks_exact(16)).enumerate() {
+        // SAFETY: SSE2 is part of the x86-64 baseline, and these intrinsics touch no memory.
+        let equal = unsafe {
+            let (a, b) = (_mm_set_epi64x(half(a, 8), half(a, 0)), _mm_set_epi64x(half(b, 8), half(b, 0)));
+            _mm_movemask_epi8(_mm_cmpeq_epi8(a, b)) as u16
+        };
+        mask |= (equal as u64) << (16 * j);
+    }
+    mask
+}
+
 /// Bit `j` set where `a[j] == b[j]`, eight bytes at a time (SWAR): a byte of the XOR is zero
 /// exactly when adding 0x7f to its low seven bits leaves its top bit clear; the eight top bits
 /// are gathered into one byte by a multiplication whose partial products do not overlap.
+#[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
 fn equal_mask(a: &[u8; 64], b: &[u8; 64]) -> u64 {
     const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
@@ -480,7 +507,7 @@ impl Header {
         let mut lengths = [0u8; 19];
         code_lengths(&freq, MAX_CODE_LENGTH_BITS, &mut lengths);
         let hclen = CODE_LENGTH_ORDER.iter().rposition(|&s| lengths[s] != 0).map_or(0, |p| p + 1).max(4);
-        let codes = canonical_codes(&lengths).try_into().expect("19 codes");
+        let codes = canonical_codes(&lengths);
         Header { hlit, hdist, hclen, runs, lengths, codes }
     }
 
@@ -606,8 +633,8 @@ fn minimum_redundancy(a: &mut [u32]) {
 }
 
 /// Canonical Huffman codes of `lengths`, bit-reversed for the LSB-first writer, with their
-/// lengths.
-fn canonical_codes(lengths: &[u8]) -> Vec<(u64, u32)> {
+/// lengths. A fixed-size array, so that indexing it with a byte needs no bounds check.
+fn canonical_codes<const M: usize>(lengths: &[u8; M]) -> [(u64, u32); M] {
     let mut count = [0u32; MAX_BITS + 1];
     for &l in lengths {
         count[l as usize] += 1;
@@ -617,17 +644,14 @@ fn canonical_codes(lengths: &[u8]) -> Vec<(u64, u32)> {
     for l in 1..=MAX_BITS {
         next[l + 1] = (next[l] + count[l]) << 1;
     }
-    lengths
-        .iter()
-        .map(|&l| {
-            if l == 0 {
-                return (0, 0);
-            }
-            let code = next[l as usize];
-            next[l as usize] += 1;
-            ((code.reverse_bits() >> (32 - l as u32)) as u64, l as u32)
-        })
-        .collect()
+    lengths.map(|l| {
+        if l == 0 {
+            return (0, 0);
+        }
+        let code = next[l as usize];
+        next[l as usize] += 1;
+        ((code.reverse_bits() >> (32 - l as u32)) as u64, l as u32)
+    })
 }
 
 #[cfg(test)]

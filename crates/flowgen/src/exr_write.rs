@@ -2,31 +2,36 @@
 //! (16-line blocks), data window at (0, 0), increasing Y. Blocks are compressed in parallel.
 //!
 //! Written here rather than with the `exr` crate because ZIP compression of ~30 channels
-//! dominates the cost of a sample: this writer uses libdeflate at its fastest level (as fast
-//! as zlib-rs' fastest on these blocks, and 10.9 % smaller files). The preprocessing
-//! (byte-plane split and delta predictor) is the standard one, so any EXR reader decodes it.
+//! dominates the cost of a sample: the preprocessing (byte-plane split and delta predictor) is
+//! the standard one, so any EXR reader decodes it, but the zlib stream comes from
+//! [`crate::deflate`], an encoder specialised for these blocks (twice as fast as libdeflate's
+//! fastest level on them, for files about 13 % larger).
 
 use crate::channels::{Channel, Storage};
+use crate::deflate::Compressor;
 use crate::grid::Size;
 use half::slice::HalfFloatSliceExt;
-use libdeflater::{CompressionLvl, Compressor};
 use rayon::prelude::*;
 
 /// Scanlines per ZIP block (fixed by the EXR format for ZIP_COMPRESSION).
 const LINES_PER_BLOCK: usize = 16;
-/// libdeflate level: the fastest that compresses (level 0 only stores).
-const LEVEL: i32 = 1;
+/// The match distances the encoder tries, besides a plane row (see [`BlockEncoder::new`]):
+/// flat regions repeat at distance 1, and the samples of halves and floats interleaved in the
+/// byte planes at 2, 4 and 8.
+const SHORT_DISTANCES: [usize; 4] = [1, 2, 4, 8];
 
 /// Encodes channels of `size` into a complete EXR file, values passed through
 /// [`Storage::sanitize`].
 pub fn encode(size: Size, channels: &[Channel]) -> Vec<u8> {
     let mut sorted: Vec<&Channel> = channels.iter().collect();
     sorted.sort_by(|a, b| a.name.as_bytes().cmp(b.name.as_bytes()));
+    let bytes_per_row: usize = sorted.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
     let blocks: Vec<Vec<u8>> = (0..size.h.div_ceil(LINES_PER_BLOCK))
         .into_par_iter()
-        .map_init(BlockEncoder::new, |encoder, b| {
-            encoder.compress(size, &sorted, b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h))
-        })
+        .map_init(
+            || BlockEncoder::new(bytes_per_row),
+            |encoder, b| encoder.compress(size, &sorted, b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h)),
+        )
         .collect();
 
     let mut out = header(size, &sorted);
@@ -88,7 +93,7 @@ fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
 /// The per-thread state of block compression: the compressor and the block-sized buffers,
 /// reused across the blocks a thread compresses.
 struct BlockEncoder {
-    compressor: Compressor,
+    compressor: Compressor<5>,
     split: Vec<u8>,
     predicted: Vec<u8>,
     sanitized: Vec<f32>,
@@ -96,9 +101,16 @@ struct BlockEncoder {
 }
 
 impl BlockEncoder {
-    fn new() -> BlockEncoder {
+    /// The encoder of blocks whose scanlines have `bytes_per_row` bytes. Each byte plane of a
+    /// block holds half of every scanline, so the same channel's bytes one scanline up are
+    /// `bytes_per_row / 2` back: the fifth match distance (16 where that is beyond deflate's
+    /// 32 KiB window).
+    fn new(bytes_per_row: usize) -> BlockEncoder {
+        let row = bytes_per_row / 2;
+        let [a, b, c, d] = SHORT_DISTANCES;
+        let far = if (1..=32768).contains(&row) { row } else { 16 };
         BlockEncoder {
-            compressor: Compressor::new(CompressionLvl::new(LEVEL).expect("a valid level")),
+            compressor: Compressor::new([a, b, c, d, far]),
             split: Vec::new(),
             predicted: Vec::new(),
             sanitized: Vec::new(),
@@ -153,10 +165,9 @@ impl BlockEncoder {
         for (p, s) in predicted[1..].iter_mut().zip(split.windows(2)) {
             *p = s[1].wrapping_sub(s[0]).wrapping_add(128);
         }
-        let mut compressed = vec![0u8; self.compressor.zlib_compress_bound(total)];
-        let length = self.compressor.zlib_compress(predicted, &mut compressed).expect("the bound fits");
-        if length < total {
-            compressed.truncate(length);
+        let mut compressed = Vec::new();
+        self.compressor.zlib_compress(predicted, &mut compressed);
+        if compressed.len() < total {
             return compressed;
         }
         // Stored uncompressed: the split undone, in plain little-endian order.
