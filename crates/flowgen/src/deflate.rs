@@ -300,10 +300,11 @@ impl<const N: usize> Compressor<N> {
                 // Three literals of at most 15 bits fit before a flush.
                 let mut triples = input[p..p + run].chunks_exact(3);
                 for triple in &mut triples {
-                    for &byte in triple {
-                        let (code, n) = litlen_codes[byte as usize];
-                        w.bits(code, n);
-                    }
+                    // Joined first, so that only one addition waits on the writer's count.
+                    let (c0, n0) = litlen_codes[triple[0] as usize];
+                    let (c1, n1) = litlen_codes[triple[1] as usize];
+                    let (c2, n2) = litlen_codes[triple[2] as usize];
+                    w.bits(c0 | c1 << n0 | c2 << (n0 + n1), n0 + n1 + n2);
                     w.flush();
                 }
                 for &byte in triples.remainder() {
