@@ -735,11 +735,50 @@ mod tests {
                 input.extend_from_slice(&[k ^ 0x55, k ^ 0xaa, k ^ 0x5a, k ^ 0xa5, k, !k, k ^ 0x0f, k ^ 0xf0, k ^ 0x3c]);
             }
             round_trip(&input);
+            let mut compressor = Compressor::new(DISTANCES);
+            compressor.find_matches(&input, 0);
+            let longest = run.min(MAX_MATCH) as u32;
+            assert!(compressor.symbols.iter().any(|&s| s >= MATCH_FLAG && (s >> 8 & 0x1ff) == longest));
         }
         // A block with a single distance code and a single length code.
         let mut input = vec![0u8, 1];
         input.extend(std::iter::repeat_n([0u8, 1], 200).flatten());
         round_trip(&input);
+    }
+
+    #[test]
+    fn degenerate_codes_are_complete() {
+        for freq in [
+            [0u32; 30],
+            {
+                let mut f = [0; 30];
+                f[7] = 5;
+                f
+            },
+            {
+                let mut f = [0; 30];
+                f[0] = 1;
+                f
+            },
+        ] {
+            let mut lengths = [0u8; 30];
+            code_lengths(&freq, MAX_BITS, &mut lengths);
+            let used: Vec<u8> = lengths.iter().copied().filter(|&l| l != 0).collect();
+            assert_eq!(used, [1, 1], "{freq:?} gave {lengths:?}");
+            assert!(freq.iter().zip(&lengths).all(|(&f, &l)| f == 0 || l != 0));
+        }
+        // Fibonacci frequencies: an unlimited Huffman code would be 29 bits deep.
+        let mut freq = [0u32; 30];
+        let (mut a, mut b) = (1, 1);
+        for f in &mut freq {
+            *f = a;
+            (a, b) = (b, a + b);
+        }
+        let mut lengths = [0u8; 30];
+        code_lengths(&freq, MAX_BITS, &mut lengths);
+        assert_eq!(lengths.iter().max(), Some(&(MAX_BITS as u8)));
+        let kraft: u32 = lengths.iter().map(|&l| 1 << (MAX_BITS - l as usize)).sum();
+        assert_eq!(kraft, 1 << MAX_BITS, "{lengths:?}");
     }
 
     #[test]
