@@ -3,25 +3,32 @@
 //!
 //! # Why not a general LZ77
 //!
-//! After the byte-plane split and the delta predictor, an EXR block is mostly low mantissa
-//! bytes that are noise, plus long stretches where the predicted byte repeats with a short
-//! period (flat regions give runs at distance 1; halves and floats interleaved in a plane give
-//! periods 2 and 4) or repeats the previous scanline of the same channel (one plane row
-//! earlier). A hash-chain matcher spends most of its time looking for matches in the noise,
-//! where there are none to find. This encoder instead tries only a few fixed candidate
-//! distances at each position, with one unaligned 8-byte compare each, and takes the longest
-//! match greedily. Because the distances are fixed, each one's distance code and extra bits
-//! are precomputed, and the distance alphabet of a block has a handful of symbols.
+//! After the byte-plane split and the delta predictor, an EXR block is half noise (the low
+//! mantissa bytes, where there is nothing to match), and half stretches where the predicted
+//! byte repeats at a short distance (flat regions give runs at distance 1, the byte pairs of
+//! floats in a plane periods 2 and 4) or repeats the previous scanline of the same channel
+//! (one plane row back). A hash-chain matcher, even libdeflate's fastest, spends most of its
+//! time probing the noise. This encoder instead tries only a few fixed candidate distances:
+//! per aligned window of 64 positions it computes, per candidate, the bitmask of positions
+//! whose byte equals the one a distance back (SSE2 compares), and from it where a match
+//! starts and how long it is. Stretches with no match start become literal runs at once,
+//! so the noise costs a few operations per byte, and the longest match at a start is read off
+//! the masks without branches; matching is greedy. Because the distances are fixed, each
+//! one's distance code and extra bits are precomputed.
+//!
+//! On 96 real blocks (`examples/deflate_bench.rs`), with distances 1, 2, 4 and the plane row,
+//! this is about 2.2 times as fast as libdeflate's level 1, for an output 13.6 % larger
+//! (ratio 0.569 against 0.501).
 //!
 //! # Format
 //!
-//! The input is cut into deflate blocks of about [`BLOCK_INPUT`] bytes; each gets dynamic
+//! The input is cut into deflate blocks of about `BLOCK_INPUT` (64 KiB) bytes; each gets dynamic
 //! Huffman codes built from its own symbol histogram (the statistics of the high-byte and
 //! low-byte planes differ a lot), limited to 15 bits (7 for the code-length code). The exact
 //! size of the dynamic block is known before it is written, so a block that would not shrink
 //! is stored instead, which bounds the output at the input size plus a few bytes per block.
-//! Bits go out through a 64-bit accumulator, flushed once per symbol; the checksum is
-//! libdeflate's Adler-32.
+//! Bits go out through a 64-bit accumulator, flushed once per match or three literals; the
+//! checksum is libdeflate's Adler-32.
 
 /// Input bytes per deflate block (a block ends at the first symbol boundary at or after it).
 /// Smaller blocks adapt the codes better to the planes, larger ones pay for fewer headers.
