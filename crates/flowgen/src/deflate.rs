@@ -83,7 +83,7 @@ const LENGTH_CODE: [u8; MAX_MATCH + 1] = {
 #[derive(Clone, Copy, Debug)]
 struct Candidate {
     distance: usize,
-    /// Shorter matches at this distance cost more bits than the literals they replace.
+    /// 3 or 4: shorter matches at this distance cost more bits than the literals they replace.
     min_length: u32,
     code: usize,
     extra_bits: u32,
@@ -183,13 +183,11 @@ impl<const N: usize> Compressor<N> {
                 next = self.equal_masks(input, base + 64);
                 any = 0;
                 for (k, c) in self.candidates.iter().enumerate() {
-                    equal[k] = (next[k] as u128) << 64 | current[k] as u128;
-                    let mut run = equal[k];
-                    for shift in 1..c.min_length {
-                        run &= equal[k] >> shift;
-                    }
-                    starts[k] = run as u64;
-                    any |= run as u64;
+                    let e = (next[k] as u128) << 64 | current[k] as u128;
+                    let three = e as u64 & (e >> 1) as u64 & (e >> 2) as u64;
+                    starts[k] = if c.min_length > 3 { three & (e >> 3) as u64 } else { three };
+                    any |= starts[k];
+                    equal[k] = e;
                 }
                 window = base;
             }
