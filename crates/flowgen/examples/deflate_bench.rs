@@ -14,7 +14,7 @@ fn main() {
     let distances: Vec<usize> = args
         .next()
         .map(|s| s.split(',').map(|d| d.parse().expect("a distance")).collect())
-        .unwrap_or_else(|| vec![1, 2, 4, 16896]);
+        .unwrap_or_else(|| vec![1, 2, 16896]);
     let data = std::fs::read(&path).expect("the blocks file");
     let mut blocks = Vec::new();
     let mut rest = &data[..];

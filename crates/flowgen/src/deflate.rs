@@ -6,7 +6,7 @@
 //! After the byte-plane split and the delta predictor, an EXR block is half noise (the low
 //! mantissa bytes, where there is nothing to match), and half stretches where the predicted
 //! byte repeats at a short distance (flat regions give runs at distance 1, the byte pairs of
-//! floats in a plane periods 2 and 4) or repeats the previous scanline of the same channel
+//! floats in a plane period 2) or repeats the previous scanline of the same channel
 //! (one plane row back). A hash-chain matcher, even libdeflate's fastest, spends most of its
 //! time probing the noise. This encoder instead tries only a few fixed candidate distances:
 //! per aligned window of 64 positions it computes, per candidate, the bitmask of positions
@@ -16,9 +16,9 @@
 //! the masks without branches; matching is greedy. Because the distances are fixed, each
 //! one's distance code and extra bits are precomputed.
 //!
-//! On 96 real blocks (`examples/deflate_bench.rs`), with distances 1, 2, 4 and the plane row,
-//! this is about 2.2 times as fast as libdeflate's level 1, for an output 13.6 % larger
-//! (ratio 0.569 against 0.501).
+//! On 96 real blocks (`examples/deflate_bench.rs`), with distances 1, 2 and the plane row,
+//! this is about 2.3 to 2.5 times as fast as libdeflate's level 1, for an output 13.7 %
+//! larger (ratio 0.569 against 0.501).
 //!
 //! # Format
 //!
@@ -665,7 +665,7 @@ mod tests {
     use super::*;
     use libdeflater::Decompressor;
 
-    /// The candidate distances of a typical EXR block (plane rows of 16896 bytes).
+    /// Those of an EXR block (1, 2 and a plane row of 16896 bytes) and more, for more codes.
     const DISTANCES: [usize; 6] = [1, 2, 4, 8, 512, 16896];
 
     fn round_trip(input: &[u8]) -> usize {

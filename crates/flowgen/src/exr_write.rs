@@ -16,9 +16,9 @@ use rayon::prelude::*;
 /// Scanlines per ZIP block (fixed by the EXR format for ZIP_COMPRESSION).
 const LINES_PER_BLOCK: usize = 16;
 /// The match distances the encoder tries, besides a plane row (see [`BlockEncoder::new`]):
-/// flat regions repeat at distance 1, and the byte pairs of floats in a plane at 2 and 4.
-/// (Adding 8 saves 0.25 % of the output for 10 % more encoding time; see `deflate_bench`.)
-const SHORT_DISTANCES: [usize; 3] = [1, 2, 4];
+/// flat regions repeat at distance 1, and the byte pairs of floats in a plane at 2. (Adding
+/// 4 and 8 saves 0.3 % of the output for a quarter more encoding time; see `deflate_bench`.)
+const SHORT_DISTANCES: [usize; 2] = [1, 2];
 
 /// Encodes channels of `size` into a complete EXR file, values passed through
 /// [`Storage::sanitize`].
@@ -93,7 +93,7 @@ fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
 /// The per-thread state of block compression: the compressor and the block-sized buffers,
 /// reused across the blocks a thread compresses.
 struct BlockEncoder {
-    compressor: Compressor<4>,
+    compressor: Compressor<3>,
     split: Vec<u8>,
     predicted: Vec<u8>,
     sanitized: Vec<f32>,
@@ -103,14 +103,14 @@ struct BlockEncoder {
 impl BlockEncoder {
     /// The encoder of blocks whose scanlines have `bytes_per_row` bytes. Each byte plane of a
     /// block holds half of every scanline, so the same channel's bytes one scanline up are
-    /// `bytes_per_row / 2` back: the fourth match distance (8 where that is beyond deflate's
+    /// `bytes_per_row / 2` back: the third match distance (4 where that is beyond deflate's
     /// 32 KiB window).
     fn new(bytes_per_row: usize) -> BlockEncoder {
         let row = bytes_per_row / 2;
-        let [a, b, c] = SHORT_DISTANCES;
-        let far = if (1..=32768).contains(&row) { row } else { 8 };
+        let [a, b] = SHORT_DISTANCES;
+        let far = if (1..=32768).contains(&row) { row } else { 4 };
         BlockEncoder {
-            compressor: Compressor::new([a, b, c, far]),
+            compressor: Compressor::new([a, b, far]),
             split: Vec::new(),
             predicted: Vec::new(),
             sanitized: Vec::new(),
