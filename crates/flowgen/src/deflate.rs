@@ -17,12 +17,12 @@
 //! one's distance code and extra bits are precomputed.
 //!
 //! On 96 real blocks (`examples/deflate_bench.rs`), with distances 1, 2 and the plane row,
-//! this is about 2.3 to 2.5 times as fast as libdeflate's level 1, for an output 13.7 %
-//! larger (ratio 0.569 against 0.501).
+//! this is about 2.6 times as fast as libdeflate's level 1, for an output 13.6 % larger
+//! (ratio 0.569 against 0.501).
 //!
 //! # Format
 //!
-//! The input is cut into deflate blocks of about `BLOCK_INPUT` (64 KiB) bytes; each gets dynamic
+//! The input is cut into deflate blocks of about `BLOCK_INPUT` (128 KiB) bytes; each gets dynamic
 //! Huffman codes built from its own symbol histogram (the statistics of the high-byte and
 //! low-byte planes differ a lot), limited to 15 bits (7 for the code-length code). The exact
 //! size of the dynamic block is known before it is written, so a block that would not shrink
@@ -31,8 +31,10 @@
 //! checksum is libdeflate's Adler-32.
 
 /// Input bytes per deflate block (a block ends at the first symbol boundary at or after it).
-/// Smaller blocks adapt the codes better to the planes, larger ones pay for fewer headers.
-const BLOCK_INPUT: usize = 1 << 16;
+/// Smaller blocks adapt the codes better to the planes, larger ones build fewer codes: on the
+/// real blocks 32 KiB gives ratio 0.5680, 64 KiB 0.5675, 128 KiB 0.5674 (5 % faster than
+/// 64 KiB), 512 KiB 0.5711 (measured with distances 1, 2, 4, 8 and a plane row).
+const BLOCK_INPUT: usize = 1 << 17;
 /// The longest match deflate can express.
 const MAX_MATCH: usize = 258;
 /// The shortest match deflate can express.
