@@ -73,12 +73,16 @@ impl Window {
     }
 }
 
-/// `floor(v)` as an integer, for finite `v` within the `i32` range. Faster than `f32::floor`
-/// on baseline x86-64, where that is a library call.
+/// `floor(v)` as an integer, for `|v| < 2^22` (every caller passes a coordinate within a few
+/// image sizes of the image). Faster than `f32::floor`, a library call on baseline x86-64,
+/// and than `as i32`, which saturates: adding `1.5 · 2^23` rounds `v` to the nearest integer,
+/// which then sits in the low mantissa bits, and one comparison turns rounding into flooring.
 #[inline]
 pub fn floor_i32(v: f32) -> i32 {
-    let t = v as i32;
-    t - i32::from((t as f32) > v)
+    const MAGIC: f32 = 12_582_912.0; // 1.5 · 2^23
+    debug_assert!(v.abs() < 4_194_304.0, "floor_i32({v}) is outside |v| < 2^22");
+    let nearest = ((v + MAGIC).to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+    nearest - i32::from((nearest as f32) > v)
 }
 
 /// A pixel index as a coordinate, exact for any image size here (< 2^24). Through `u32`,
@@ -244,4 +248,18 @@ pub fn nonzero_bounds(plane: &[f32], size: Size) -> Rect {
         b = [b[0].min(first), b[1].min(y), b[2].max(last + 1), b[3].max(y + 1)];
     }
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_i32;
+
+    #[test]
+    fn floor_i32_is_floor_over_its_domain() {
+        let edges = [0.0, -0.0, 0.5, -0.5, 1.5, 2.5, -2.5, 0.999_999_9, -1e-7, 4_194_303.5, -4_194_303.5];
+        let sweep = (-20_000..20_000).map(|i| i as f32 * 0.012_345_7);
+        for v in edges.into_iter().chain(sweep) {
+            assert_eq!(floor_i32(v), v.floor() as i32, "floor_i32({v})");
+        }
+    }
 }
