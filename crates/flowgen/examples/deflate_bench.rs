@@ -1,8 +1,8 @@
 //! Compares this crate's deflate encoder with libdeflate level 1 on predicted EXR blocks
-//! framed as `u32 little-endian length` + bytes (default `/tmp/dfl/blocks.bin`): ratio and
-//! MB/s, the median of 7 runs each, alternating. Arguments: the file, then the candidate
-//! distances (comma-separated; default those of a 512-wide block of the generator's
-//! channels).
+//! framed as `u32 little-endian length` + bytes (default `/tmp/dfl/blocks.bin`, made by
+//! `benches/exr_blocks.py` from flowgen's files): ratio and MB/s, the median of 7 runs each,
+//! alternating. Arguments: the file, then the candidate distances (comma-separated; default
+//! those of a 512-wide block of the generator's channels).
 
 use libdeflater::{CompressionLvl, Compressor as Libdeflate};
 use quintet_flowgen::deflate::Compressor;
