@@ -167,23 +167,11 @@ pub fn backwarp(src: &[f32], window: Window, flow: &Flow, size: Size) -> Vec<f32
     out
 }
 
-/// [`backwarp`] of a mask that is zero outside the pixel rectangle `bounds` (in the window's
-/// coordinates), evaluated on the output pixels of `region` only (0 elsewhere): positions that
-/// cannot reach a non-zero pixel read 0 without sampling. With the full frame as `region`, the
-/// same result as [`backwarp`], faster for small masks.
-pub fn backwarp_sparse(src: &[f32], window: Window, bounds: Rect, flow: &Flow, size: Size, region: Rect) -> Vec<f32> {
-    let mut out = vec![0.0; size.len()];
-    for y in region[1]..region[3] {
-        let row = y * size.w + region[0]..y * size.w + region[2];
-        let flow_row = [&flow.x[row.clone()], &flow.y[row.clone()]];
-        backwarp_sparse_row(src, window, bounds, flow_row, [region[0], y], &mut out[row]);
-    }
-    out
-}
-
-/// Row `y` of [`backwarp_sparse`] from column `x0` on, into `out`, given the row's flow
-/// `[x, y]` components (as long as `out`). Returns the range of `out` from its first to its
-/// last positive value, if it has one.
+/// Row `y` of [`backwarp`] of a mask that is zero outside the pixel rectangle `bounds` (in
+/// the window's coordinates), from column `x0` on, into `out`, given the row's flow `[x, y]`
+/// components (as long as `out`): positions that cannot reach a non-zero pixel read 0 without
+/// sampling, so the result equals the plain warp's, faster for small masks. Returns the range
+/// of `out` from its first to its last positive value, if it has one.
 pub fn backwarp_sparse_row(
     src: &[f32],
     window: Window,

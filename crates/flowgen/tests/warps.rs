@@ -182,7 +182,7 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
 
 #[test]
 fn sparse_mask_warp_equals_the_plain_warp() {
-    use quintet_flowgen::grid::{backwarp, backwarp_sparse, nonzero_bounds};
+    use quintet_flowgen::grid::{backwarp, backwarp_sparse_row, nonzero_bounds};
     let size = Size { w: 50, h: 40 };
     let mask: Vec<f32> = (0..size.len())
         .map(|i| if (10..20).contains(&(i % 50)) && (5..30).contains(&(i / 50)) { 0.5 } else { 0.0 })
@@ -195,7 +195,15 @@ fn sparse_mask_warp_equals_the_plain_warp() {
             y: (0..size.len()).map(|i| fy - (i % 5) as f32 * 0.4).collect(),
         };
         let window = Window::full(size);
-        let sparse = backwarp_sparse(&mask, window, bounds, &flow, size, full_rect(size));
+        let mut sparse = vec![0.0; size.len()];
+        for (y, out) in sparse.chunks_exact_mut(size.w).enumerate() {
+            let row = y * size.w..(y + 1) * size.w;
+            let positive =
+                backwarp_sparse_row(&mask, window, bounds, [&flow.x[row.clone()], &flow.y[row]], [0, y], out);
+            let first = out.iter().position(|&v| v > 0.0);
+            let last = out.iter().rposition(|&v| v > 0.0);
+            assert_eq!(positive, first.zip(last).map(|(first, last)| first..last + 1), "row {y}");
+        }
         assert_eq!(sparse, backwarp(&mask, window, &flow, size));
     }
 }
