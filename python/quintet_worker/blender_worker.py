@@ -562,8 +562,6 @@ def render(bpy, np, mathutils, job):
             vector = np.stack(pass_of(channels, "Vector", "XYZW"), axis=-1).astype(np.float32)
             vector.tofile(os.path.join(out_dir, "vector.f32"))
     return {
-        "job": job["job"],
-        "ok": True,
         "seconds": seconds,
         "width": width,
         "height": height,

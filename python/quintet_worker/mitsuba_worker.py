@@ -143,8 +143,6 @@ def render(mi, dr, np, job):
                 pixels.tofile(os.path.join(out_dir, "noisy.f32"))
             np.asarray(clean, dtype=np.float32).tofile(os.path.join(out_dir, "color.f32"))
     return {
-        "job": job["job"],
-        "ok": True,
         "seconds": seconds,
         "width": width,
         "height": height,
