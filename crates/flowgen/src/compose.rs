@@ -7,7 +7,9 @@
 use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
-use crate::grid::{backwarp_sparse_row, coord, full_rect, nonzero_bounds, Flow, Rect, Size, Window};
+use crate::grid::{
+    backwarp_sparse_row, coord, full_rect, sample_reach, value_range, Flow, FlowPatch, Mask, Rect, Size, Window,
+};
 use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
 
@@ -24,11 +26,9 @@ pub struct Layer<'a> {
     pub draw: FlowDraw,
     pub image: &'a Appearance,
     pub window: Window,
-    pub flow_0_to_t: Flow,
-    pub flow_1_to_t: Flow,
-    /// Per frame 0 and 1, the rectangle the flow was computed on; the layer's mask at that
-    /// frame is 0 outside it. The full frame unless the recipe sets `project_margin`.
-    pub reach: [Rect; 2],
+    /// `[f_{0→t}, f_{1→t}]`, each on a rectangle of the frame outside which the layer's mask
+    /// at that frame is 0 (the whole frame for the first layer).
+    pub flows_to_t: [FlowPatch; 2],
 }
 
 /// The random part of GetLayer(): `f_{t→1}` from SampleRandomFlow() and a random `size` window
@@ -50,44 +50,41 @@ pub fn draw_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &
 }
 
 impl<'a> LayerDraw<'a> {
-    /// The rest of GetLayer(): `f_{0→t} = ProjectFlow(−f_{t→1})`, `f_{1→t} = ProjectFlow(f_{t→1})`,
-    /// computed on the rectangles `reach` (the full frame for Algorithm 1 exactly).
-    pub fn project(self, reach: [Rect; 2], recipe: &Recipe, scratch: &mut Scratch) -> Layer<'a> {
+    /// The rest of GetLayer(): `f_{0→t} = ProjectFlow(−f_{t→1})` and `f_{1→t} = ProjectFlow(f_{t→1})`,
+    /// exactly, on the rectangles `need` ([`full_rect`] for the first layer, [`LayerDraw::reach`]
+    /// for the others).
+    pub fn project(self, need: [Rect; 2], recipe: &Recipe, scratch: &mut Scratch) -> Layer<'a> {
         let size = self.window.size;
-        let [flow_0_to_t, flow_1_to_t] = project_both(&self.f_t_to_1, size, reach, &recipe.hole_fill, scratch);
-        Layer { draw: self.draw, image: self.image, window: self.window, flow_0_to_t, flow_1_to_t, reach }
+        let flows_to_t = project_both(&self.f_t_to_1, size, need, &recipe.hole_fill, scratch);
+        Layer { draw: self.draw, image: self.image, window: self.window, flows_to_t }
     }
 
-    /// The rectangles where a mask whose non-zeros lie in `bounds` at t can reach at frames 0
-    /// and 1, grown by `margin` pixels: the layer's content at `p` moves to about `p − f(p)` at
-    /// frame 0 and `p + f(p)` at frame 1 (`f = f_{t→1}`). Empty for an empty mask.
-    pub fn reach(&self, bounds: Rect, margin: usize) -> [Rect; 2] {
+    /// Per frame 0 and 1, a rectangle outside which the layer's mask is 0, for a `mask_t` whose
+    /// non-zeros lie in `bounds`. The mask at frame 0 is `mask_t` sampled at `p + f_{0→t}(p)`,
+    /// and every value of `f_{0→t} = ProjectFlow(−f)` (`f = f_{t→1}`) is a weighted mean of
+    /// values of `f`, whether splatted or hole-filled, so it lies in the range of `f`, widened
+    /// here by a bound on the rounding of those means; likewise `f_{1→t}` in that of `−f`.
+    pub fn reach(&self, bounds: Rect) -> [Rect; 2] {
         let size = self.window.size;
-        let [x0, y0, x1, y1] = bounds;
-        // Per frame: min x, min y, max x, max y of the displaced pixel positions.
-        let mut extent = [[f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY]; 2];
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let i = y * size.w + x;
-                let f = [self.f_t_to_1.x[i], self.f_t_to_1.y[i]];
-                for (e, sign) in extent.iter_mut().zip([-1.0f32, 1.0]) {
-                    let (u, v) = (x as f32 + sign * f[0], y as f32 + sign * f[1]);
-                    *e = [e[0].min(u), e[1].min(v), e[2].max(u), e[3].max(v)];
-                }
-            }
+        if bounds[0] >= bounds[2] || bounds[1] >= bounds[3] {
+            return [[0; 4]; 2];
         }
-        extent.map(|[lo_x, lo_y, hi_x, hi_y]| {
-            if !(lo_x <= hi_x && lo_y <= hi_y) {
-                return [0; 4];
-            }
-            let clamp = |v: f32, n: usize| v.clamp(0.0, n as f32) as usize;
-            let m = margin as f32;
-            [
-                clamp(lo_x.floor() - m, size.w),
-                clamp(lo_y.floor() - m, size.h),
-                clamp(hi_x.floor() + 2.0 + m, size.w),
-                clamp(hi_y.floor() + 2.0 + m, size.h),
-            ]
+        let ranges = [value_range(&self.f_t_to_1.x), value_range(&self.f_t_to_1.y)];
+        let magnitude = ranges.iter().flatten().fold(0.0f32, |m, v| m.max(v.abs()));
+        // A mean of n terms is off by at most about n·ε relative to its largest term: n up to
+        // every pixel for a splat sum, and 121 taps per hole-filling pass, passes chaining.
+        let terms = 2 * size.len() + 256 * size.w.max(size.h) + 16;
+        let slack = 1.0 + magnitude * f32::EPSILON * terms as f32;
+        let reads = sample_reach(bounds, size);
+        [1.0f32, -1.0].map(|sign| {
+            // Pixels p with p + v inside `reads` for some value v in `sign · range ± slack`.
+            let axis = |[lo, hi]: [f32; 2], [f_lo, f_hi]: [f32; 2], n: usize| {
+                let (v_lo, v_hi) = if sign > 0.0 { (f_lo, f_hi) } else { (-f_hi, -f_lo) };
+                let clamp = |p: f32| p.clamp(0.0, n as f32) as usize;
+                [clamp((lo - v_hi - slack).floor()), clamp((hi - v_lo + slack).floor() + 1.0)]
+            };
+            let ([x0, x1], [y0, y1]) = (axis(reads[0], ranges[0], size.w), axis(reads[1], ranges[1], size.h));
+            [x0, y0, x1, y1]
         })
     }
 }
@@ -114,10 +111,10 @@ impl Layer<'_> {
     }
 
     /// The flow of the layer towards t at frame `frame` (none at t itself).
-    pub fn flow_to_t(&self, frame: usize) -> Option<&Flow> {
+    pub fn flow_to_t(&self, frame: usize) -> Option<&FlowPatch> {
         match frame {
-            FRAME_0 => Some(&self.flow_0_to_t),
-            FRAME_1 => Some(&self.flow_1_to_t),
+            FRAME_0 => Some(&self.flows_to_t[0]),
+            FRAME_1 => Some(&self.flows_to_t[1]),
             _ => None,
         }
     }
@@ -158,19 +155,19 @@ impl Composite {
     /// Adds a layer on top, given its `mask_t` (coverage at t) and depth offset: the masks at 0
     /// and 1 are `mask_t` warped by the layer's flows; depth of every frame is first shifted by
     /// the layer's largest depth plus the offset; then each frame takes the layer by its mask.
-    pub fn add(&mut self, layer: &Layer, id: u16, mask_t: Vec<f32>, depth_offset: f32) {
+    pub fn add(&mut self, layer: &Layer, id: u16, mask_t: Mask, depth_offset: f32) {
         let shift = layer.max_depth() + depth_offset;
         for frame in &mut self.frames {
             for z in &mut frame[DEPTH] {
                 *z += shift;
             }
         }
-        let bounds = nonzero_bounds(&mask_t, self.size);
-        let warped = Coverage::Warped { mask_t: &mask_t, bounds };
-        self.merge(FRAME_0, layer, id, warped, layer.reach[0]);
-        self.merge(FRAME_T, layer, id, Coverage::Mask(&mask_t), bounds);
-        self.merge(FRAME_1, layer, id, warped, layer.reach[1]);
-        self.mask_t = mask_t;
+        let Mask { alpha, bounds } = mask_t;
+        let warped = Coverage::Warped { mask_t: &alpha, bounds };
+        self.merge(FRAME_0, layer, id, warped, layer.flows_to_t[0].rect);
+        self.merge(FRAME_T, layer, id, Coverage::Mask(&alpha), bounds);
+        self.merge(FRAME_1, layer, id, warped, layer.flows_to_t[1].rect);
+        self.mask_t = alpha;
     }
 
     /// Merge(dest, src, mask) at one frame: `dest = a·src + (1 − a)·dest` for every buffer and
@@ -199,13 +196,11 @@ impl Composite {
         let mut src = vec![0.0f32; span * channels];
         let mut warped_alpha = vec![0.0f32; span];
         for y in y0..y1 {
+            let flow_row = flow.map(|f| f.row(y, x0..x1));
             // The columns of the row (from x0) that can take the layer.
-            let columns = match (coverage, flow) {
+            let columns = match (coverage, flow_row) {
                 (Coverage::Warped { mask_t, bounds }, Some(f)) => {
-                    let row = y * size.w + x0..y * size.w + x1;
-                    let flow_row = [&f.x[row.clone()], &f.y[row]];
-                    match backwarp_sparse_row(mask_t, Window::full(size), bounds, flow_row, [x0, y], &mut warped_alpha)
-                    {
+                    match backwarp_sparse_row(mask_t, Window::full(size), bounds, f, [x0, y], &mut warped_alpha) {
                         Some(columns) => columns,
                         None => continue,
                     }
@@ -218,15 +213,16 @@ impl Composite {
             let alpha = match coverage {
                 Coverage::Whole => None,
                 Coverage::Mask(mask) => Some(&mask[row.clone()]),
-                Coverage::Warped { .. } => Some(&warped_alpha[columns]),
+                Coverage::Warped { .. } => Some(&warped_alpha[columns.clone()]),
             };
-            match flow {
+            let flow_row = flow_row.map(|f| f.map(|component| &component[columns.clone()]));
+            match flow_row {
                 Some(f) => {
                     let warp = match channels {
                         PLANES_WITHOUT_NORMALS => warp_row::<PLANES_WITHOUT_NORMALS>,
                         _ => warp_row::<PLANES_WITH_NORMALS>,
                     };
-                    warp(layer, [start, y], alpha, [&f.x[row.clone()], &f.y[row.clone()]], &mut src);
+                    warp(layer, [start, y], alpha, f, &mut src);
                 }
                 // At t the layer is its window itself (what a zero-flow warp reads exactly).
                 None => {
@@ -240,10 +236,8 @@ impl Composite {
                 }
             }
             let planes = self.frames[frame].iter_mut().map(|dest| &mut dest[row.clone()]);
-            let flows = match (dest_flow.as_deref_mut(), flow) {
-                (Some(dest), Some(f)) => {
-                    Some([(&mut dest.x[row.clone()], &f.x[row.clone()]), (&mut dest.y[row.clone()], &f.y[row.clone()])])
-                }
+            let flows = match (dest_flow.as_deref_mut(), flow_row) {
+                (Some(dest), Some([fx, fy])) => Some([(&mut dest.x[row.clone()], fx), (&mut dest.y[row.clone()], fy)]),
                 _ => None,
             };
             let pairs = planes.zip(src.chunks_exact(width)).chain(flows.into_iter().flatten());

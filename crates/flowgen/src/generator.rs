@@ -5,7 +5,7 @@ use crate::coco::Coco;
 use crate::compose::{draw_layer, Composite};
 use crate::dist::{self, sample_rng, SampleRng};
 use crate::flow::FlowDraw;
-use crate::grid::{full_rect, nonzero_bounds, Size};
+use crate::grid::{full_rect, Mask, Size};
 use crate::outline::{self, Shape};
 use crate::procedural;
 use crate::project::Scratch;
@@ -127,16 +127,13 @@ impl Generator {
             times.flows += clock.elapsed();
             let clock = Instant::now();
             let pick = dist::index(&mut rng, shapes.len());
-            let mask_t = shapes[pick].place(&mut rng, recipe, size);
+            let mask_t = Mask::new(shapes[pick].place(&mut rng, recipe, size), size);
             times.outlines += clock.elapsed();
             // The projections come after the mask is placed (they draw nothing), so that they
-            // can be limited to where the mask reaches when the recipe asks for it.
+            // are computed only where the layer's masks can be non-zero.
             let clock = Instant::now();
-            let reach = match recipe.project_margin {
-                None => [full_rect(size); 2],
-                Some(margin) => drawn.reach(nonzero_bounds(&mask_t, size), margin as usize),
-            };
-            let layer = drawn.project(reach, recipe, &mut scratch);
+            let need = drawn.reach(mask_t.bounds);
+            let layer = drawn.project(need, recipe, &mut scratch);
             times.flows += clock.elapsed();
             let offset = dist::int(&mut rng, 0, recipe.depth_offset_max);
             let clock = Instant::now();

@@ -46,6 +46,56 @@ impl Flow {
     }
 }
 
+/// A coverage plane of a frame (alpha in [0, 1]) with the bounding rectangle of its non-zeros.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mask {
+    pub alpha: Vec<f32>,
+    pub bounds: Rect,
+}
+
+impl Mask {
+    /// The mask `alpha` of a frame of `size`.
+    pub fn new(alpha: Vec<f32>, size: Size) -> Mask {
+        let bounds = nonzero_bounds(&alpha, size);
+        Mask { alpha, bounds }
+    }
+}
+
+/// A flow field known on a rectangle of a larger frame: `flow` holds the rectangle's rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlowPatch {
+    pub rect: Rect,
+    pub flow: Flow,
+}
+
+impl FlowPatch {
+    /// A field covering the whole frame of `size`.
+    pub fn full(size: Size, flow: Flow) -> FlowPatch {
+        debug_assert_eq!(flow.x.len(), size.len());
+        FlowPatch { rect: full_rect(size), flow }
+    }
+
+    /// The `[x, y]` components at frame row `y`, frame columns `columns` (inside the rectangle).
+    pub fn row(&self, y: usize, columns: std::ops::Range<usize>) -> [&[f32]; 2] {
+        let [x0, y0, x1, _] = self.rect;
+        debug_assert!(y >= y0 && columns.start >= x0 && columns.end <= x1, "row inside the patch");
+        let start = (y - y0) * (x1 - x0) + columns.start - x0;
+        let range = start..start + columns.len();
+        [&self.flow.x[range.clone()], &self.flow.y[range]]
+    }
+}
+
+/// The positions whose clamped bilinear sample in an image of `size` reads a pixel of `rect`
+/// with a positive weight lie strictly inside these bounds, per axis `[lo, hi]` (raw
+/// coordinates). Clamping maps far positions onto the edge pixels, so a side of `rect` at the
+/// image's edge is no bound at all (infinite).
+pub fn sample_reach(rect: Rect, size: Size) -> [[f32; 2]; 2] {
+    let open = |lo: usize, hi: usize, n: usize| {
+        [if lo == 0 { f32::NEG_INFINITY } else { lo as f32 - 1.0 }, if hi >= n { f32::INFINITY } else { hi as f32 }]
+    };
+    [open(rect[0], rect[2], size.w), open(rect[1], rect[3], size.h)]
+}
+
 /// A rectangle of a larger row-major plane that is sampled as an image of its own:
 /// positions are clamped to the rectangle's edge pixels.
 #[derive(Debug, Clone, Copy)]
@@ -181,18 +231,11 @@ pub fn backwarp_sparse_row(
     out: &mut [f32],
 ) -> Option<std::ops::Range<usize>> {
     out.fill(0.0);
-    let [bx0, by0, bx1, by1] = bounds.map(|b| b as f32);
-    if bx0 >= bx1 || by0 >= by1 {
+    if bounds[0] >= bounds[2] || bounds[1] >= bounds[3] {
         return None;
     }
     debug_assert!(bounds[2] <= window.size.w && bounds[3] <= window.size.h, "bounds inside the window");
-    // A position reaches the bounds when its clamped coordinates lie in (lo − 1, hi) on both
-    // axes. Clamping maps far positions onto the edge pixels, so a bound at the window's edge
-    // is no bound at all; with that, the test compares the raw coordinates.
-    let open = |lo: f32, hi: f32, n: usize| {
-        [if lo <= 0.0 { f32::NEG_INFINITY } else { lo - 1.0 }, if hi >= n as f32 { f32::INFINITY } else { hi }]
-    };
-    let ([u_lo, u_hi], [v_lo, v_hi]) = (open(bx0, bx1, window.size.w), open(by0, by1, window.size.h));
+    let [[u_lo, u_hi], [v_lo, v_hi]] = sample_reach(bounds, window.size);
     let reaches = |x: usize, fx: f32, fy: f32| {
         let (u, v) = (coord(x) + fx, coord(y) + fy);
         (u > u_lo) & (u < u_hi) & (v > v_lo) & (v < v_hi)
@@ -218,6 +261,27 @@ pub fn backwarp_sparse_row(
         }
     }
     positive
+}
+
+/// The smallest and largest of `values` (`[+inf, −inf]` when empty), NaNs aside. Sixteen
+/// running extremes side by side, so that the comparisons vectorize instead of chaining.
+pub fn value_range(values: &[f32]) -> [f32; 2] {
+    const LANES: usize = 16;
+    let mut lo = [f32::INFINITY; LANES];
+    let mut hi = [f32::NEG_INFINITY; LANES];
+    let chunks = values.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for ((lo, hi), &v) in lo.iter_mut().zip(&mut hi).zip(chunk) {
+            *lo = if v < *lo { v } else { *lo };
+            *hi = if v > *hi { v } else { *hi };
+        }
+    }
+    for (k, &v) in tail.iter().enumerate() {
+        lo[k] = lo[k].min(v);
+        hi[k] = hi[k].max(v);
+    }
+    [lo.into_iter().fold(f32::INFINITY, f32::min), hi.into_iter().fold(f32::NEG_INFINITY, f32::max)]
 }
 
 /// The bounding rectangle `[x0, y0, x1, y1)` of the non-zero pixels of a plane of `size`.

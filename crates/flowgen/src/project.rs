@@ -6,7 +6,7 @@
 //! repeatedly averaging the known pixels of their `k × k` Gaussian neighbourhood (normalized
 //! convolution that writes only holes), until none is left.
 
-use crate::grid::{floor_i32, Flow, Rect, Size};
+use crate::grid::{floor_i32, full_rect, Flow, FlowPatch, Rect, Size};
 use crate::recipe::HoleFillParams;
 
 /// Reusable buffers of ProjectFlow and its hole filling, so that the layers of a sample do not
@@ -20,20 +20,63 @@ pub struct Scratch {
     fill: FillScratch,
 }
 
-/// ProjectFlow of both signs of a layer's `f = f_{t→1}`, in one pass over `f`:
-/// `[ProjectFlow(−f), ProjectFlow(f)]`, i.e. `[f_{0→t}, f_{1→t}]`. Each projection receives its
-/// splats in pixel order, as if computed on its own.
+/// The margin around a needed rectangle that a projection is first computed on (see
+/// [`project_both`]).
+const FIRST_MARGIN: usize = 16;
+
+/// ProjectFlow of both signs of a layer's `f = f_{t→1}`: `[ProjectFlow(−f), ProjectFlow(f)]`,
+/// i.e. `[f_{0→t}, f_{1→t}]`, each on its rectangle of `need` only but exactly as computed on
+/// the whole frame (an empty rectangle gives an empty patch).
 ///
-/// Each projection is computed on its rectangle of `targets`: splats landing outside it are
-/// dropped, hole filling treats it as the whole image, and the result is 0 outside it. With the
-/// full frame for both ([`crate::grid::full_rect`]) this is ProjectFlow exactly.
+/// A projection is computed on its needed rectangle grown by a margin, as if that were the
+/// whole image: splats landing outside it are dropped and the hole filling stays inside it.
+/// Splat sums and normalisation are then exact everywhere inside, and the hole filling is
+/// exact at a pixel filled in pass `p` if the pixel lies more than `p · r` (Chebyshev, `r`
+/// half the kernel) from every frame pixel outside the rectangle, since each pass carries what
+/// differs across the rectangle's border by at most `r` pixels. When a needed hole misses
+/// that, the projection is computed again on a margin grown by what it missed by, or four
+/// times as large when the rectangle held no known pixel; on the whole frame it is
+/// ProjectFlow itself. Both
+/// projections share one pass over `f` and receive their splats in pixel order.
 pub fn project_both(
     field: &Flow,
     size: Size,
-    targets: [Rect; 2],
+    need: [Rect; 2],
     fill: &HoleFillParams,
     scratch: &mut Scratch,
-) -> [Flow; 2] {
+) -> [FlowPatch; 2] {
+    let mut margins = [FIRST_MARGIN; 2];
+    let mut patches = need.map(|rect| is_empty(rect).then(|| FlowPatch { rect, flow: Flow::zeros(0) }));
+    while patches.iter().any(Option::is_none) {
+        let targets = [0, 1].map(|k| if patches[k].is_some() { [0; 4] } else { grow(need[k], margins[k], size) });
+        splat_both(field, size, targets, scratch);
+        for k in 0..2 {
+            if patches[k].is_some() {
+                continue;
+            }
+            // When nothing landed (every target outside the image), the mean of −g stands in.
+            let sign = [1.0f32, -1.0][k];
+            let fallback = || [mean(&field.x), mean(&field.y)].map(|m| sign * m);
+            let Scratch { acc, known, fill: fill_scratch } = &mut *scratch;
+            let (flow, from_known) = normalize_and_fill(&mut acc[k], targets[k], known, fill_scratch, fill, fallback);
+            let whole = targets[k] == full_rect(size);
+            let r = (fill.kernel_size / 2) as usize;
+            match (whole, from_known) {
+                (true, _) => patches[k] = Some(crop(flow, targets[k], need[k])),
+                (false, false) => margins[k] = margins[k].saturating_mul(4),
+                (false, true) => match fill_shortfall(need[k], targets[k], size, r, fill_scratch) {
+                    0 => patches[k] = Some(crop(flow, targets[k], need[k])),
+                    shortfall => margins[k] += shortfall,
+                },
+            }
+        }
+    }
+    patches.map(|patch| patch.expect("every projection done"))
+}
+
+/// Splats `f` into the accumulator of each projection on its rectangle of `targets`
+/// (cleared first): ProjectFlow(−f) into the first, ProjectFlow(f) into the second.
+fn splat_both(field: &Flow, size: Size, targets: [Rect; 2], scratch: &mut Scratch) {
     for (acc, &target) in scratch.acc.iter_mut().zip(&targets) {
         acc.clear();
         acc.resize(rect_size(target).len(), [0.0; 4]);
@@ -50,28 +93,77 @@ pub fn project_both(
             splat(forth, &forth_rect, px + fx, py + fy, -fx, -fy);
         }
     }
-    // When nothing landed (every target outside the image), the mean of −g stands in for it.
-    let mean_f = || [mean(&field.x), mean(&field.y)];
-    let Scratch { acc, known, fill: fill_scratch } = scratch;
-    [0, 1].map(|k| {
-        let (acc, target, mean_sign) = (&mut acc[k], targets[k], [1.0f32, -1.0][k]);
-        let grid = rect_size(target);
-        let mut out = Flow::zeros(grid.len());
-        normalize(acc, grid.w, &mut out, known, &mut fill_scratch.holes);
-        let fallback = || mean_f().map(|m| mean_sign * m);
-        fill_listed_holes(&mut out, acc, known, grid, fill, fill_scratch, fallback);
-        if grid == size {
-            return out;
+}
+
+/// The projection on `target` from its splat accumulator: the normalised values with every
+/// hole filled, and whether the filling started from known pixels (not from `fallback`).
+fn normalize_and_fill(
+    acc: &mut [[f32; 4]],
+    target: Rect,
+    known: &mut Vec<bool>,
+    fill_scratch: &mut FillScratch,
+    fill: &HoleFillParams,
+    fallback: impl FnOnce() -> [f32; 2],
+) -> (Flow, bool) {
+    let grid = rect_size(target);
+    let mut out = Flow::zeros(grid.len());
+    normalize(acc, grid.w, &mut out, known, &mut fill_scratch.holes);
+    let from_known = fill_listed_holes(&mut out, acc, known, grid, fill, fill_scratch, fallback);
+    (out, from_known)
+}
+
+/// How many pixels `target` falls short, on its sides inside the frame, of making the hole
+/// filling just done on it (as the whole image; holes and passes in `fill`) exact at every
+/// hole inside `need`: 0 when each such hole, filled in pass `p`, lies more than `p · r` from
+/// the frame pixels outside `target`. Growing `target` by the shortfall makes it exact, as a
+/// larger rectangle holds the same holes and fills each no later.
+fn fill_shortfall(need: Rect, target: Rect, size: Size, r: usize, fill: &FillScratch) -> usize {
+    let [tx0, ty0, tx1, ty1] = target;
+    let [nx0, ny0, nx1, ny1] = need;
+    // Distance to the outside across one side of `target`, if that side is inside the frame.
+    let across = |open: bool, d: usize| if open { d } else { usize::MAX };
+    let (mut shortfall, mut start) = (0, 0);
+    for (pass, &end) in fill.pass_ends.iter().enumerate() {
+        let reach = (pass + 1) * r;
+        for &[x, y] in &fill.holes[start..end] {
+            let (fx, fy) = (tx0 + x as usize, ty0 + y as usize);
+            if fx < nx0 || fx >= nx1 || fy < ny0 || fy >= ny1 {
+                continue;
+            }
+            let distance = across(tx0 > 0, x as usize + 1)
+                .min(across(tx1 < size.w, tx1 - fx))
+                .min(across(ty0 > 0, y as usize + 1))
+                .min(across(ty1 < size.h, ty1 - fy));
+            shortfall = shortfall.max((reach + 1).saturating_sub(distance));
         }
-        let mut frame = Flow::zeros(size.len());
-        let [x0, y0, x1, _] = target;
-        for (r, y) in (0..grid.h).zip(y0..) {
-            let (src, dest) = (r * grid.w..(r + 1) * grid.w, y * size.w + x0..y * size.w + x1);
-            frame.x[dest.clone()].copy_from_slice(&out.x[src.clone()]);
-            frame.y[dest].copy_from_slice(&out.y[src]);
-        }
-        frame
-    })
+        start = end;
+    }
+    shortfall
+}
+
+/// The part `rect` of a flow computed on `target` (which holds it).
+fn crop(flow: Flow, target: Rect, rect: Rect) -> FlowPatch {
+    if rect == target {
+        return FlowPatch { rect, flow };
+    }
+    let (w, [x0, y0, x1, y1]) = (rect_size(target).w, rect);
+    let rows = (y0..y1).map(|y| (y - target[1]) * w + x0 - target[0]..(y - target[1]) * w + x1 - target[0]);
+    let take = |plane: &[f32]| rows.clone().flat_map(|row| plane[row].iter().copied()).collect();
+    FlowPatch { rect, flow: Flow { x: take(&flow.x), y: take(&flow.y) } }
+}
+
+/// `rect` grown by `margin` on every side, within the frame of `size`.
+fn grow([x0, y0, x1, y1]: Rect, margin: usize, size: Size) -> Rect {
+    [
+        x0.saturating_sub(margin),
+        y0.saturating_sub(margin),
+        x1.saturating_add(margin).min(size.w),
+        y1.saturating_add(margin).min(size.h),
+    ]
+}
+
+fn is_empty([x0, y0, x1, y1]: Rect) -> bool {
+    x0 >= x1 || y0 >= y1
 }
 
 /// The normalisation of one projection's accumulator `acc` (rows of width `w`), in one pass:
@@ -232,6 +324,8 @@ pub fn fill_holes(
 
 /// [`fill_holes`] with the known values already in `values` (as [`known_value`], zeros at
 /// holes; updated as holes are filled) and the holes in `scratch.holes` in raster order.
+/// Leaves the holes grouped by pass in `scratch` and returns whether any pixel was known
+/// (else `fallback` filled them all).
 fn fill_listed_holes(
     flow: &mut Flow,
     values: &mut [[f32; 4]],
@@ -240,16 +334,17 @@ fn fill_listed_holes(
     fill: &HoleFillParams,
     scratch: &mut FillScratch,
     fallback: impl FnOnce() -> [f32; 2],
-) {
+) -> bool {
     if scratch.holes.is_empty() {
-        return;
+        scratch.pass_ends.clear();
+        return true;
     }
     if scratch.holes.len() == size.len() {
         let [fx, fy] = fallback();
         flow.x.fill(fx);
         flow.y.fill(fy);
         known.fill(true);
-        return;
+        return false;
     }
     let r = (fill.kernel_size / 2) as usize;
     let taps: Vec<f32> = (0..fill.kernel_size)
@@ -304,6 +399,7 @@ fn fill_listed_holes(
         }
         start = end;
     }
+    true
 }
 
 /// The holes grouped by the pass that fills them, from `scratch.holes` (all holes, raster

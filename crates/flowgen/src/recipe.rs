@@ -79,13 +79,6 @@ pub struct Recipe {
     pub outline_size: [f64; 2],
     /// Depth that replaces `+inf` (environment) and anything farther in source images.
     pub environment_depth: f32,
-    /// Not part of Algorithm 1, unset by default (exact). When set, each added layer's two
-    /// ProjectFlow (splats and hole filling) are computed only on the rectangles its mask can
-    /// reach at frames 0 and 1 (its bounding box moved by `∓f_{t→1}`) grown by this many pixels,
-    /// and the layer's masks at 0 and 1 are 0 outside them. Faster; results differ where hole
-    /// filling or fold-overs would carry values across those rectangles' borders.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub project_margin: Option<u32>,
 }
 
 impl Default for Recipe {
@@ -106,7 +99,6 @@ impl Default for Recipe {
             outlines_per_sample: 3,
             outline_size: [0.2, 0.8],
             environment_depth: 1000.0,
-            project_margin: None,
         }
     }
 }

@@ -6,7 +6,7 @@ use quintet_flowgen::channels::channels;
 use quintet_flowgen::compose::{Composite, Layer, FRAME_0, FRAME_1, FRAME_T};
 use quintet_flowgen::flow::FlowDraw;
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
-use quintet_flowgen::grid::{full_rect, Flow, Size, Window};
+use quintet_flowgen::grid::{Flow, FlowPatch, Mask, Size, Window};
 use quintet_flowgen::recipe::Recipe;
 
 fn finite(c: &Composite) {
@@ -36,8 +36,8 @@ fn still() -> FlowDraw {
 }
 
 fn layer(image: &Appearance, f0: Flow, f1: Flow) -> Layer<'_> {
-    let reach = [full_rect(image.size); 2];
-    Layer { draw: still(), image, window: Window::full(image.size), flow_0_to_t: f0, flow_1_to_t: f1, reach }
+    let flows_to_t = [FlowPatch::full(image.size, f0), FlowPatch::full(image.size, f1)];
+    Layer { draw: still(), image, window: Window::full(image.size), flows_to_t }
 }
 
 fn generator(recipe: Recipe, size: Size) -> Generator {
@@ -50,7 +50,7 @@ fn zero_flow_keeps_every_frame_equal() {
     let (a, b) = (image(size, 3.0), image(size, 1.0));
     let mut c = Composite::new(&layer(&a, Flow::zeros(size.len()), Flow::zeros(size.len())), size);
     let mask: Vec<f32> = (0..size.len()).map(|i| (i % 5) as f32 / 4.0).collect();
-    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 1, mask, 0.0);
+    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 1, Mask::new(mask, size), 0.0);
     assert_eq!(c.frames[FRAME_0], c.frames[FRAME_T]);
     assert_eq!(c.frames[FRAME_1], c.frames[FRAME_T]);
     assert!(c.flow_0_to_t.x.iter().chain(&c.flow_1_to_t.y).all(|&v| v == 0.0));
@@ -79,7 +79,7 @@ fn empty_and_full_masks() {
     let shift = |n: usize| Flow { x: vec![1.5; n], y: vec![-0.5; n] };
     let mut c = Composite::new(&layer(&a, shift(size.len()), shift(size.len())), size);
     let before = c.clone();
-    c.add(&layer(&b, shift(size.len()), shift(size.len())), 1, vec![0.0; size.len()], 4.0);
+    c.add(&layer(&b, shift(size.len()), shift(size.len())), 1, Mask::new(vec![0.0; size.len()], size), 4.0);
     for f in [FRAME_0, FRAME_T, FRAME_1] {
         for p in 0..7 {
             let expected: Vec<f32> =
@@ -88,7 +88,7 @@ fn empty_and_full_masks() {
         }
     }
     assert_eq!(c.mask_t, vec![0.0; size.len()]);
-    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 2, vec![1.0; size.len()], 0.0);
+    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 2, Mask::new(vec![1.0; size.len()], size), 0.0);
     for f in [FRAME_0, FRAME_T, FRAME_1] {
         assert_eq!(c.frames[f], planes(size, 0.5), "a full mask leaves only the new layer at frame {f}");
         assert!(c.top[f].iter().all(|&t| t == 2));
@@ -104,7 +104,8 @@ fn depth_at_zero_and_at_a_million() {
         let zero = || Flow::zeros(size.len());
         let mut c = Composite::new(&layer(&a, zero(), zero()), size);
         for id in 1..=15 {
-            c.add(&layer(&b, zero(), zero()), id, (0..size.len()).map(|i| (i % 2) as f32).collect(), 20.0);
+            let mask = Mask::new((0..size.len()).map(|i| (i % 2) as f32).collect(), size);
+            c.add(&layer(&b, zero(), zero()), id, mask, 20.0);
         }
         finite(&c);
         // The newest layer is in front: where it covers, depth is the layer's; elsewhere farther.

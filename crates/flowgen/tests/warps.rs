@@ -1,6 +1,7 @@
 //! The warps are consistent with the flows; ProjectFlow and its hole filling behave.
 
 use quintet_flowgen::compose::{Composite, FRAME_0, FRAME_1, FRAME_T, MIXED};
+use quintet_flowgen::dist::sample_rng;
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
 use quintet_flowgen::grid::{full_rect, Flow, Size, Window};
 use quintet_flowgen::project::{fill_holes, project_both};
@@ -75,7 +76,7 @@ fn project_flow_inverts_a_constant_flow() {
     for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
         // ProjectFlow(−c) = c and ProjectFlow(c) = −c.
         let both = project_both(&constant(size.len(), c), size, [full_rect(size); 2], &fill, &mut Default::default());
-        for (sign, projected, expected) in [(-1.0, &both[0], c), (1.0, &both[1], [-c[0], -c[1]])] {
+        for (sign, projected, expected) in [(-1.0, &both[0].flow, c), (1.0, &both[1].flow, [-c[0], -c[1]])] {
             let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
             for i in 0..size.len() {
                 let err = (projected.x[i] - expected[0]).abs().max((projected.y[i] - expected[1]).abs());
@@ -176,7 +177,7 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
         y: (0..size.len()).map(|i| ((i * 53) % 89) as f32 * 40.0 - 1800.0).collect(),
     };
     for p in project_both(&g, size, [full_rect(size); 2], &fill, &mut Default::default()) {
-        assert!(p.x.iter().chain(&p.y).all(|v| v.is_finite()));
+        assert!(p.flow.x.iter().chain(&p.flow.y).all(|v| v.is_finite()));
     }
 }
 
@@ -208,21 +209,77 @@ fn sparse_mask_warp_equals_the_plain_warp() {
     }
 }
 
+/// The random flows of layers `0..n` of sample `index` at `size`, with the recipe `recipe`.
+fn drawn_flows(recipe: &Recipe, size: Size, index: u64, n: usize) -> Vec<Flow> {
+    let mut rng = sample_rng(7, index);
+    (0..n).map(|_| quintet_flowgen::flow::draw(&mut rng, recipe, size).render(size)).collect()
+}
+
 #[test]
-fn restricted_projections_change_only_frames_0_and_1() {
-    // `project_margin` (off by default) limits the added layers' ProjectFlow to where their
-    // masks reach: frame t and mask_t are the exact ones, frames 0 and 1 stay finite.
-    let size = Size { w: 96, h: 64 };
-    let exact = generator(size);
-    let mut restricted = generator(size);
-    restricted.recipe.project_margin = Some(8);
-    for index in 0..6 {
-        let (a, b) = (exact.sample(index).unwrap().composite, restricted.sample(index).unwrap().composite);
-        assert_eq!(a.frames[FRAME_T], b.frames[FRAME_T]);
-        assert_eq!(a.mask_t, b.mask_t);
-        for frame in &b.frames {
-            assert!(frame.iter().flatten().all(|v| v.is_finite()));
+fn projections_on_a_rectangle_equal_the_whole_frame_ones_there() {
+    // The added layers' ProjectFlow is computed only where their masks can reach: bit for bit
+    // what the whole frame gives, including the hole filling near the frame's borders.
+    let fill = Recipe::default().hole_fill;
+    let mut huge = Recipe::default();
+    huge.uniform_magnitude.scale = 300.0;
+    huge.zoom.probability = 1.0;
+    let mut scratch = Default::default();
+    let mut state = 12345u64;
+    let mut next = |n: usize| {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((state >> 33) % n as u64) as usize
+    };
+    let bits = |f: &Flow| f.x.iter().chain(&f.y).map(|v| v.to_bits()).collect::<Vec<_>>();
+    for (recipe, size) in [(Recipe::default(), Size { w: 160, h: 120 }), (huge, Size { w: 96, h: 64 })] {
+        for index in 0..12 {
+            for field in drawn_flows(&recipe, size, index, 3) {
+                let whole = project_both(&field, size, [full_rect(size); 2], &fill, &mut scratch);
+                let rect = |next: &mut dyn FnMut(usize) -> usize| {
+                    let (x0, y0) = (next(size.w), next(size.h));
+                    [x0, y0, x0 + 1 + next(size.w - x0), y0 + 1 + next(size.h - y0)]
+                };
+                let need = [rect(&mut next), rect(&mut next)];
+                let parts = project_both(&field, size, need, &fill, &mut scratch);
+                for (k, (part, whole)) in parts.iter().zip(&whole).enumerate() {
+                    assert_eq!(part.rect, need[k]);
+                    let [x0, y0, x1, y1] = need[k];
+                    let mut expected = Flow::zeros(0);
+                    for y in y0..y1 {
+                        let [fx, fy] = whole.row(y, x0..x1);
+                        expected.x.extend_from_slice(fx);
+                        expected.y.extend_from_slice(fy);
+                    }
+                    assert!(bits(&part.flow) == bits(&expected), "sample {index}, projection {k} on {:?}", need[k]);
+                }
+            }
         }
-        assert!(b.flow_0_to_t.x.iter().chain(&b.flow_1_to_t.y).all(|v| v.is_finite()));
     }
+}
+
+#[test]
+fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
+    use quintet_flowgen::compose::draw_layer;
+    use quintet_flowgen::grid::{backwarp, Mask};
+    let size = Size { w: 128, h: 96 };
+    let recipe = Recipe::default();
+    let mut outside = 0;
+    for index in 0..40 {
+        let mut rng = sample_rng(3, index);
+        let image = quintet_flowgen::procedural::texture(&mut rng, size);
+        let shape = quintet_flowgen::outline::procedural(&mut rng);
+        let drawn = draw_layer(&mut rng, &recipe, size, &image);
+        let mask = Mask::new(shape.place(&mut rng, &recipe, size), size);
+        let reach = drawn.reach(mask.bounds);
+        let layer = drawn.project([full_rect(size); 2], &recipe, &mut Default::default());
+        for (flow, [x0, y0, x1, y1]) in layer.flows_to_t.iter().zip(reach) {
+            let warped = backwarp(&mask.alpha, Window::full(size), &flow.flow, size);
+            for (i, &a) in warped.iter().enumerate() {
+                let (x, y) = (i % size.w, i / size.w);
+                if a != 0.0 && !((x0..x1).contains(&x) && (y0..y1).contains(&y)) {
+                    outside += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(outside, 0, "warped mask pixels outside the layer's reach");
 }
