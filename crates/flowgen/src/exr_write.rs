@@ -133,9 +133,7 @@ impl BlockEncoder {
         self.halves.resize(size.w, half::f16::ZERO);
         for y in rows {
             for c in channels {
-                for (s, &v) in self.sanitized.iter_mut().zip(&c.pixels[y * size.w..][..size.w]) {
-                    *s = c.storage.sanitize(v);
-                }
+                c.storage.sanitize_into(&c.pixels[y * size.w..][..size.w], &mut self.sanitized);
                 let n = size.w * sample_bytes(c.storage) / 2;
                 let (even, odd) = (&mut even[at..at + n], &mut odd[at..at + n]);
                 at += n;
