@@ -7,9 +7,7 @@
 use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
-use crate::grid::{
-    backwarp_sparse_row, coord, full_rect, sample_reach, value_range, Flow, FlowPatch, Mask, Rect, Size, Window,
-};
+use crate::grid::{backwarp_sparse_row, coord, full_rect, sample_reach, Flow, FlowPatch, Mask, Rect, Size, Window};
 use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
 
@@ -38,6 +36,8 @@ pub struct LayerDraw<'a> {
     image: &'a Appearance,
     window: Window,
     f_t_to_1: Flow,
+    /// [`Flow::range`] of `f_t_to_1`.
+    f_range: [[f32; 2]; 2],
 }
 
 /// Draws a layer: SampleRandomFlow() and the window of `image`.
@@ -46,7 +46,8 @@ pub fn draw_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &
     let x0 = dist::int(rng, 0, (image.size.w - size.w) as u32) as usize;
     let y0 = dist::int(rng, 0, (image.size.h - size.h) as u32) as usize;
     let f_t_to_1 = draw.render(size);
-    LayerDraw { draw, image, window: image.window(x0, y0, size), f_t_to_1 }
+    let f_range = f_t_to_1.range();
+    LayerDraw { draw, image, window: image.window(x0, y0, size), f_t_to_1, f_range }
 }
 
 impl<'a> LayerDraw<'a> {
@@ -55,7 +56,7 @@ impl<'a> LayerDraw<'a> {
     /// for the others).
     pub fn project(self, need: [Rect; 2], recipe: &Recipe, scratch: &mut Scratch) -> Layer<'a> {
         let size = self.window.size;
-        let flows_to_t = project_both(&self.f_t_to_1, size, need, &recipe.hole_fill, scratch);
+        let flows_to_t = project_both(&self.f_t_to_1, self.f_range, size, need, &recipe.hole_fill, scratch);
         Layer { draw: self.draw, image: self.image, window: self.window, flows_to_t }
     }
 
@@ -69,7 +70,7 @@ impl<'a> LayerDraw<'a> {
         if bounds[0] >= bounds[2] || bounds[1] >= bounds[3] {
             return [[0; 4]; 2];
         }
-        let ranges = [value_range(&self.f_t_to_1.x), value_range(&self.f_t_to_1.y)];
+        let ranges = self.f_range;
         let magnitude = ranges.iter().flatten().fold(0.0f32, |m, v| m.max(v.abs()));
         // A mean of n terms is off by at most about n·ε relative to its largest term: n up to
         // every pixel for a splat sum, and 121 taps per hole-filling pass, passes chaining.

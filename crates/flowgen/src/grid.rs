@@ -44,6 +44,11 @@ impl Flow {
     pub fn zeros(n: usize) -> Flow {
         Flow { x: vec![0.0; n], y: vec![0.0; n] }
     }
+
+    /// The `[smallest, largest]` of the x components and of the y components.
+    pub fn range(&self) -> [[f32; 2]; 2] {
+        [value_range(&self.x), value_range(&self.y)]
+    }
 }
 
 /// A coverage plane of a frame (alpha in [0, 1]) with the bounding rectangle of its non-zeros.

@@ -13,9 +13,9 @@ use crate::recipe::HoleFillParams;
 /// allocate (and page-fault) them again for every projection.
 #[derive(Debug, Default)]
 pub struct Scratch {
-    /// Per projection, interleaved (Σ w·vx, Σ w·vy, Σ w, unused): one aligned group per tap.
-    /// The normalisation turns it in place into the known values that the hole filling sums.
-    acc: [Vec<[f32; 4]>; 2],
+    /// The splat sums, interleaved (Σ w·vx, Σ w·vy, Σ w, unused): one aligned group per tap.
+    /// The normalisation turns them in place into the known values that the hole filling sums.
+    acc: Vec<[f32; 4]>,
     known: Vec<bool>,
     fill: FillScratch,
 }
@@ -26,7 +26,8 @@ const FIRST_MARGIN: usize = 16;
 
 /// ProjectFlow of both signs of a layer's `f = f_{t→1}`: `[ProjectFlow(−f), ProjectFlow(f)]`,
 /// i.e. `[f_{0→t}, f_{1→t}]`, each on its rectangle of `need` only but exactly as computed on
-/// the whole frame (an empty rectangle gives an empty patch).
+/// the whole frame (an empty rectangle gives an empty patch). `range` is [`Flow::range`] of
+/// `f`.
 ///
 /// A projection is computed on its needed rectangle grown by a margin, as if that were the
 /// whole image: splats landing outside it are dropped and the hole filling stays inside it.
@@ -36,61 +37,75 @@ const FIRST_MARGIN: usize = 16;
 /// differs across the rectangle's border by at most `r` pixels. When a needed hole misses
 /// that, the projection is computed again on a margin grown by what it missed by, or four
 /// times as large when the rectangle held no known pixel; on the whole frame it is
-/// ProjectFlow itself. Both
-/// projections share one pass over `f` and receive their splats in pixel order.
+/// ProjectFlow itself.
 pub fn project_both(
     field: &Flow,
+    range: [[f32; 2]; 2],
     size: Size,
     need: [Rect; 2],
     fill: &HoleFillParams,
     scratch: &mut Scratch,
 ) -> [FlowPatch; 2] {
-    let mut margins = [FIRST_MARGIN; 2];
-    let mut patches = need.map(|rect| is_empty(rect).then(|| FlowPatch { rect, flow: Flow::zeros(0) }));
-    while patches.iter().any(Option::is_none) {
-        let targets = [0, 1].map(|k| if patches[k].is_some() { [0; 4] } else { grow(need[k], margins[k], size) });
-        splat_both(field, size, targets, scratch);
-        for k in 0..2 {
-            if patches[k].is_some() {
-                continue;
-            }
-            // When nothing landed (every target outside the image), the mean of −g stands in.
-            let sign = [1.0f32, -1.0][k];
-            let fallback = || [mean(&field.x), mean(&field.y)].map(|m| sign * m);
-            let Scratch { acc, known, fill: fill_scratch } = &mut *scratch;
-            let (flow, from_known) = normalize_and_fill(&mut acc[k], targets[k], known, fill_scratch, fill, fallback);
-            let whole = targets[k] == full_rect(size);
-            let r = (fill.kernel_size / 2) as usize;
-            match (whole, from_known) {
-                (true, _) => patches[k] = Some(crop(flow, targets[k], need[k])),
-                (false, false) => margins[k] = margins[k].saturating_mul(4),
-                (false, true) => match fill_shortfall(need[k], targets[k], size, r, fill_scratch) {
-                    0 => patches[k] = Some(crop(flow, targets[k], need[k])),
-                    shortfall => margins[k] += shortfall,
-                },
-            }
-        }
-    }
-    patches.map(|patch| patch.expect("every projection done"))
+    [0, 1].map(|k| project(field, range, [-1.0, 1.0][k], size, need[k], fill, scratch))
 }
 
-/// Splats `f` into the accumulator of each projection on its rectangle of `targets`
-/// (cleared first): ProjectFlow(−f) into the first, ProjectFlow(f) into the second.
-fn splat_both(field: &Flow, size: Size, targets: [Rect; 2], scratch: &mut Scratch) {
-    for (acc, &target) in scratch.acc.iter_mut().zip(&targets) {
-        acc.clear();
-        acc.resize(rect_size(target).len(), [0.0; 4]);
+/// ProjectFlow(`sign · f`) on the rectangle `need` (see [`project_both`]).
+fn project(
+    field: &Flow,
+    range: [[f32; 2]; 2],
+    sign: f32,
+    size: Size,
+    need: Rect,
+    fill: &HoleFillParams,
+    scratch: &mut Scratch,
+) -> FlowPatch {
+    if is_empty(need) {
+        return FlowPatch { rect: need, flow: Flow::zeros(0) };
     }
-    let [back, forth] = &mut scratch.acc;
-    let [back_rect, forth_rect] = targets.map(Target::new);
-    for y in 0..size.h {
-        let row = y * size.w..(y + 1) * size.w;
-        for (x, (&fx, &fy)) in field.x[row.clone()].iter().zip(&field.y[row]).enumerate() {
-            let (px, py) = (x as f32, y as f32);
-            // g = −f: splat −g = f at p + g = p − f.
-            splat(back, &back_rect, px - fx, py - fy, fx, fy);
-            // g = f: splat −f at p + f.
-            splat(forth, &forth_rect, px + fx, py + fy, -fx, -fy);
+    let r = (fill.kernel_size / 2) as usize;
+    let mut margin = FIRST_MARGIN;
+    loop {
+        let target = grow(need, margin, size);
+        let Scratch { acc, known, fill: fill_scratch } = &mut *scratch;
+        splat_all(field, range, sign, size, target, acc);
+        // When nothing landed (every target outside the image), the mean of −g stands in.
+        let fallback = || [mean(&field.x), mean(&field.y)].map(|m| -sign * m);
+        let (flow, from_known) = normalize_and_fill(acc, target, known, fill_scratch, fill, fallback);
+        if target == full_rect(size) {
+            return crop(flow, target, need);
+        }
+        if !from_known {
+            margin = margin.saturating_mul(4);
+            continue;
+        }
+        match fill_shortfall(need, target, size, r, fill_scratch) {
+            0 => return crop(flow, target, need),
+            shortfall => margin += shortfall,
+        }
+    }
+}
+
+/// Splats `g = sign · f` into `acc`, the accumulator of the rectangle `target` (cleared
+/// first): every pixel p adds `−g(p)` at `p + g(p)`, in pixel order. Only the pixels whose
+/// splat can land in `target` are visited, found from the range of `g`.
+fn splat_all(field: &Flow, range: [[f32; 2]; 2], sign: f32, size: Size, target: Rect, acc: &mut Vec<[f32; 4]>) {
+    acc.clear();
+    acc.resize(rect_size(target).len(), [0.0; 4]);
+    let target_splats = Target::new(target);
+    // A splat at u lands in [t0, t1) when t0 − 1 < u < t1, so with u = p + g for g in
+    // [g_lo, g_hi], p lies in (t0 − 1 − g_hi, t1 − g_lo); one pixel more covers rounding.
+    let sources = |t0: usize, t1: usize, [lo, hi]: [f32; 2], n: usize| {
+        let [g_lo, g_hi] = if sign > 0.0 { [lo, hi] } else { [-hi, -lo] };
+        let clamp = |p: f64| p.clamp(0.0, n as f64) as usize;
+        clamp((t0 as f64 - 2.0 - g_hi as f64).floor())..clamp((t1 as f64 + 1.0 - g_lo as f64).ceil() + 1.0)
+    };
+    let (columns, rows) =
+        (sources(target[0], target[2], range[0], size.w), sources(target[1], target[3], range[1], size.h));
+    for y in rows {
+        let row = y * size.w + columns.start..y * size.w + columns.end.max(columns.start);
+        for (x, (&fx, &fy)) in (columns.start..).zip(field.x[row.clone()].iter().zip(&field.y[row])) {
+            let (gx, gy) = (sign * fx, sign * fy);
+            splat(acc, &target_splats, x as f32 + gx, y as f32 + gy, -gx, -gy);
         }
     }
 }

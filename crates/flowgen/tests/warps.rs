@@ -75,7 +75,8 @@ fn project_flow_inverts_a_constant_flow() {
     let fill = Recipe::default().hole_fill;
     for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
         // ProjectFlow(−c) = c and ProjectFlow(c) = −c.
-        let both = project_both(&constant(size.len(), c), size, [full_rect(size); 2], &fill, &mut Default::default());
+        let field = constant(size.len(), c);
+        let both = project_both(&field, field.range(), size, [full_rect(size); 2], &fill, &mut Default::default());
         for (sign, projected, expected) in [(-1.0, &both[0].flow, c), (1.0, &both[1].flow, [-c[0], -c[1]])] {
             let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
             for i in 0..size.len() {
@@ -176,7 +177,7 @@ fn project_flow_of_huge_flows_is_finite_and_complete() {
         x: (0..size.len()).map(|i| ((i * 37) % 101) as f32 * 50.0 - 2500.0).collect(),
         y: (0..size.len()).map(|i| ((i * 53) % 89) as f32 * 40.0 - 1800.0).collect(),
     };
-    for p in project_both(&g, size, [full_rect(size); 2], &fill, &mut Default::default()) {
+    for p in project_both(&g, g.range(), size, [full_rect(size); 2], &fill, &mut Default::default()) {
         assert!(p.flow.x.iter().chain(&p.flow.y).all(|v| v.is_finite()));
     }
 }
@@ -233,13 +234,13 @@ fn projections_on_a_rectangle_equal_the_whole_frame_ones_there() {
     for (recipe, size) in [(Recipe::default(), Size { w: 160, h: 120 }), (huge, Size { w: 96, h: 64 })] {
         for index in 0..12 {
             for field in drawn_flows(&recipe, size, index, 3) {
-                let whole = project_both(&field, size, [full_rect(size); 2], &fill, &mut scratch);
+                let whole = project_both(&field, field.range(), size, [full_rect(size); 2], &fill, &mut scratch);
                 let rect = |next: &mut dyn FnMut(usize) -> usize| {
                     let (x0, y0) = (next(size.w), next(size.h));
                     [x0, y0, x0 + 1 + next(size.w - x0), y0 + 1 + next(size.h - y0)]
                 };
                 let need = [rect(&mut next), rect(&mut next)];
-                let parts = project_both(&field, size, need, &fill, &mut scratch);
+                let parts = project_both(&field, field.range(), size, need, &fill, &mut scratch);
                 for (k, (part, whole)) in parts.iter().zip(&whole).enumerate() {
                     assert_eq!(part.rect, need[k]);
                     let [x0, y0, x1, y1] = need[k];
