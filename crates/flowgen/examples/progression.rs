@@ -22,8 +22,7 @@ fn main() -> anyhow::Result<()> {
         textures: Textures::Procedural,
         outlines: Outlines::Procedural,
     };
-    let mut steps: Vec<Composite> = Vec::new();
-    generator.sample_observed(index, &mut |c| steps.push(c.clone()))?;
+    let steps = generator.sample_steps(index)?;
     let last = steps.last().expect("at least one layer");
     let scale = [&last.flow_0_to_t, &last.flow_1_to_t]
         .iter()

@@ -10,6 +10,7 @@ use crate::flow::{self, FlowDraw};
 use crate::grid::{backwarp_sparse_row, coord, full_rect, sample_reach, Flow, FlowPatch, Mask, Rect, Size, Window};
 use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
+use std::ops::Range;
 
 /// Frame indices of the composite: 0, t, 1.
 pub const FRAME_0: usize = 0;
@@ -135,10 +136,35 @@ pub struct Composite {
     pub top: [Vec<u16>; 3],
 }
 
+/// An added layer with what Algorithm 1 draws for it besides GetLayer(): its id, `mask_t`, and
+/// the shift of all depth below it (the layer's largest depth plus its depth offset).
+pub struct Added<'a> {
+    pub layer: Layer<'a>,
+    pub id: u16,
+    pub mask_t: Mask,
+    pub depth_shift: f32,
+}
+
+/// Rows of a frame that [`Composite::build`] takes every layer into before going on, so that
+/// they stay in cache meanwhile.
+const BAND_ROWS: usize = 16;
+
+/// Reusable row buffers of [`Composite::merge`].
+#[derive(Default)]
+struct RowBuffers {
+    /// The layer's pixels of a row, plane after plane.
+    src: Vec<f32>,
+    /// The row of a warped mask.
+    warped_alpha: Vec<f32>,
+}
+
 impl Composite {
-    /// The first layer, unmasked: `I_0 = W_{f_{0→t}}(I_t)`, `I_1 = W_{f_{1→t}}(I_t)`.
-    pub fn new(layer: &Layer, size: Size) -> Composite {
-        let planes = layer.image.channels;
+    /// The composite of the first layer (unmasked: `I_0 = W_{f_{0→t}}(I_t)`,
+    /// `I_1 = W_{f_{1→t}}(I_t)`) and the added layers on top, in order. Built band of rows by
+    /// band of rows; every pixel sees the same operations in the same order as when the layers
+    /// are added one by one ([`Composite::add`]).
+    pub fn build(first: &Layer, added: &[Added], size: Size) -> Composite {
+        let planes = first.image.channels;
         let mut composite = Composite {
             size,
             frames: std::array::from_fn(|_| vec![vec![0.0; size.len()]; planes]),
@@ -147,39 +173,64 @@ impl Composite {
             mask_t: vec![0.0; size.len()],
             top: std::array::from_fn(|_| vec![0; size.len()]),
         };
+        let mut buffers = RowBuffers::default();
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
-            composite.merge(frame, layer, 0, Coverage::Whole, full_rect(size));
+            for start in (0..size.h).step_by(BAND_ROWS) {
+                let rows = start..(start + BAND_ROWS).min(size.h);
+                let band = within_rows(full_rect(size), &rows);
+                composite.merge(frame, first, 0, Coverage::Whole, band, &mut buffers);
+                for layer in added {
+                    composite.put(frame, layer, rows.clone(), &mut buffers);
+                }
+            }
+        }
+        if let Some(last) = added.last() {
+            composite.mask_t.copy_from_slice(&last.mask_t.alpha);
         }
         composite
     }
 
-    /// Adds a layer on top, given its `mask_t` (coverage at t) and depth offset: the masks at 0
-    /// and 1 are `mask_t` warped by the layer's flows; depth of every frame is first shifted by
-    /// the layer's largest depth plus the offset; then each frame takes the layer by its mask.
-    pub fn add(&mut self, layer: &Layer, id: u16, mask_t: Mask, depth_offset: f32) {
-        let shift = layer.max_depth() + depth_offset;
-        for frame in &mut self.frames {
-            for z in &mut frame[DEPTH] {
-                *z += shift;
-            }
+    /// Adds a layer on top: depth of every frame is first shifted, then each frame takes the
+    /// layer by its mask there (`mask_t` at t, `mask_t` warped by the layer's flows at 0 and 1).
+    pub fn add(&mut self, layer: &Added) {
+        let mut buffers = RowBuffers::default();
+        for frame in [FRAME_0, FRAME_T, FRAME_1] {
+            self.put(frame, layer, 0..self.size.h, &mut buffers);
         }
-        let Mask { alpha, bounds } = mask_t;
-        let warped = Coverage::Warped { mask_t: &alpha, bounds };
-        self.merge(FRAME_0, layer, id, warped, layer.flows_to_t[0].rect);
-        self.merge(FRAME_T, layer, id, Coverage::Mask(&alpha), bounds);
-        self.merge(FRAME_1, layer, id, warped, layer.flows_to_t[1].rect);
-        self.mask_t = alpha;
+        self.mask_t.copy_from_slice(&layer.mask_t.alpha);
+    }
+
+    /// [`Composite::add`] at one frame, on the rows `rows`.
+    fn put(&mut self, frame: usize, layer: &Added, rows: Range<usize>, buffers: &mut RowBuffers) {
+        let w = self.size.w;
+        for z in &mut self.frames[frame][DEPTH][rows.start * w..rows.end * w] {
+            *z += layer.depth_shift;
+        }
+        let Mask { alpha, bounds } = &layer.mask_t;
+        let (coverage, bounds) = match layer.layer.flow_to_t(frame) {
+            Some(flow) => (Coverage::Warped { mask_t: alpha, bounds: *bounds }, flow.rect),
+            None => (Coverage::Mask(alpha), *bounds),
+        };
+        self.merge(frame, &layer.layer, layer.id, coverage, within_rows(bounds, &rows), buffers);
     }
 
     /// Merge(dest, src, mask) at one frame: `dest = a·src + (1 − a)·dest` for every buffer and
     /// the flow towards t, with `a` the mask given by `coverage`; `src` is the layer's image
     /// warped by its flow. Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every
-    /// non-zero of the mask) is visited, and of a warped mask's rows only the columns between
-    /// its first and last non-zero.
+    /// non-zero of the mask within the rows being composited) is visited, and of a warped
+    /// mask's rows only the columns between its first and last non-zero.
     ///
     /// Row by row: the layer's pixels of the row are sampled first, plane by plane, then each
     /// destination plane takes its row in one branch-free pass that the compiler vectorizes.
-    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, coverage: Coverage, bounds: Rect) {
+    fn merge(
+        &mut self,
+        frame: usize,
+        layer: &Layer,
+        id: u16,
+        coverage: Coverage,
+        bounds: Rect,
+        buffers: &mut RowBuffers,
+    ) {
         let [x0, y0, x1, y1] = bounds;
         if x0 >= x1 || y0 >= y1 {
             return;
@@ -193,15 +244,15 @@ impl Composite {
         };
         let (image, window, channels) = (layer.image, layer.window, layer.image.channels);
         let span = x1 - x0;
-        // The layer's pixels of one row, plane after plane, and the row of a warped mask.
-        let mut src = vec![0.0f32; span * channels];
-        let mut warped_alpha = vec![0.0f32; span];
+        buffers.src.resize(span * channels, 0.0);
+        buffers.warped_alpha.resize(span, 0.0);
+        let (src, warped_alpha) = (&mut buffers.src[..span * channels], &mut buffers.warped_alpha[..span]);
         for y in y0..y1 {
             let flow_row = flow.map(|f| f.row(y, x0..x1));
             // The columns of the row (from x0) that can take the layer.
             let columns = match (coverage, flow_row) {
                 (Coverage::Warped { mask_t, bounds }, Some(f)) => {
-                    match backwarp_sparse_row(mask_t, Window::full(size), bounds, f, [x0, y], &mut warped_alpha) {
+                    match backwarp_sparse_row(mask_t, Window::full(size), bounds, f, [x0, y], warped_alpha) {
                         Some(columns) => columns,
                         None => continue,
                     }
@@ -223,7 +274,7 @@ impl Composite {
                         PLANES_WITHOUT_NORMALS => warp_row::<PLANES_WITHOUT_NORMALS>,
                         _ => warp_row::<PLANES_WITH_NORMALS>,
                     };
-                    warp(layer, [start, y], alpha, f, &mut src);
+                    warp(layer, [start, y], alpha, f, src);
                 }
                 // At t the layer is its window itself (what a zero-flow warp reads exactly).
                 None => {
@@ -267,6 +318,11 @@ impl Composite {
             }
         }
     }
+}
+
+/// The part of `rect` in the rows `rows`.
+fn within_rows([x0, y0, x1, y1]: Rect, rows: &Range<usize>) -> Rect {
+    [x0, y0.max(rows.start), x1, y1.min(rows.end)]
 }
 
 /// The layer's image warped by `flow` (`[x, y]` components of the row) at the pixels of row

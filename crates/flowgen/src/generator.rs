@@ -2,7 +2,7 @@
 
 use crate::appearance::Appearance;
 use crate::coco::Coco;
-use crate::compose::{draw_layer, Composite};
+use crate::compose::{draw_layer, Added, Composite, Layer};
 use crate::dist::{self, sample_rng, SampleRng};
 use crate::flow::FlowDraw;
 use crate::grid::{full_rect, Mask, Size};
@@ -90,12 +90,25 @@ impl Generator {
 
     /// Sample `index`.
     pub fn sample(&self, index: u64) -> anyhow::Result<Sample> {
-        self.sample_observed(index, &mut |_| {})
+        self.with_layers(index, |first, added, mut report| {
+            let clock = Instant::now();
+            let composite = Composite::build(first, added, self.size);
+            report.times.merge += clock.elapsed();
+            Sample { index, composite, report }
+        })
     }
 
-    /// Sample `index`, showing the composite to `observe` after the first layer and after each
-    /// added layer (used for the progression pictures).
-    pub fn sample_observed(&self, index: u64, observe: &mut dyn FnMut(&Composite)) -> anyhow::Result<Sample> {
+    /// The composites of sample `index` after its first layer and after each added layer (for
+    /// the progression pictures); the last one is the sample's.
+    pub fn sample_steps(&self, index: u64) -> anyhow::Result<Vec<Composite>> {
+        self.with_layers(index, |first, added, _| {
+            (0..=added.len()).map(|n| Composite::build(first, &added[..n], self.size)).collect()
+        })
+    }
+
+    /// Draws the layers of sample `index` (all of Algorithm 1 but the merges) and hands them to
+    /// `finish` with the draws and times so far.
+    fn with_layers<R>(&self, index: u64, finish: impl FnOnce(&Layer, &[Added], Report) -> R) -> anyhow::Result<R> {
         let recipe = &self.recipe;
         let size = self.size;
         let mut rng = sample_rng(self.seed, index);
@@ -114,12 +127,9 @@ impl Generator {
         let first =
             draw_layer(&mut rng, recipe, size, &images[pick]).project([full_rect(size); 2], recipe, &mut scratch);
         times.flows += clock.elapsed();
-        let clock = Instant::now();
-        let mut composite = Composite::new(&first, size);
-        times.merge += clock.elapsed();
-        observe(&composite);
         let mut flows = vec![first.draw.clone()];
         let mut depth_offsets = Vec::new();
+        let mut added = Vec::new();
         for id in 1..=added_layers {
             let clock = Instant::now();
             let pick = dist::index(&mut rng, images.len());
@@ -137,14 +147,14 @@ impl Generator {
             times.flows += clock.elapsed();
             let offset = dist::int(&mut rng, 0, recipe.depth_offset_max);
             let clock = Instant::now();
-            composite.add(&layer, id as u16, mask_t, offset as f32);
+            let depth_shift = layer.max_depth() + offset as f32;
             times.merge += clock.elapsed();
-            observe(&composite);
-            flows.push(layer.draw);
+            flows.push(layer.draw.clone());
             depth_offsets.push(offset);
+            added.push(Added { layer, id: id as u16, mask_t, depth_shift });
         }
         SCRATCH.set(scratch);
-        Ok(Sample { index, composite, report: Report { added_layers, flows, depth_offsets, times } })
+        Ok(finish(&first, &added, Report { added_layers, flows, depth_offsets, times }))
     }
 
     /// The sample's pool of static images, each at least a quarter larger than the output in

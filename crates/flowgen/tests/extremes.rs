@@ -3,7 +3,7 @@
 
 use quintet_flowgen::appearance::{Appearance, DEPTH};
 use quintet_flowgen::channels::channels;
-use quintet_flowgen::compose::{Composite, Layer, FRAME_0, FRAME_1, FRAME_T};
+use quintet_flowgen::compose::{Added, Composite, Layer, FRAME_0, FRAME_1, FRAME_T};
 use quintet_flowgen::flow::FlowDraw;
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
 use quintet_flowgen::grid::{Flow, FlowPatch, Mask, Size, Window};
@@ -40,6 +40,12 @@ fn layer(image: &Appearance, f0: Flow, f1: Flow) -> Layer<'_> {
     Layer { draw: still(), image, window: Window::full(image.size), flows_to_t }
 }
 
+/// An added layer whose depth shift is its largest depth plus `offset`, as the generator sets it.
+fn added(layer: Layer<'_>, id: u16, mask_t: Mask, offset: f32) -> Added<'_> {
+    let depth_shift = layer.max_depth() + offset;
+    Added { layer, id, mask_t, depth_shift }
+}
+
 fn generator(recipe: Recipe, size: Size) -> Generator {
     Generator { recipe, seed: 5, size, textures: Textures::Procedural, outlines: Outlines::Procedural }
 }
@@ -48,9 +54,9 @@ fn generator(recipe: Recipe, size: Size) -> Generator {
 fn zero_flow_keeps_every_frame_equal() {
     let size = Size { w: 20, h: 10 };
     let (a, b) = (image(size, 3.0), image(size, 1.0));
-    let mut c = Composite::new(&layer(&a, Flow::zeros(size.len()), Flow::zeros(size.len())), size);
+    let mut c = Composite::build(&layer(&a, Flow::zeros(size.len()), Flow::zeros(size.len())), &[], size);
     let mask: Vec<f32> = (0..size.len()).map(|i| (i % 5) as f32 / 4.0).collect();
-    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 1, Mask::new(mask, size), 0.0);
+    c.add(&added(layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 1, Mask::new(mask, size), 0.0));
     assert_eq!(c.frames[FRAME_0], c.frames[FRAME_T]);
     assert_eq!(c.frames[FRAME_1], c.frames[FRAME_T]);
     assert!(c.flow_0_to_t.x.iter().chain(&c.flow_1_to_t.y).all(|&v| v == 0.0));
@@ -77,9 +83,9 @@ fn empty_and_full_masks() {
     let size = Size { w: 16, h: 12 };
     let (a, b) = (image(size, 2.0), image(Size { w: 16, h: 12 }, 0.5));
     let shift = |n: usize| Flow { x: vec![1.5; n], y: vec![-0.5; n] };
-    let mut c = Composite::new(&layer(&a, shift(size.len()), shift(size.len())), size);
+    let mut c = Composite::build(&layer(&a, shift(size.len()), shift(size.len())), &[], size);
     let before = c.clone();
-    c.add(&layer(&b, shift(size.len()), shift(size.len())), 1, Mask::new(vec![0.0; size.len()], size), 4.0);
+    c.add(&added(layer(&b, shift(size.len()), shift(size.len())), 1, Mask::new(vec![0.0; size.len()], size), 4.0));
     for f in [FRAME_0, FRAME_T, FRAME_1] {
         for p in 0..7 {
             let expected: Vec<f32> =
@@ -88,7 +94,12 @@ fn empty_and_full_masks() {
         }
     }
     assert_eq!(c.mask_t, vec![0.0; size.len()]);
-    c.add(&layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())), 2, Mask::new(vec![1.0; size.len()], size), 0.0);
+    c.add(&added(
+        layer(&b, Flow::zeros(size.len()), Flow::zeros(size.len())),
+        2,
+        Mask::new(vec![1.0; size.len()], size),
+        0.0,
+    ));
     for f in [FRAME_0, FRAME_T, FRAME_1] {
         assert_eq!(c.frames[f], planes(size, 0.5), "a full mask leaves only the new layer at frame {f}");
         assert!(c.top[f].iter().all(|&t| t == 2));
@@ -102,10 +113,10 @@ fn depth_at_zero_and_at_a_million() {
     for depth in [0.0f32, 1e6] {
         let (a, b) = (image(size, depth), image(size, depth));
         let zero = || Flow::zeros(size.len());
-        let mut c = Composite::new(&layer(&a, zero(), zero()), size);
+        let mut c = Composite::build(&layer(&a, zero(), zero()), &[], size);
         for id in 1..=15 {
             let mask = Mask::new((0..size.len()).map(|i| (i % 2) as f32).collect(), size);
-            c.add(&layer(&b, zero(), zero()), id, mask, 20.0);
+            c.add(&added(layer(&b, zero(), zero()), id, mask, 20.0));
         }
         finite(&c);
         // The newest layer is in front: where it covers, depth is the layer's; elsewhere farther.

@@ -284,3 +284,43 @@ fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
     }
     assert_eq!(outside, 0, "warped mask pixels outside the layer's reach");
 }
+
+#[test]
+fn a_composite_built_band_by_band_equals_adding_the_layers_one_by_one() {
+    use quintet_flowgen::compose::{draw_layer, Added};
+    use quintet_flowgen::grid::Mask;
+    let size = Size { w: 100, h: 70 };
+    let recipe = Recipe::default();
+    let mut rng = sample_rng(9, 0);
+    let image = quintet_flowgen::procedural::texture(&mut rng, size);
+    let first =
+        draw_layer(&mut rng, &recipe, size, &image).project([full_rect(size); 2], &recipe, &mut Default::default());
+    let added: Vec<Added> = (1..=8)
+        .map(|id| {
+            let shape = quintet_flowgen::outline::procedural(&mut rng);
+            let drawn = draw_layer(&mut rng, &recipe, size, &image);
+            let mask_t = Mask::new(shape.place(&mut rng, &recipe, size), size);
+            let need = drawn.reach(mask_t.bounds);
+            let layer = drawn.project(need, &recipe, &mut Default::default());
+            let depth_shift = layer.max_depth() + id as f32;
+            Added { layer, id, mask_t, depth_shift }
+        })
+        .collect();
+    let built = Composite::build(&first, &added, size);
+    let mut one_by_one = Composite::build(&first, &[], size);
+    for layer in &added {
+        one_by_one.add(layer);
+    }
+    let bits = |c: &Composite| {
+        let planes = c.frames.iter().flatten().chain([
+            &c.flow_0_to_t.x,
+            &c.flow_0_to_t.y,
+            &c.flow_1_to_t.x,
+            &c.flow_1_to_t.y,
+            &c.mask_t,
+        ]);
+        planes.flat_map(|p| p.iter().map(|v| v.to_bits())).collect::<Vec<_>>()
+    };
+    assert!(bits(&built) == bits(&one_by_one));
+    assert_eq!(built.top, one_by_one.top);
+}
