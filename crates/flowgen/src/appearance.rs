@@ -65,3 +65,78 @@ impl Appearance {
         Appearance { size, channels: self.channels, data }
     }
 }
+
+/// The largest depth of every `w`-wide run of each row of an image, so that the largest depth
+/// of any window of that width is a maximum over its rows (a layer's depth shift needs it for
+/// every layer, and a sample's few images serve many layers).
+#[derive(Debug, Clone)]
+pub struct DepthRuns {
+    /// Runs per row: `image width − w + 1`.
+    runs: usize,
+    /// Row after row, the maximum of each run, by its first column.
+    maxima: Vec<f32>,
+}
+
+impl DepthRuns {
+    /// The runs of `image` (at least `w` wide) of width `w ≥ 1`, by van Herk's algorithm: per
+    /// `w`-aligned block, the maxima from the block's start and to its end, two of which make
+    /// up any run.
+    pub fn new(image: &Appearance, w: usize) -> DepthRuns {
+        let (width, c) = (image.size.w, image.channels);
+        assert!(w >= 1 && w <= width, "runs of width {w} in rows of {width}");
+        let runs = width - w + 1;
+        let mut maxima = Vec::with_capacity(runs * image.size.h);
+        let (mut depth, mut from_start, mut to_end) = (vec![0.0f32; width], vec![0.0f32; width], vec![0.0f32; width]);
+        for row in image.data.chunks_exact(width * c) {
+            for (d, pixel) in depth.iter_mut().zip(row.chunks_exact(c)) {
+                *d = pixel[DEPTH];
+            }
+            for ((block, start), end) in depth.chunks(w).zip(from_start.chunks_mut(w)).zip(to_end.chunks_mut(w)) {
+                let mut m = f32::NEG_INFINITY;
+                for (s, &d) in start.iter_mut().zip(block) {
+                    m = m.max(d);
+                    *s = m;
+                }
+                let mut m = f32::NEG_INFINITY;
+                for (e, &d) in end.iter_mut().zip(block).rev() {
+                    m = m.max(d);
+                    *e = m;
+                }
+            }
+            maxima.extend((0..runs).map(|x| to_end[x].max(from_start[x + w - 1])));
+        }
+        DepthRuns { runs, maxima }
+    }
+
+    /// The largest depth inside `window` (whose width the runs were made for), at least 0.
+    pub fn window_max(&self, window: &Window) -> f32 {
+        debug_assert!(window.x0 < self.runs, "window inside the image");
+        let rows = self.maxima[window.y0 * self.runs..].chunks_exact(self.runs).take(window.size.h);
+        rows.fold(0.0, |m, row| m.max(row[window.x0]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn depth_runs_give_every_window_s_largest_depth() {
+        let size = Size { w: 23, h: 5 };
+        let depth: Vec<f32> = (0..size.len()).map(|i| ((i * 7919) % 101) as f32 * 0.5).collect();
+        let planes: Vec<Vec<f32>> = (0..PLANES_WITHOUT_NORMALS)
+            .map(|p| if p == DEPTH { depth.clone() } else { vec![0.3; size.len()] })
+            .collect();
+        let image = Appearance::from_planes(size, &planes);
+        for w in [1, 4, 10, 12, 23] {
+            let runs = DepthRuns::new(&image, w);
+            for (x0, y0, h) in [(0, 0, 5), (size.w - w, 1, 3), ((size.w - w) / 2, 2, 1)] {
+                let window = image.window(x0, y0, Size { w, h });
+                let expected = (y0..y0 + h)
+                    .flat_map(|y| depth[y * size.w + x0..y * size.w + x0 + w].iter().copied())
+                    .fold(0.0, f32::max);
+                assert_eq!(runs.window_max(&window), expected, "width {w} at ({x0}, {y0})");
+            }
+        }
+    }
+}

@@ -92,26 +92,6 @@ impl<'a> LayerDraw<'a> {
 }
 
 impl Layer<'_> {
-    /// The largest depth of the layer's `A_t` (at least 0). Four running maxima per row, so
-    /// that the comparisons do not wait on each other; the maximum does not depend on the order.
-    pub fn max_depth(&self) -> f32 {
-        let (w, c) = (self.window, self.image.channels);
-        let mut m = [0.0f32; 4];
-        for y in w.y0..w.y0 + w.size.h {
-            let start = (y * w.stride + w.x0) * c;
-            let row = self.image.data[start..start + w.size.w * c].chunks_exact(4 * c);
-            for (k, pixel) in row.remainder().chunks_exact(c).enumerate() {
-                m[k] = m[k].max(pixel[DEPTH]);
-            }
-            for quad in row {
-                for (k, m) in m.iter_mut().enumerate() {
-                    *m = m.max(quad[k * c + DEPTH]);
-                }
-            }
-        }
-        m.into_iter().fold(0.0, f32::max)
-    }
-
     /// The flow of the layer towards t at frame `frame` (none at t itself).
     pub fn flow_to_t(&self, frame: usize) -> Option<&FlowPatch> {
         match frame {

@@ -1,6 +1,6 @@
 //! The generator: a sample as a pure function of (recipe, seed, index), in memory.
 
-use crate::appearance::Appearance;
+use crate::appearance::{Appearance, DepthRuns};
 use crate::coco::Coco;
 use crate::compose::{draw_layer, Added, Composite, Layer};
 use crate::dist::{self, sample_rng, SampleRng};
@@ -130,10 +130,13 @@ impl Generator {
         let mut flows = vec![first.draw.clone()];
         let mut depth_offsets = Vec::new();
         let mut added = Vec::new();
+        let clock = Instant::now();
+        let depth_runs: Vec<DepthRuns> = images.iter().map(|image| DepthRuns::new(image, size.w)).collect();
+        times.merge += clock.elapsed();
         for id in 1..=added_layers {
             let clock = Instant::now();
-            let pick = dist::index(&mut rng, images.len());
-            let drawn = draw_layer(&mut rng, recipe, size, &images[pick]);
+            let pick_image = dist::index(&mut rng, images.len());
+            let drawn = draw_layer(&mut rng, recipe, size, &images[pick_image]);
             times.flows += clock.elapsed();
             let clock = Instant::now();
             let pick = dist::index(&mut rng, shapes.len());
@@ -147,7 +150,7 @@ impl Generator {
             times.flows += clock.elapsed();
             let offset = dist::int(&mut rng, 0, recipe.depth_offset_max);
             let clock = Instant::now();
-            let depth_shift = layer.max_depth() + offset as f32;
+            let depth_shift = depth_runs[pick_image].window_max(&layer.window) + offset as f32;
             times.merge += clock.elapsed();
             flows.push(layer.draw.clone());
             depth_offsets.push(offset);

@@ -1,7 +1,7 @@
 //! Numerical extremes: zero flow, flows larger than the image, empty and full masks, depth at 0
 //! and 1e6, resolutions 1×1 and 4096×16. Nothing may become NaN or infinite.
 
-use quintet_flowgen::appearance::{Appearance, DEPTH};
+use quintet_flowgen::appearance::{Appearance, DepthRuns, DEPTH};
 use quintet_flowgen::channels::channels;
 use quintet_flowgen::compose::{Added, Composite, Layer, FRAME_0, FRAME_1, FRAME_T};
 use quintet_flowgen::flow::FlowDraw;
@@ -42,7 +42,7 @@ fn layer(image: &Appearance, f0: Flow, f1: Flow) -> Layer<'_> {
 
 /// An added layer whose depth shift is its largest depth plus `offset`, as the generator sets it.
 fn added(layer: Layer<'_>, id: u16, mask_t: Mask, offset: f32) -> Added<'_> {
-    let depth_shift = layer.max_depth() + offset;
+    let depth_shift = DepthRuns::new(layer.image, layer.window.size.w).window_max(&layer.window) + offset;
     Added { layer, id, mask_t, depth_shift }
 }
 

@@ -287,6 +287,7 @@ fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
 
 #[test]
 fn a_composite_built_band_by_band_equals_adding_the_layers_one_by_one() {
+    use quintet_flowgen::appearance::DepthRuns;
     use quintet_flowgen::compose::{draw_layer, Added};
     use quintet_flowgen::grid::Mask;
     let size = Size { w: 100, h: 70 };
@@ -302,7 +303,7 @@ fn a_composite_built_band_by_band_equals_adding_the_layers_one_by_one() {
             let mask_t = Mask::new(shape.place(&mut rng, &recipe, size), size);
             let need = drawn.reach(mask_t.bounds);
             let layer = drawn.project(need, &recipe, &mut Default::default());
-            let depth_shift = layer.max_depth() + id as f32;
+            let depth_shift = DepthRuns::new(&image, size.w).window_max(&layer.window) + id as f32;
             Added { layer, id, mask_t, depth_shift }
         })
         .collect();
