@@ -80,30 +80,42 @@ pub struct DepthRuns {
 impl DepthRuns {
     /// The runs of `image` (at least `w` wide) of width `w ≥ 1`, by van Herk's algorithm: per
     /// `w`-aligned block, the maxima from the block's start and to its end, two of which make
-    /// up any run.
+    /// up any run. Eight rows side by side, so that the running maxima are vector operations
+    /// rather than chains of dependent comparisons.
     pub fn new(image: &Appearance, w: usize) -> DepthRuns {
+        const ROWS: usize = 8;
         let (width, c) = (image.size.w, image.channels);
         assert!(w >= 1 && w <= width, "runs of width {w} in rows of {width}");
         let runs = width - w + 1;
-        let mut maxima = Vec::with_capacity(runs * image.size.h);
-        let (mut depth, mut from_start, mut to_end) = (vec![0.0f32; width], vec![0.0f32; width], vec![0.0f32; width]);
-        for row in image.data.chunks_exact(width * c) {
-            for (d, pixel) in depth.iter_mut().zip(row.chunks_exact(c)) {
-                *d = pixel[DEPTH];
+        let mut maxima = vec![0.0f32; runs * image.size.h];
+        let max = |a: [f32; ROWS], b: [f32; ROWS]| -> [f32; ROWS] {
+            std::array::from_fn(|r| if b[r] > a[r] { b[r] } else { a[r] })
+        };
+        let mut depth = vec![[0.0f32; ROWS]; width];
+        let (mut from_start, mut to_end) = (depth.clone(), depth.clone());
+        for (group, out) in image.data.chunks(ROWS * width * c).zip(maxima.chunks_mut(ROWS * runs)) {
+            for (r, row) in group.chunks_exact(width * c).enumerate() {
+                for (d, pixel) in depth.iter_mut().zip(row.chunks_exact(c)) {
+                    d[r] = pixel[DEPTH];
+                }
             }
             for ((block, start), end) in depth.chunks(w).zip(from_start.chunks_mut(w)).zip(to_end.chunks_mut(w)) {
-                let mut m = f32::NEG_INFINITY;
+                let mut m = [f32::NEG_INFINITY; ROWS];
                 for (s, &d) in start.iter_mut().zip(block) {
-                    m = m.max(d);
+                    m = max(m, d);
                     *s = m;
                 }
-                let mut m = f32::NEG_INFINITY;
+                let mut m = [f32::NEG_INFINITY; ROWS];
                 for (e, &d) in end.iter_mut().zip(block).rev() {
-                    m = m.max(d);
+                    m = max(m, d);
                     *e = m;
                 }
             }
-            maxima.extend((0..runs).map(|x| to_end[x].max(from_start[x + w - 1])));
+            for (r, out) in out.chunks_exact_mut(runs).enumerate() {
+                for (x, out) in out.iter_mut().enumerate() {
+                    *out = to_end[x][r].max(from_start[x + w - 1][r]);
+                }
+            }
         }
         DepthRuns { runs, maxima }
     }
@@ -122,7 +134,7 @@ mod tests {
 
     #[test]
     fn depth_runs_give_every_window_s_largest_depth() {
-        let size = Size { w: 23, h: 5 };
+        let size = Size { w: 23, h: 13 };
         let depth: Vec<f32> = (0..size.len()).map(|i| ((i * 7919) % 101) as f32 * 0.5).collect();
         let planes: Vec<Vec<f32>> = (0..PLANES_WITHOUT_NORMALS)
             .map(|p| if p == DEPTH { depth.clone() } else { vec![0.3; size.len()] })
@@ -130,7 +142,7 @@ mod tests {
         let image = Appearance::from_planes(size, &planes);
         for w in [1, 4, 10, 12, 23] {
             let runs = DepthRuns::new(&image, w);
-            for (x0, y0, h) in [(0, 0, 5), (size.w - w, 1, 3), ((size.w - w) / 2, 2, 1)] {
+            for (x0, y0, h) in [(0, 0, 13), (size.w - w, 1, 9), ((size.w - w) / 2, 9, 4), (1.min(size.w - w), 12, 1)] {
                 let window = image.window(x0, y0, Size { w, h });
                 let expected = (y0..y0 + h)
                     .flat_map(|y| depth[y * size.w + x0..y * size.w + x0 + w].iter().copied())
