@@ -188,12 +188,49 @@ impl Taps {
         }
     }
 
-    /// [`Taps::sample_pixels`] for pixels of exactly `N` channels, unrolled.
+    /// [`Taps::sample_pixels`] for pixels of exactly `N ≥ 4` channels: on x86-64 four channels
+    /// at a time with SSE2 (the last group overlapping the one before when 4 does not divide
+    /// `N`), which the compiler does not do on its own; the same arithmetic per channel.
     #[inline(always)]
     pub fn sample_pixel<const N: usize>(&self, data: &[f32]) -> [f32; N] {
         let pixel = |i: usize| -> &[f32; N] { data[i * N..][..N].try_into().expect("N channels") };
-        let corners = [self.i00, self.i10, self.i01, self.i11].map(pixel);
-        std::array::from_fn(|c| self.mix(corners.map(|p| p[c])))
+        let corners = [pixel(self.i00), pixel(self.i10), pixel(self.i01), pixel(self.i11)];
+        let mut out = [0.0; N];
+        let mut start = 0;
+        while start < N {
+            let group = start.min(N - 4)..start.min(N - 4) + 4;
+            let taps = corners.map(|p| -> &[f32; 4] { p[group.clone()].try_into().expect("4 channels") });
+            let into: &mut [f32; 4] = (&mut out[group]).try_into().expect("4 channels");
+            self.mix4(taps, into);
+            start += 4;
+        }
+        out
+    }
+
+    /// [`Taps::mix`] of four channels side by side.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn mix4(&self, [v00, v10, v01, v11]: [&[f32; 4]; 4], out: &mut [f32; 4]) {
+        use std::arch::x86_64::{_mm_add_ps, _mm_loadu_ps, _mm_mul_ps, _mm_set1_ps, _mm_storeu_ps};
+        // SAFETY: SSE2 is part of the x86-64 baseline; each load reads the four floats of its
+        // array and the store writes the four of `out`.
+        unsafe {
+            let (fx, gx) = (_mm_set1_ps(self.fx), _mm_set1_ps(1.0 - self.fx));
+            let (fy, gy) = (_mm_set1_ps(self.fy), _mm_set1_ps(1.0 - self.fy));
+            let load = |v: &[f32; 4]| _mm_loadu_ps(v.as_ptr());
+            let top = _mm_add_ps(_mm_mul_ps(load(v00), gx), _mm_mul_ps(load(v10), fx));
+            let bottom = _mm_add_ps(_mm_mul_ps(load(v01), gx), _mm_mul_ps(load(v11), fx));
+            _mm_storeu_ps(out.as_mut_ptr(), _mm_add_ps(_mm_mul_ps(top, gy), _mm_mul_ps(bottom, fy)));
+        }
+    }
+
+    /// [`Taps::mix`] of four channels side by side.
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline(always)]
+    fn mix4(&self, [v00, v10, v01, v11]: [&[f32; 4]; 4], out: &mut [f32; 4]) {
+        for (c, out) in out.iter_mut().enumerate() {
+            *out = self.mix([v00[c], v10[c], v01[c], v11[c]]);
+        }
     }
 
     /// The bilinear blend of the values at the four taps `[00, 10, 01, 11]`.
@@ -309,7 +346,30 @@ pub fn nonzero_bounds(plane: &[f32], size: Size) -> Rect {
 
 #[cfg(test)]
 mod tests {
-    use super::floor_i32;
+    use super::*;
+
+    /// `sample_pixel` of `N`-channel pixels gives, per channel, what `sample` gives on that
+    /// channel's plane, bit for bit.
+    fn sample_pixel_matches_sample<const N: usize>() {
+        let size = Size { w: 9, h: 7 };
+        let data: Vec<f32> = (0..size.len() * N).map(|i| ((i * 7919) % 1013) as f32 / 37.0 - 9.0).collect();
+        let planes: Vec<Vec<f32>> = (0..N).map(|c| data.iter().skip(c).step_by(N).copied().collect()).collect();
+        let window = Window::full(size);
+        for (u, v) in [(0.0, 0.0), (3.25, 2.5), (7.99, 5.01), (-3.0, 9.5), (8.0, 6.0), (4.123, 0.777)] {
+            let taps = window.taps(u, v);
+            let pixel = taps.sample_pixel::<N>(&data);
+            for (c, plane) in planes.iter().enumerate() {
+                assert_eq!(pixel[c].to_bits(), taps.sample(plane).to_bits(), "channel {c} at ({u}, {v})");
+            }
+        }
+    }
+
+    #[test]
+    fn sample_pixel_is_sample_per_channel() {
+        sample_pixel_matches_sample::<4>();
+        sample_pixel_matches_sample::<7>();
+        sample_pixel_matches_sample::<10>();
+    }
 
     #[test]
     fn floor_i32_is_floor_over_its_domain() {
