@@ -35,9 +35,9 @@ const FIRST_MARGIN: usize = 16;
 /// exact at a pixel filled in pass `p` if the pixel lies more than `p · r` (Chebyshev, `r`
 /// half the kernel) from every frame pixel outside the rectangle, since each pass carries what
 /// differs across the rectangle's border by at most `r` pixels. When a needed hole misses
-/// that, the projection is computed again on a margin grown by what it missed by, or four
-/// times as large when the rectangle held no known pixel; on the whole frame it is
-/// ProjectFlow itself.
+/// that, the projection is computed again with the sides it missed by moved out that far, or
+/// on a four times larger margin when the rectangle held no known pixel; on the whole frame
+/// it is ProjectFlow itself.
 pub fn project_both(
     field: &Flow,
     range: [[f32; 2]; 2],
@@ -63,9 +63,10 @@ fn project(
         return FlowPatch { rect: need, flow: Flow::zeros(0) };
     }
     let r = (fill.kernel_size / 2) as usize;
-    let mut margin = FIRST_MARGIN;
+    // Left, top, right, bottom.
+    let mut margins = [FIRST_MARGIN; 4];
     loop {
-        let target = grow(need, margin, size);
+        let target = grow(need, margins, size);
         let Scratch { acc, known, fill: fill_scratch } = &mut *scratch;
         splat_all(field, range, sign, size, target, acc);
         // When nothing landed (every target outside the image), the mean of −g stands in.
@@ -75,12 +76,12 @@ fn project(
             return crop(flow, target, need);
         }
         if !from_known {
-            margin = margin.saturating_mul(4);
+            margins = margins.map(|m| m.saturating_mul(4));
             continue;
         }
         match fill_shortfall(need, target, size, r, fill_scratch) {
-            0 => return crop(flow, target, need),
-            shortfall => margin += shortfall,
+            [0, 0, 0, 0] => return crop(flow, target, need),
+            shortfall => margins = std::array::from_fn(|side| margins[side] + shortfall[side]),
         }
     }
 }
@@ -127,17 +128,17 @@ fn normalize_and_fill(
     (out, from_known)
 }
 
-/// How many pixels `target` falls short, on its sides inside the frame, of making the hole
-/// filling just done on it (as the whole image; holes and passes in `fill`) exact at every
-/// hole inside `need`: 0 when each such hole, filled in pass `p`, lies more than `p · r` from
-/// the frame pixels outside `target`. Growing `target` by the shortfall makes it exact, as a
-/// larger rectangle holds the same holes and fills each no later.
-fn fill_shortfall(need: Rect, target: Rect, size: Size, r: usize, fill: &FillScratch) -> usize {
+/// How many pixels each side of `target` (left, top, right, bottom) falls short of making
+/// the hole filling just done on it (as the whole image; holes and passes in `fill`) exact at
+/// every hole inside `need`: all 0 when each such hole, filled in pass `p`, lies more than
+/// `p · r` from the frame pixels outside `target` across every side inside the frame. Moving
+/// the sides out by their shortfall makes it exact, as a larger rectangle holds the same holes
+/// and fills each no later.
+fn fill_shortfall(need: Rect, target: Rect, size: Size, r: usize, fill: &FillScratch) -> [usize; 4] {
     let [tx0, ty0, tx1, ty1] = target;
     let [nx0, ny0, nx1, ny1] = need;
-    // Distance to the outside across one side of `target`, if that side is inside the frame.
-    let across = |open: bool, d: usize| if open { d } else { usize::MAX };
-    let (mut shortfall, mut start) = (0, 0);
+    let open = [tx0 > 0, ty0 > 0, tx1 < size.w, ty1 < size.h];
+    let (mut shortfall, mut start) = ([0; 4], 0);
     for (pass, &end) in fill.pass_ends.iter().enumerate() {
         let reach = (pass + 1) * r;
         for &[x, y] in &fill.holes[start..end] {
@@ -145,11 +146,13 @@ fn fill_shortfall(need: Rect, target: Rect, size: Size, r: usize, fill: &FillScr
             if fx < nx0 || fx >= nx1 || fy < ny0 || fy >= ny1 {
                 continue;
             }
-            let distance = across(tx0 > 0, x as usize + 1)
-                .min(across(tx1 < size.w, tx1 - fx))
-                .min(across(ty0 > 0, y as usize + 1))
-                .min(across(ty1 < size.h, ty1 - fy));
-            shortfall = shortfall.max((reach + 1).saturating_sub(distance));
+            // Distance to the frame pixels across each side.
+            let across = [x as usize + 1, y as usize + 1, tx1 - fx, ty1 - fy];
+            for side in 0..4 {
+                if open[side] {
+                    shortfall[side] = shortfall[side].max((reach + 1).saturating_sub(across[side]));
+                }
+            }
         }
         start = end;
     }
@@ -167,13 +170,13 @@ fn crop(flow: Flow, target: Rect, rect: Rect) -> FlowPatch {
     FlowPatch { rect, flow: Flow { x: take(&flow.x), y: take(&flow.y) } }
 }
 
-/// `rect` grown by `margin` on every side, within the frame of `size`.
-fn grow([x0, y0, x1, y1]: Rect, margin: usize, size: Size) -> Rect {
+/// `rect` grown by `margins` (left, top, right, bottom), within the frame of `size`.
+fn grow([x0, y0, x1, y1]: Rect, [left, top, right, bottom]: [usize; 4], size: Size) -> Rect {
     [
-        x0.saturating_sub(margin),
-        y0.saturating_sub(margin),
-        x1.saturating_add(margin).min(size.w),
-        y1.saturating_add(margin).min(size.h),
+        x0.saturating_sub(left),
+        y0.saturating_sub(top),
+        x1.saturating_add(right).min(size.w),
+        y1.saturating_add(bottom).min(size.h),
     ]
 }
 
