@@ -45,7 +45,8 @@ pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
 /// Piecewise-linear colour ramp through the palette, `s` in [0, 1].
 fn gradient(palette: &[[f32; 3]], s: f32) -> [f32; 3] {
     let g = s.clamp(0.0, 1.0) * (palette.len() - 1) as f32;
-    let i = (g as usize).min(palette.len() - 2);
+    // In [0, len − 1], so converting through u32 (one instruction) is exact.
+    let i = (g as u32 as usize).min(palette.len() - 2);
     let t = g - i as f32;
     std::array::from_fn(|c| palette[i][c] * (1.0 - t) + palette[i + 1][c] * t)
 }
