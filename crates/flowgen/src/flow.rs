@@ -70,41 +70,48 @@ impl FlowDraw {
     /// Renders the field at every pixel centre. The uniform, zoom and rotation terms sum to one
     /// affine map `b + M·p`; the local grid is added by bilinear interpolation, whose
     /// interpolation along x on the two grid rows around a pixel row is computed once per
-    /// column for all the pixel rows between the same two grid rows.
+    /// column for all the pixel rows between the same two grid rows. Each component is written
+    /// along a row in its own pass, which the compiler vectorizes.
     pub fn render(&self, size: Size) -> Flow {
         let (m, b) = self.affine();
-        let mut flow = Flow::zeros(size.len());
+        let mut flow = Flow { x: Vec::with_capacity(size.len()), y: Vec::with_capacity(size.len()) };
+        let centres: Vec<f64> = (0..size.w).map(|x| x as f64 + 0.5).collect();
         let local = self.local.as_ref().map(|g| (g, GridAxis::table(g.k, size.w), GridAxis::table(g.k, size.h)));
-        // Per column, the grid interpolated along x on grid rows `node` and `node + 1`.
-        let (mut along_x, mut node) = (Vec::new(), usize::MAX);
-        let rows = flow.x.chunks_exact_mut(size.w.max(1)).zip(flow.y.chunks_exact_mut(size.w.max(1)));
-        for (y, (out_x, out_y)) in rows.enumerate() {
+        // Per component, per column, the grid interpolated along x on grid rows `node` and
+        // `node + 1`.
+        let (mut top, mut bottom, mut node) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()], usize::MAX);
+        for y in 0..size.h {
             let py = y as f64 + 0.5;
-            let row_x = b[0] + m[0][1] * py;
-            let row_y = b[1] + m[1][1] * py;
-            let affine = |x: usize| {
-                let px = x as f64 + 0.5;
-                [row_x + m[0][0] * px, row_y + m[1][0] * px]
-            };
-            let Some((grid, columns, rows)) = &local else {
-                for (x, (out_x, out_y)) in out_x.iter_mut().zip(out_y).enumerate() {
-                    let f = affine(x);
-                    (*out_x, *out_y) = (f[0] as f32, f[1] as f32);
+            let rows = [b[0] + m[0][1] * py, b[1] + m[1][1] * py];
+            // This row of each plane, as slices indexed by column (which vectorizes).
+            let planes = [&mut flow.x, &mut flow.y].map(|plane| {
+                plane.resize(plane.len() + size.w, 0.0);
+                let start = plane.len() - size.w;
+                &mut plane[start..]
+            });
+            let Some((grid, columns, grid_rows)) = &local else {
+                for (d, out) in planes.into_iter().enumerate() {
+                    for (out, &px) in out.iter_mut().zip(&centres) {
+                        *out = (rows[d] + m[d][0] * px) as f32;
+                    }
                 }
                 continue;
             };
-            let cy = rows[y];
+            let cy = grid_rows[y];
             if cy.node != node {
                 node = cy.node;
-                along_x.clear();
-                along_x.extend(columns.iter().map(|&cx| [grid.along_x(cx, node), grid.along_x(cx, node + 1)]));
-            }
-            for (x, ((out_x, out_y), [top, bottom])) in out_x.iter_mut().zip(out_y).zip(&along_x).enumerate() {
-                let mut f = affine(x);
                 for d in 0..2 {
-                    f[d] += lerp(top[d], bottom[d], cy.frac);
+                    top[d].clear();
+                    top[d].extend(columns.iter().map(|&cx| grid.along_x(cx, node)[d]));
+                    bottom[d].clear();
+                    bottom[d].extend(columns.iter().map(|&cx| grid.along_x(cx, node + 1)[d]));
                 }
-                (*out_x, *out_y) = (f[0] as f32, f[1] as f32);
+            }
+            for (d, out) in planes.into_iter().enumerate() {
+                let (top, bottom) = (&top[d][..size.w], &bottom[d][..size.w]);
+                for x in 0..size.w {
+                    out[x] = (rows[d] + m[d][0] * centres[x] + lerp(top[x], bottom[x], cy.frac)) as f32;
+                }
             }
         }
         flow

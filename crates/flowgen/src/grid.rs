@@ -314,9 +314,9 @@ pub fn value_range(values: &[f32]) -> [f32; 2] {
     let chunks = values.chunks_exact(LANES);
     let tail = chunks.remainder();
     for chunk in chunks {
-        for ((lo, hi), &v) in lo.iter_mut().zip(&mut hi).zip(chunk) {
-            *lo = if v < *lo { v } else { *lo };
-            *hi = if v > *hi { v } else { *hi };
+        for k in 0..LANES {
+            lo[k] = if chunk[k] < lo[k] { chunk[k] } else { lo[k] };
+            hi[k] = if chunk[k] > hi[k] { chunk[k] } else { hi[k] };
         }
     }
     for (k, &v) in tail.iter().enumerate() {
