@@ -229,13 +229,9 @@ fn splat(acc: &mut [[f32; 4]], target: &Target, u: f32, v: f32, vx: f32, vy: f32
     let (x0, y0) = (floor_i32(u), floor_i32(v));
     let (ax, ay) = (u - x0 as f32, v - y0 as f32);
     let weights = [(1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay];
-    // Four lanes (the last unused) so that each tap is one vector multiply-add.
+    // Four lanes (the last unused) so that each tap is one vector multiply and add.
     let value = [vx, vy, 1.0, 0.0];
-    let add = |a: &mut [f32; 4], w: f32| {
-        for (a, v) in a.iter_mut().zip(value) {
-            *a += w * v;
-        }
-    };
+    let add = |a: &mut [f32; 4], w: f32| add_weighted(a, w, &value);
     let (x0, y0) = (x0 - target.origin[0], y0 - target.origin[1]);
     let (w, h) = (target.w, target.h);
     if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
@@ -252,6 +248,29 @@ fn splat(acc: &mut [[f32; 4]], target: &Target, u: f32, v: f32, vx: f32, vy: f32
         if tx >= 0 && ty >= 0 && tx < w && ty < h {
             add(&mut acc[ty as usize * target.size.w + tx as usize], weight);
         }
+    }
+}
+
+/// `a += w · value`, lane by lane: on x86-64 as one SSE2 multiply and add, which the compiler
+/// does not reliably make of the plain loop below (it splits the lanes).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn add_weighted(a: &mut [f32; 4], w: f32, value: &[f32; 4]) {
+    use std::arch::x86_64::{_mm_add_ps, _mm_loadu_ps, _mm_mul_ps, _mm_set1_ps, _mm_storeu_ps};
+    // SAFETY: SSE2 is part of the x86-64 baseline; the loads read the four floats of `a` and
+    // `value`, the store writes the four of `a`.
+    unsafe {
+        let product = _mm_mul_ps(_mm_set1_ps(w), _mm_loadu_ps(value.as_ptr()));
+        _mm_storeu_ps(a.as_mut_ptr(), _mm_add_ps(_mm_loadu_ps(a.as_ptr()), product));
+    }
+}
+
+/// `a += w · value`, lane by lane.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn add_weighted(a: &mut [f32; 4], w: f32, value: &[f32; 4]) {
+    for (a, v) in a.iter_mut().zip(value) {
+        *a += w * v;
     }
 }
 
