@@ -7,7 +7,9 @@
 use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
-use crate::grid::{backwarp_sparse_row, coord, full_rect, sample_reach, Flow, FlowPatch, Mask, Rect, Size, Window};
+use crate::grid::{
+    backwarp_sparse_row, coord, full_rect, rect_is_empty, sample_reach, Flow, FlowPatch, Mask, Rect, Size, Window,
+};
 use crate::project::{project_both, Scratch};
 use crate::recipe::Recipe;
 use std::ops::Range;
@@ -68,7 +70,7 @@ impl<'a> LayerDraw<'a> {
     /// here by a bound on the rounding of those means; likewise `f_{1→t}` in that of `−f`.
     pub fn reach(&self, bounds: Rect) -> [Rect; 2] {
         let size = self.window.size;
-        if bounds[0] >= bounds[2] || bounds[1] >= bounds[3] {
+        if rect_is_empty(bounds) {
             return [[0; 4]; 2];
         }
         let ranges = self.f_range;
@@ -211,10 +213,10 @@ impl Composite {
         bounds: Rect,
         buffers: &mut RowBuffers,
     ) {
-        let [x0, y0, x1, y1] = bounds;
-        if x0 >= x1 || y0 >= y1 {
+        if rect_is_empty(bounds) {
             return;
         }
+        let [x0, y0, x1, y1] = bounds;
         let size = self.size;
         let flow = layer.flow_to_t(frame);
         let mut dest_flow = match frame {

@@ -27,6 +27,11 @@ impl Size {
 /// or `y0 >= y1`.
 pub type Rect = [usize; 4];
 
+/// Whether a rectangle holds no pixel.
+pub fn rect_is_empty([x0, y0, x1, y1]: Rect) -> bool {
+    x0 >= x1 || y0 >= y1
+}
+
 /// The rectangle of a whole image of `size`.
 pub fn full_rect(size: Size) -> Rect {
     [0, 0, size.w, size.h]
@@ -273,7 +278,7 @@ pub fn backwarp_sparse_row(
     out: &mut [f32],
 ) -> Option<std::ops::Range<usize>> {
     out.fill(0.0);
-    if bounds[0] >= bounds[2] || bounds[1] >= bounds[3] {
+    if rect_is_empty(bounds) {
         return None;
     }
     debug_assert!(bounds[2] <= window.size.w && bounds[3] <= window.size.h, "bounds inside the window");

@@ -6,7 +6,7 @@
 //! repeatedly averaging the known pixels of their `k × k` Gaussian neighbourhood (normalized
 //! convolution that writes only holes), until none is left.
 
-use crate::grid::{floor_i32, full_rect, Flow, FlowPatch, Rect, Size};
+use crate::grid::{floor_i32, full_rect, rect_is_empty, Flow, FlowPatch, Rect, Size};
 use crate::recipe::HoleFillParams;
 
 /// Reusable buffers of ProjectFlow and its hole filling, so that the layers of a sample do not
@@ -59,7 +59,7 @@ fn project(
     fill: &HoleFillParams,
     scratch: &mut Scratch,
 ) -> FlowPatch {
-    if is_empty(need) {
+    if rect_is_empty(need) {
         return FlowPatch { rect: need, flow: Flow::zeros(0) };
     }
     let r = (fill.kernel_size / 2) as usize;
@@ -178,10 +178,6 @@ fn grow([x0, y0, x1, y1]: Rect, [left, top, right, bottom]: [usize; 4], size: Si
         x1.saturating_add(right).min(size.w),
         y1.saturating_add(bottom).min(size.h),
     ]
-}
-
-fn is_empty([x0, y0, x1, y1]: Rect) -> bool {
-    x0 >= x1 || y0 >= y1
 }
 
 /// The normalisation of one projection's accumulator `acc` (rows of width `w`), in one pass:
