@@ -11,7 +11,7 @@ use crate::grid::{
     backwarp_sparse_row, coord, full_rect, rect_is_empty, sample_reach, Flow, FlowPatch, Mask, Rect, Size, Window,
 };
 use crate::project::{project_both, Scratch};
-use crate::recipe::Recipe;
+use crate::recipe::{HoleFillParams, Recipe};
 use std::ops::Range;
 
 /// Frame indices of the composite: 0, t, 1.
@@ -67,17 +67,22 @@ impl<'a> LayerDraw<'a> {
     /// non-zeros lie in `bounds`. The mask at frame 0 is `mask_t` sampled at `p + f_{0→t}(p)`,
     /// and every value of `f_{0→t} = ProjectFlow(−f)` (`f = f_{t→1}`) is a weighted mean of
     /// values of `f`, whether splatted or hole-filled, so it lies in the range of `f`, widened
-    /// here by a bound on the rounding of those means; likewise `f_{1→t}` in that of `−f`.
-    pub fn reach(&self, bounds: Rect) -> [Rect; 2] {
+    /// here by a bound on the rounding of those means (which depends on the hole filling's
+    /// kernel, `fill`); likewise `f_{1→t}` in that of `−f`.
+    pub fn reach(&self, bounds: Rect, fill: &HoleFillParams) -> [Rect; 2] {
         let size = self.window.size;
         if rect_is_empty(bounds) {
             return [[0; 4]; 2];
         }
         let ranges = self.f_range;
         let magnitude = ranges.iter().flatten().fold(0.0f32, |m, v| m.max(v.abs()));
-        // A mean of n terms is off by at most about n·ε relative to its largest term: n up to
-        // every pixel for a splat sum, and 121 taps per hole-filling pass, passes chaining.
-        let terms = 2 * size.len() + 256 * size.w.max(size.h) + 16;
+        // A mean of n terms is off by at most about n·ε/2 relative to its largest term. A splat
+        // sum has up to every pixel as terms; a hole-filling pass sums k row and then k column
+        // terms (k the kernel size), and at most ⌈max(w, h) / r⌉ + 1 passes chain (r = k / 2).
+        // Each counted twice, for margin.
+        let k = fill.kernel_size as usize;
+        let passes = size.w.max(size.h).div_ceil((k / 2).max(1)) + 1;
+        let terms = 2 * size.len() + 2 * passes * (2 * k + 1) + 16;
         let slack = 1.0 + magnitude * f32::EPSILON * terms as f32;
         let reads = sample_reach(bounds, size);
         [1.0f32, -1.0].map(|sign| {

@@ -145,7 +145,7 @@ impl Generator {
             // The projections come after the mask is placed (they draw nothing), so that they
             // are computed only where the layer's masks can be non-zero.
             let clock = Instant::now();
-            let need = drawn.reach(mask_t.bounds);
+            let need = drawn.reach(mask_t.bounds, &recipe.hole_fill);
             let layer = drawn.project(need, recipe, &mut scratch);
             times.flows += clock.elapsed();
             let offset = dist::int(&mut rng, 0, recipe.depth_offset_max);

@@ -270,7 +270,7 @@ fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
         let shape = quintet_flowgen::outline::procedural(&mut rng);
         let drawn = draw_layer(&mut rng, &recipe, size, &image);
         let mask = Mask::new(shape.place(&mut rng, &recipe, size), size);
-        let reach = drawn.reach(mask.bounds);
+        let reach = drawn.reach(mask.bounds, &recipe.hole_fill);
         let layer = drawn.project([full_rect(size); 2], &recipe, &mut Default::default());
         for (flow, [x0, y0, x1, y1]) in layer.flows_to_t.iter().zip(reach) {
             let warped = backwarp(&mask.alpha, Window::full(size), &flow.flow, size);
@@ -301,7 +301,7 @@ fn a_composite_built_band_by_band_equals_adding_the_layers_one_by_one() {
             let shape = quintet_flowgen::outline::procedural(&mut rng);
             let drawn = draw_layer(&mut rng, &recipe, size, &image);
             let mask_t = Mask::new(shape.place(&mut rng, &recipe, size), size);
-            let need = drawn.reach(mask_t.bounds);
+            let need = drawn.reach(mask_t.bounds, &recipe.hole_fill);
             let layer = drawn.project(need, &recipe, &mut Default::default());
             let depth_shift = DepthRuns::new(&image, size.w).window_max(&layer.window) + id as f32;
             Added { layer, id, mask_t, depth_shift }
