@@ -1,5 +1,5 @@
 //! A writer for the one EXR flavour of the contract: single-part scanline, ZIP compression
-//! (16-line blocks), data window at (0, 0), increasing Y. Blocks are compressed in parallel.
+//! (16-line blocks), data window at (0, 0), increasing Y.
 //!
 //! Written here rather than with the `exr` crate because ZIP compression of ~30 channels
 //! dominates the cost of a sample: the preprocessing (byte-plane split and delta predictor) is
@@ -11,7 +11,6 @@ use crate::channels::{Channel, Storage};
 use crate::deflate::Compressor;
 use crate::grid::Size;
 use half::slice::HalfFloatSliceExt;
-use rayon::prelude::*;
 
 /// Scanlines per ZIP block (fixed by the EXR format for ZIP_COMPRESSION).
 const LINES_PER_BLOCK: usize = 16;
@@ -20,33 +19,44 @@ const LINES_PER_BLOCK: usize = 16;
 /// 4 and 8 saves 0.3 % of the output for a quarter more encoding time; see `deflate_bench`.)
 const SHORT_DISTANCES: [usize; 2] = [1, 2];
 
-/// Encodes channels of `size` into a complete EXR file, values passed through
-/// [`Storage::sanitize`].
-pub fn encode(size: Size, channels: &[Channel]) -> Vec<u8> {
-    let mut sorted: Vec<&Channel> = channels.iter().collect();
-    sorted.sort_by(|a, b| a.name.as_bytes().cmp(b.name.as_bytes()));
-    let bytes_per_row: usize = sorted.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
-    let blocks: Vec<Vec<u8>> = (0..size.h.div_ceil(LINES_PER_BLOCK))
-        .into_par_iter()
-        .map_init(
-            || BlockEncoder::new(bytes_per_row),
-            |encoder, b| encoder.compress(size, &sorted, b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h)),
-        )
-        .collect();
+/// Encodes samples into complete EXR files, one after another, reusing its buffers: a fresh
+/// file-sized buffer per sample would be faulted in (and zeroed by the kernel) every time.
+#[derive(Default)]
+pub struct ExrEncoder {
+    blocks: Option<BlockEncoder>,
+    file: Vec<u8>,
+}
 
-    let mut out = header(size, &sorted);
-    let table_end = out.len() + 8 * blocks.len();
-    let mut offset = table_end as u64;
-    for block in &blocks {
-        out.extend_from_slice(&offset.to_le_bytes());
-        offset += (8 + block.len()) as u64;
+impl ExrEncoder {
+    /// The EXR file of channels of `size`, values passed through [`Storage::sanitize`]. Each
+    /// block is compressed straight after the previous one in the file, and the offset table
+    /// filled in as they go.
+    pub fn encode(&mut self, size: Size, channels: &[Channel]) -> &[u8] {
+        let mut sorted: Vec<&Channel> = channels.iter().collect();
+        sorted.sort_by(|a, b| a.name.as_bytes().cmp(b.name.as_bytes()));
+        let bytes_per_row: usize = sorted.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
+        let blocks = match &mut self.blocks {
+            Some(blocks) if blocks.bytes_per_row == bytes_per_row => blocks,
+            slot => slot.insert(BlockEncoder::new(bytes_per_row)),
+        };
+        let file = &mut self.file;
+        file.clear();
+        file.extend_from_slice(&header(size, &sorted));
+        let table = file.len();
+        let count = size.h.div_ceil(LINES_PER_BLOCK);
+        file.resize(table + 8 * count, 0);
+        for b in 0..count {
+            let offset = file.len() as u64;
+            file[table + 8 * b..][..8].copy_from_slice(&offset.to_le_bytes());
+            file.extend_from_slice(&((b * LINES_PER_BLOCK) as i32).to_le_bytes());
+            let length_at = file.len();
+            file.extend_from_slice(&[0; 4]);
+            blocks.compress(size, &sorted, b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h), file);
+            let length = (file.len() - length_at - 4) as i32;
+            file[length_at..][..4].copy_from_slice(&length.to_le_bytes());
+        }
+        file
     }
-    for (b, block) in blocks.iter().enumerate() {
-        out.extend_from_slice(&((b * LINES_PER_BLOCK) as i32).to_le_bytes());
-        out.extend_from_slice(&(block.len() as i32).to_le_bytes());
-        out.extend_from_slice(block);
-    }
-    out
 }
 
 /// The magic number, version and header attributes, ending with the header terminator.
@@ -90,9 +100,10 @@ fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
     out.extend_from_slice(value);
 }
 
-/// The per-thread state of block compression: the compressor and the block-sized buffers,
-/// reused across the blocks a thread compresses.
+/// The state of block compression: the compressor and the block-sized buffers, reused across
+/// blocks and files of scanlines of `bytes_per_row` bytes.
 struct BlockEncoder {
+    bytes_per_row: usize,
     compressor: Compressor<3>,
     split: Vec<u8>,
     predicted: Vec<u8>,
@@ -110,6 +121,7 @@ impl BlockEncoder {
         let [a, b] = SHORT_DISTANCES;
         let far = if (1..=32768).contains(&row) { row } else { 4 };
         BlockEncoder {
+            bytes_per_row,
             compressor: Compressor::new([a, b, far]),
             split: Vec::new(),
             predicted: Vec::new(),
@@ -120,11 +132,10 @@ impl BlockEncoder {
 
     /// One ZIP block: per scanline, per channel, the little-endian samples; then the
     /// byte-plane split (even bytes first), the delta predictor, and zlib. Stored raw if that
-    /// is not smaller. The split is written directly: every sample starts at an even offset,
-    /// so its even bytes go to the first half and its odd bytes to the second.
-    fn compress(&mut self, size: Size, channels: &[&Channel], rows: std::ops::Range<usize>) -> Vec<u8> {
-        let bytes_per_row: usize = channels.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
-        let total = bytes_per_row * rows.len();
+    /// is not smaller. Appended to `out`. The split is written directly: every sample starts at
+    /// an even offset, so its even bytes go to the first half and its odd bytes to the second.
+    fn compress(&mut self, size: Size, channels: &[&Channel], rows: std::ops::Range<usize>, out: &mut Vec<u8>) {
+        let total = self.bytes_per_row * rows.len();
         let split = &mut self.split;
         split.resize(total, 0);
         let (even, odd) = split.split_at_mut(total / 2);
@@ -163,14 +174,15 @@ impl BlockEncoder {
         for (p, s) in predicted[1..].iter_mut().zip(split.windows(2)) {
             *p = s[1].wrapping_sub(s[0]).wrapping_add(128);
         }
-        let mut compressed = Vec::new();
-        self.compressor.zlib_compress(predicted, &mut compressed);
-        if compressed.len() < total {
-            return compressed;
+        let start = out.len();
+        self.compressor.zlib_compress(predicted, out);
+        if out.len() - start < total {
+            return;
         }
         // Stored uncompressed: the split undone, in plain little-endian order.
+        out.truncate(start);
         let (even, odd) = split.split_at(total / 2);
-        even.iter().zip(odd).flat_map(|(&e, &o)| [e, o]).collect()
+        out.extend(even.iter().zip(odd).flat_map(|(&e, &o)| [e, o]));
     }
 }
 

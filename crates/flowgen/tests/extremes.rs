@@ -4,6 +4,7 @@
 use quintet_flowgen::appearance::{Appearance, DepthRuns, DEPTH};
 use quintet_flowgen::channels::channels;
 use quintet_flowgen::compose::{Added, Composite, Layer, FRAME_0, FRAME_1, FRAME_T};
+use quintet_flowgen::exr_write::ExrEncoder;
 use quintet_flowgen::flow::FlowDraw;
 use quintet_flowgen::generator::{Generator, Outlines, Textures};
 use quintet_flowgen::grid::{Flow, FlowPatch, Mask, Size, Window};
@@ -137,7 +138,7 @@ fn tiny_and_extreme_resolutions() {
         for index in 0..3 {
             let sample = g.sample(index).unwrap();
             finite(&sample.composite);
-            let bytes = quintet_flowgen::exr_write::encode(size, &channels(&sample.composite));
+            let bytes = ExrEncoder::default().encode(size, &channels(&sample.composite)).to_vec();
             use exr::prelude::*;
             let image = read()
                 .no_deep_data()
