@@ -162,26 +162,31 @@ fn write_stream(
     let result = (|| -> anyhow::Result<()> {
         stream::write_header(&mut out, generator.size, &layout(generator.has_normals()))?;
         let batch = 2 * jobs as u64;
+        let mut frames = vec![Vec::new(); batch as usize];
         let mut first = start;
         while first < end {
             let last = end.min(first.saturating_add(batch));
-            let frames: Vec<anyhow::Result<Vec<u8>>> = (first..last)
-                .into_par_iter()
-                .map(|index| {
+            let frames = &mut frames[..(last - first) as usize];
+            let encoded: Vec<anyhow::Result<()>> = frames
+                .par_iter_mut()
+                .enumerate()
+                .map(|(k, frame)| {
+                    let index = first + k as u64;
                     let sample = generator.sample(index)?;
                     let clock = Instant::now();
-                    let frame = stream::encode_sample(index, &channels(&sample.composite));
+                    stream::encode_sample(index, &channels(&sample.composite), frame);
                     totals.lock().expect("no panic while holding the lock").add(
                         &sample.report.times,
                         clock.elapsed(),
                         Duration::ZERO,
                     );
-                    Ok(frame)
+                    Ok(())
                 })
                 .collect();
-            for frame in frames {
+            for (frame, result) in frames.iter().zip(encoded) {
+                result?;
                 let clock = Instant::now();
-                out.write_all(&frame?)?;
+                out.write_all(frame)?;
                 totals.lock().expect("no panic while holding the lock").write += clock.elapsed();
                 bar.inc(1);
             }

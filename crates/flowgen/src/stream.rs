@@ -32,13 +32,12 @@ pub fn write_header(out: &mut impl Write, size: Size, layout: &[(String, Storage
     Ok(())
 }
 
-/// Encodes one sample's frame (index, then the planes in the header's order).
-pub fn encode_sample(index: u64, channels: &[Channel]) -> Vec<u8> {
-    let pixels: usize = channels.iter().map(|c| c.pixels.len()).sum();
-    let mut buf = Vec::with_capacity(8 + 4 * pixels);
+/// Encodes one sample's frame (index, then the planes in the header's order) into `buf`,
+/// replacing its contents (a buffer reused from frame to frame is not faulted in again).
+pub fn encode_sample(index: u64, channels: &[Channel], buf: &mut Vec<u8>) {
+    buf.clear();
     buf.extend_from_slice(&index.to_le_bytes());
     for c in channels {
         buf.extend(c.pixels.iter().flat_map(|&v| c.storage.sanitize(v).to_le_bytes()));
     }
-    buf
 }
