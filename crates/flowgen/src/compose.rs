@@ -7,9 +7,7 @@
 use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::dist::{self, SampleRng};
 use crate::flow::{self, FlowDraw};
-use crate::grid::{
-    backwarp_sparse_row, coord, full_rect, rect_is_empty, sample_reach, Flow, FlowPatch, Mask, Rect, Size, Window,
-};
+use crate::grid::{backwarp_sparse_row, coord, rect_is_empty, sample_reach, Flow, FlowPatch, Mask, Rect, Size, Window};
 use crate::project::{project_both, Scratch};
 use crate::recipe::{HoleFillParams, Recipe};
 use std::ops::Range;
@@ -55,7 +53,7 @@ pub fn draw_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &
 
 impl<'a> LayerDraw<'a> {
     /// The rest of GetLayer(): `f_{0→t} = ProjectFlow(−f_{t→1})` and `f_{1→t} = ProjectFlow(f_{t→1})`,
-    /// exactly, on the rectangles `need` ([`full_rect`] for the first layer, [`LayerDraw::reach`]
+    /// exactly, on the rectangles `need` ([`crate::grid::full_rect`] for the first layer, [`LayerDraw::reach`]
     /// for the others).
     pub fn project(self, need: [Rect; 2], recipe: &Recipe, scratch: &mut Scratch) -> Layer<'a> {
         let size = self.window.size;
@@ -141,15 +139,100 @@ const BAND_ROWS: usize = 16;
 struct RowBuffers {
     /// The layer's pixels of a row, plane after plane.
     src: Vec<f32>,
-    /// The row of a warped mask.
-    warped_alpha: Vec<f32>,
+    /// The layer's alpha along a row where no layer above covers the pixel wholly, 0 elsewhere.
+    visible: Vec<f32>,
+}
+
+/// The masks of a list of added layers on the rows of one band at one frame, and per pixel
+/// the top-most of them that covers it wholly (alpha exactly 1). Below such a layer nothing
+/// shows, so [`Composite::merge`] neither samples nor blends the layers under it there.
+#[derive(Default)]
+struct Band {
+    rows: Range<usize>,
+    /// Per layer and row of the band (layer after layer): the frame columns outside which the
+    /// layer's alpha is 0 on that row, and where its values over them start in `alpha`.
+    spans: Vec<(Range<usize>, usize)>,
+    alpha: Vec<f32>,
+    /// Per pixel of the band, row after row: the stack position (1 + the index in the list)
+    /// of the top-most layer of alpha exactly 1 there; 0, the first layer, where there is none.
+    cover: Vec<u16>,
+}
+
+impl Band {
+    /// The band of rows `rows` at `frame` for the layers `added`: at t each layer's `mask_t`,
+    /// and at 0 and 1 `mask_t` warped by the layer's flow towards t, `W_f(mask_t)`, evaluated
+    /// only where it can be non-zero ([`backwarp_sparse_row`]) and kept between its first and
+    /// last non-zero of each row.
+    fn fill(&mut self, frame: usize, added: &[Added], rows: Range<usize>, size: Size) {
+        let w = size.w;
+        self.spans.clear();
+        self.alpha.clear();
+        self.cover.clear();
+        self.cover.resize(rows.len() * w, 0);
+        for (n, layer) in added.iter().enumerate() {
+            let Mask { alpha: mask_t, bounds } = &layer.mask_t;
+            let flow = layer.layer.flow_to_t(frame);
+            let [x0, y0, x1, y1] = flow.map_or(*bounds, |f| f.rect);
+            for y in rows.clone() {
+                let at = self.alpha.len();
+                let columns = match flow {
+                    _ if rect_is_empty(*bounds) || !(y0..y1).contains(&y) || x0 >= x1 => 0..0,
+                    Some(f) => {
+                        self.alpha.resize(at + x1 - x0, 0.0);
+                        let warped = &mut self.alpha[at..];
+                        match backwarp_sparse_row(
+                            mask_t,
+                            Window::full(size),
+                            *bounds,
+                            f.row(y, x0..x1),
+                            [x0, y],
+                            warped,
+                        ) {
+                            Some(nonzero) => {
+                                self.alpha.copy_within(at + nonzero.start..at + nonzero.end, at);
+                                self.alpha.truncate(at + nonzero.len());
+                                x0 + nonzero.start..x0 + nonzero.end
+                            }
+                            None => {
+                                self.alpha.truncate(at);
+                                0..0
+                            }
+                        }
+                    }
+                    None => {
+                        self.alpha.extend_from_slice(&mask_t[y * w + x0..y * w + x1]);
+                        x0..x1
+                    }
+                };
+                let cover = &mut self.cover[(y - rows.start) * w..][columns.clone()];
+                for (c, &a) in cover.iter_mut().zip(&self.alpha[at..]) {
+                    if a == 1.0 {
+                        *c = n as u16 + 1;
+                    }
+                }
+                self.spans.push((columns, at));
+            }
+        }
+        self.rows = rows;
+    }
+
+    /// The columns and alpha of the layer at stack position `position` (≥ 1) on the band's
+    /// row `r`.
+    fn span(&self, position: usize, r: usize) -> (Range<usize>, &[f32]) {
+        let (columns, at) = self.spans[(position - 1) * self.rows.len() + r].clone();
+        let alpha = &self.alpha[at..at + columns.len()];
+        (columns, alpha)
+    }
 }
 
 impl Composite {
     /// The composite of the first layer (unmasked: `I_0 = W_{f_{0→t}}(I_t)`,
     /// `I_1 = W_{f_{1→t}}(I_t)`) and the added layers on top, in order. Built band of rows by
-    /// band of rows; every pixel sees the same operations in the same order as when the layers
-    /// are added one by one ([`Composite::add`]).
+    /// band of rows; a layer is skipped at the pixels that a layer above covers with alpha
+    /// exactly 1, where it cannot show (`a·s + (1 − a)·d` with `a = 1` is `s + 0·d`). Every
+    /// other pixel sees the same operations in the same order as when the layers are added
+    /// one by one ([`Composite::add`]), so the two agree in every value (a zero may differ in
+    /// sign where a skipped value was negative).
     pub fn build(first: &Layer, added: &[Added], size: Size) -> Composite {
         let planes = first.image.channels;
         let mut composite = Composite {
@@ -160,14 +243,13 @@ impl Composite {
             mask_t: vec![0.0; size.len()],
             top: std::array::from_fn(|_| vec![0; size.len()]),
         };
-        let mut buffers = RowBuffers::default();
+        let (mut band, mut buffers) = (Band::default(), RowBuffers::default());
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
             for start in (0..size.h).step_by(BAND_ROWS) {
-                let rows = start..(start + BAND_ROWS).min(size.h);
-                let band = within_rows(full_rect(size), &rows);
-                composite.merge(frame, first, 0, Coverage::Whole, band, &mut buffers);
-                for layer in added {
-                    composite.put(frame, layer, rows.clone(), &mut buffers);
+                band.fill(frame, added, start..(start + BAND_ROWS).min(size.h), size);
+                composite.merge(frame, first, 0, 0, &band, &mut buffers);
+                for (n, layer) in added.iter().enumerate() {
+                    composite.put(frame, layer, n + 1, &band, &mut buffers);
                 }
             }
         }
@@ -180,49 +262,37 @@ impl Composite {
     /// Adds a layer on top: depth of every frame is first shifted, then each frame takes the
     /// layer by its mask there (`mask_t` at t, `mask_t` warped by the layer's flows at 0 and 1).
     pub fn add(&mut self, layer: &Added) {
-        let mut buffers = RowBuffers::default();
+        let (mut band, mut buffers) = (Band::default(), RowBuffers::default());
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
-            self.put(frame, layer, 0..self.size.h, &mut buffers);
+            for start in (0..self.size.h).step_by(BAND_ROWS) {
+                band.fill(frame, std::slice::from_ref(layer), start..(start + BAND_ROWS).min(self.size.h), self.size);
+                self.put(frame, layer, 1, &band, &mut buffers);
+            }
         }
         self.mask_t.copy_from_slice(&layer.mask_t.alpha);
     }
 
-    /// [`Composite::add`] at one frame, on the rows `rows`.
-    fn put(&mut self, frame: usize, layer: &Added, rows: Range<usize>, buffers: &mut RowBuffers) {
+    /// [`Composite::add`] at one frame, on the band's rows, for the layer at stack position
+    /// `position` of the band.
+    fn put(&mut self, frame: usize, layer: &Added, position: usize, band: &Band, buffers: &mut RowBuffers) {
         let w = self.size.w;
-        for z in &mut self.frames[frame][DEPTH][rows.start * w..rows.end * w] {
+        for z in &mut self.frames[frame][DEPTH][band.rows.start * w..band.rows.end * w] {
             *z += layer.depth_shift;
         }
-        let Mask { alpha, bounds } = &layer.mask_t;
-        let (coverage, bounds) = match layer.layer.flow_to_t(frame) {
-            Some(flow) => (Coverage::Warped { mask_t: alpha, bounds: *bounds }, flow.rect),
-            None => (Coverage::Mask(alpha), *bounds),
-        };
-        self.merge(frame, &layer.layer, layer.id, coverage, within_rows(bounds, &rows), buffers);
+        self.merge(frame, &layer.layer, layer.id, position, band, buffers);
     }
 
-    /// Merge(dest, src, mask) at one frame: `dest = a·src + (1 − a)·dest` for every buffer and
-    /// the flow towards t, with `a` the mask given by `coverage`; `src` is the layer's image
-    /// warped by its flow. Only the rectangle `bounds` (`[x0, y0, x1, y1)`, holding every
-    /// non-zero of the mask within the rows being composited) is visited, and of a warped
-    /// mask's rows only the columns between its first and last non-zero.
+    /// Merge(dest, src, mask) at one frame on the band's rows: `dest = a·src + (1 − a)·dest`
+    /// for every buffer and the flow towards t, with `a` the mask of the layer at stack
+    /// position `position` (1 everywhere for the first layer, at position 0), except where a
+    /// layer above covers the pixel wholly; `src` is the layer's image warped by its flow.
+    /// Of each row only the columns of the layer's span in the band are visited.
     ///
-    /// Row by row: the layer's pixels of the row are sampled first, plane by plane, then each
-    /// destination plane takes its row in one branch-free pass that the compiler vectorizes.
-    fn merge(
-        &mut self,
-        frame: usize,
-        layer: &Layer,
-        id: u16,
-        coverage: Coverage,
-        bounds: Rect,
-        buffers: &mut RowBuffers,
-    ) {
-        if rect_is_empty(bounds) {
-            return;
-        }
-        let [x0, y0, x1, y1] = bounds;
-        let size = self.size;
+    /// Row by row: the layer's visible pixels of the row are sampled first, plane by plane,
+    /// then each destination plane takes its row in one branch-free pass that the compiler
+    /// vectorizes.
+    fn merge(&mut self, frame: usize, layer: &Layer, id: u16, position: usize, band: &Band, buffers: &mut RowBuffers) {
+        let w = self.size.w;
         let flow = layer.flow_to_t(frame);
         let mut dest_flow = match frame {
             FRAME_0 => Some(&mut self.flow_0_to_t),
@@ -230,38 +300,46 @@ impl Composite {
             _ => None,
         };
         let (image, window, channels) = (layer.image, layer.window, layer.image.channels);
-        let span = x1 - x0;
-        buffers.src.resize(span * channels, 0.0);
-        buffers.warped_alpha.resize(span, 0.0);
-        let (src, warped_alpha) = (&mut buffers.src[..span * channels], &mut buffers.warped_alpha[..span]);
-        for y in y0..y1 {
-            let flow_row = flow.map(|f| f.row(y, x0..x1));
-            // The columns of the row (from x0) that can take the layer.
-            let columns = match (coverage, flow_row) {
-                (Coverage::Warped { mask_t, bounds }, Some(f)) => {
-                    match backwarp_sparse_row(mask_t, Window::full(size), bounds, f, [x0, y], warped_alpha) {
-                        Some(columns) => columns,
-                        None => continue,
+        for (r, y) in band.rows.clone().enumerate() {
+            let (columns, alpha) = match position {
+                0 => (0..w, None),
+                _ => {
+                    let (columns, alpha) = band.span(position, r);
+                    (columns, Some(alpha))
+                }
+            };
+            if columns.is_empty() {
+                continue;
+            }
+            let (start, width) = (columns.start, columns.len());
+            let row = y * w + start..y * w + start + width;
+            let cover = &band.cover[r * w..][columns.clone()];
+            buffers.visible.resize(width, 0.0);
+            let visible = &mut buffers.visible[..width];
+            let position = position as u16;
+            match alpha {
+                Some(alpha) => {
+                    for ((v, &a), &c) in visible.iter_mut().zip(alpha).zip(cover) {
+                        *v = if c <= position { a } else { 0.0 };
                     }
                 }
-                (Coverage::Warped { .. }, None) => unreachable!("frame t is not warped"),
-                _ => 0..span,
-            };
-            let (start, width) = (x0 + columns.start, columns.len());
-            let row = y * size.w + start..y * size.w + start + width;
-            let alpha = match coverage {
-                Coverage::Whole => None,
-                Coverage::Mask(mask) => Some(&mask[row.clone()]),
-                Coverage::Warped { .. } => Some(&warped_alpha[columns.clone()]),
-            };
-            let flow_row = flow_row.map(|f| f.map(|component| &component[columns.clone()]));
+                None => {
+                    for (v, &c) in visible.iter_mut().zip(cover) {
+                        *v = if c <= position { 1.0 } else { 0.0 };
+                    }
+                }
+            }
+            let visible = &*visible;
+            buffers.src.resize(width * channels, 0.0);
+            let src = &mut buffers.src[..width * channels];
+            let flow_row = flow.map(|f| f.row(y, columns.clone()));
             match flow_row {
                 Some(f) => {
                     let warp = match channels {
                         PLANES_WITHOUT_NORMALS => warp_row::<PLANES_WITHOUT_NORMALS>,
                         _ => warp_row::<PLANES_WITH_NORMALS>,
                     };
-                    warp(layer, [start, y], alpha, f, src);
+                    warp(layer, [start, y], visible, f, src);
                 }
                 // At t the layer is its window itself (what a zero-flow warp reads exactly).
                 None => {
@@ -279,70 +357,37 @@ impl Composite {
                 (Some(dest), Some([fx, fy])) => Some([(&mut dest.x[row.clone()], fx), (&mut dest.y[row.clone()], fy)]),
                 _ => None,
             };
-            let pairs = planes.zip(src.chunks_exact(width)).chain(flows.into_iter().flatten());
-            let top = &mut self.top[frame][row.clone()];
-            match alpha {
-                Some(alpha) => {
-                    for (dest, src) in pairs {
-                        blend_row(dest, alpha, src);
-                    }
-                    for (top, &a) in top.iter_mut().zip(alpha) {
-                        if a > 0.0 {
-                            *top = if a >= 1.0 { id } else { MIXED };
-                        }
-                    }
-                }
-                None => {
-                    for (dest, src) in pairs {
-                        // What blending with a = 1 over the zero-initialised planes gives
-                        // (`s + 0·0`, so −0 becomes +0).
-                        for (d, &s) in dest.iter_mut().zip(src) {
-                            *d = s + 0.0;
-                        }
-                    }
-                    top.fill(id);
+            for (dest, src) in planes.zip(src.chunks_exact(width)).chain(flows.into_iter().flatten()) {
+                blend_row(dest, visible, src);
+            }
+            for (top, &a) in self.top[frame][row].iter_mut().zip(visible) {
+                if a > 0.0 {
+                    *top = if a >= 1.0 { id } else { MIXED };
                 }
             }
         }
     }
 }
 
-/// The part of `rect` in the rows `rows`.
-fn within_rows([x0, y0, x1, y1]: Rect, rows: &Range<usize>) -> Rect {
-    [x0, y0.max(rows.start), x1, y1.min(rows.end)]
-}
-
 /// The layer's image warped by `flow` (`[x, y]` components of the row) at the pixels of row
-/// `y` from `x0` on where `alpha` is positive (all when there is none), into `src` plane after
-/// plane; for images of `N` channels, so that a pixel's taps are read and blended unrolled.
+/// `y` from `x0` on where `alpha` is positive, into `src` plane after plane; for images of `N`
+/// channels, so that a pixel's taps are read and blended unrolled.
 fn warp_row<const N: usize>(
     layer: &Layer,
     [x0, y]: [usize; 2],
-    alpha: Option<&[f32]>,
+    alpha: &[f32],
     [flow_x, flow_y]: [&[f32]; 2],
     src: &mut [f32],
 ) {
     let span = flow_x.len();
     for (k, (&fx, &fy)) in flow_x.iter().zip(flow_y).enumerate() {
-        if alpha.is_none_or(|alpha| alpha[k] > 0.0) {
+        if alpha[k] > 0.0 {
             let pixel = layer.window.taps(coord(x0 + k) + fx, coord(y) + fy).sample_pixel::<N>(&layer.image.data);
             for (c, v) in pixel.into_iter().enumerate() {
                 src[c * span + k] = v;
             }
         }
     }
-}
-
-/// How much of a layer [`Composite::merge`] takes at each pixel.
-#[derive(Clone, Copy)]
-enum Coverage<'m> {
-    /// All of it, over the empty composite (the first layer).
-    Whole,
-    /// By a mask's alpha.
-    Mask(&'m [f32]),
-    /// By `mask_t` warped by the layer's flow towards t, `W_f(mask_t)`, computed row by row
-    /// ([`backwarp_sparse_row`]); `bounds` holds the non-zeros of `mask_t`.
-    Warped { mask_t: &'m [f32], bounds: Rect },
 }
 
 /// `dest = a·src + (1 − a)·dest` along a row wherever `a > 0` (elsewhere `dest` is kept).

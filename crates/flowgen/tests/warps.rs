@@ -286,7 +286,7 @@ fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
 }
 
 #[test]
-fn a_composite_built_band_by_band_equals_adding_the_layers_one_by_one() {
+fn a_composite_built_band_by_band_and_culled_equals_adding_the_layers_one_by_one() {
     use quintet_flowgen::appearance::DepthRuns;
     use quintet_flowgen::compose::{draw_layer, Added};
     use quintet_flowgen::grid::Mask;
@@ -312,7 +312,7 @@ fn a_composite_built_band_by_band_equals_adding_the_layers_one_by_one() {
     for layer in &added {
         one_by_one.add(layer);
     }
-    let bits = |c: &Composite| {
+    let values = |c: &Composite| {
         let planes = c.frames.iter().flatten().chain([
             &c.flow_0_to_t.x,
             &c.flow_0_to_t.y,
@@ -320,8 +320,13 @@ fn a_composite_built_band_by_band_equals_adding_the_layers_one_by_one() {
             &c.flow_1_to_t.y,
             &c.mask_t,
         ]);
-        planes.flat_map(|p| p.iter().map(|v| v.to_bits())).collect::<Vec<_>>()
+        planes.flat_map(|p| p.iter().copied()).collect::<Vec<f32>>()
     };
-    assert!(bits(&built) == bits(&one_by_one));
+    // The build skips what a layer above covers wholly, which may change only a zero's sign.
+    let (built_values, added_values) = (values(&built), values(&one_by_one));
+    let differing = built_values.iter().zip(&added_values).filter(|(a, b)| a.to_bits() != b.to_bits());
+    assert!(differing.clone().all(|(&a, &b)| a == 0.0 && b == 0.0), "values differ");
     assert_eq!(built.top, one_by_one.top);
+    // The test has layers that cover others wholly, so the skipping is exercised.
+    assert!(built.top.iter().flatten().any(|&id| id > 1));
 }
