@@ -166,7 +166,13 @@ fn crop(flow: Flow, target: Rect, rect: Rect) -> FlowPatch {
     }
     let (w, [x0, y0, x1, y1]) = (rect_size(target).w, rect);
     let rows = (y0..y1).map(|y| (y - target[1]) * w + x0 - target[0]..(y - target[1]) * w + x1 - target[0]);
-    let take = |plane: &[f32]| rows.clone().flat_map(|row| plane[row].iter().copied()).collect();
+    let take = |plane: &[f32]| {
+        let mut part = Vec::with_capacity(rect_size(rect).len());
+        for row in rows.clone() {
+            part.extend_from_slice(&plane[row]);
+        }
+        part
+    };
     FlowPatch { rect, flow: Flow { x: take(&flow.x), y: take(&flow.y) } }
 }
 
