@@ -76,12 +76,17 @@ fn parse_resolution(s: &str) -> Result<Size, String> {
 /// faults and the zeroing of its memory in the kernel (about 10 ms per sample).
 fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only changes allocator thresholds; it is called before the worker
+    // SAFETY: mallopt only changes allocator settings; it is called before the worker
     // threads start.
     unsafe {
         // 32 MiB is glibc's largest mmap threshold on 64-bit; no buffer of a sample is larger.
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+        // One arena for all threads. A worker's own arena grows in heaps of at most 64 MiB,
+        // fewer than a sample needs, and whole heaps are unmapped when freed whatever the trim
+        // threshold, so the faults came back with small changes in the order of allocations
+        // (3k a sample); the few hundred allocations a sample makes do not contend.
+        libc::mallopt(libc::M_ARENA_MAX, 1);
     }
 }
 
