@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Alternating runs of two flowgen builds (docs/benchmarks.md): on a machine whose speed drifts,
+# pairs run back to back compare better than sessions. Per run: samples/s and CPU (user +
+# system) ms per sample, with both cores and EXR files at 512x384 (or the stream to /dev/null
+# with STREAM=1); then the medians and how many pairs the second build won.
+#
+#   BEFORE=/tmp/flowgen-before AFTER=target-flowgen/release/examples/flowgen PAIRS=7 COUNT=90 \
+#     bash benches/flowgen_pairs.sh
+set -euo pipefail
+: "${BEFORE:?the first build (path of a flowgen binary)}"
+AFTER=${AFTER:-target-flowgen/release/examples/flowgen}
+PAIRS=${PAIRS:-7}
+COUNT=${COUNT:-90}
+JOBS=${JOBS:-$(nproc)}
+OUT=$(mktemp -d)
+trap 'rm -rf "$OUT"' EXIT
+
+date -u
+TIMEFORMAT='%U %S'
+median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
+run() {
+  rm -rf "$OUT/set"
+  if [ -n "${STREAM:-}" ]; then
+    { time "$1" --stream --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log" >/dev/null; } 2>"$OUT/time"
+  else
+    { time "$1" --out "$OUT/set" --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log"; } 2>"$OUT/time"
+  fi
+  echo "$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <(grep '^timings:' "$OUT/log")) $(awk -v n="$COUNT" '{printf "%.0f", ($1 + $2) * 1000 / n}' "$OUT/time")"
+}
+: >"$OUT/pairs"
+for pair in $(seq "$PAIRS"); do
+  read -r rate_before cpu_before < <(run "$BEFORE")
+  read -r rate_after cpu_after < <(run "$AFTER")
+  echo "pair $pair: before $rate_before samples/s ($cpu_before ms CPU), after $rate_after samples/s ($cpu_after ms CPU)"
+  echo "$rate_before $cpu_before $rate_after $cpu_after" >>"$OUT/pairs"
+done
+echo "before: median $(cut -d' ' -f1 "$OUT/pairs" | median) samples/s, $(cut -d' ' -f2 "$OUT/pairs" | median) ms CPU per sample"
+echo "after:  median $(cut -d' ' -f3 "$OUT/pairs" | median) samples/s, $(cut -d' ' -f4 "$OUT/pairs" | median) ms CPU per sample"
+echo "after faster in $(awk '$3 > $1' "$OUT/pairs" | wc -l) of $PAIRS pairs"
