@@ -53,8 +53,8 @@ pub fn draw_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &
 
 impl<'a> LayerDraw<'a> {
     /// The rest of GetLayer(): `f_{0→t} = ProjectFlow(−f_{t→1})` and `f_{1→t} = ProjectFlow(f_{t→1})`,
-    /// exactly, on the rectangles `need` ([`crate::grid::full_rect`] for the first layer, [`LayerDraw::reach`]
-    /// for the others).
+    /// exactly, on the rectangles `need` ([`crate::grid::full_rect`] for the first layer,
+    /// [`LayerDraw::reach`] for the others).
     pub fn project(self, need: [Rect; 2], recipe: &Recipe, scratch: &mut Scratch) -> Layer<'a> {
         let size = self.window.size;
         let flows_to_t = project_both(&self.f_t_to_1, self.f_range, size, need, &recipe.hole_fill, scratch);
