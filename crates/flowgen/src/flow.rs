@@ -100,11 +100,13 @@ impl FlowDraw {
             let cy = grid_rows[y];
             if cy.node != node {
                 node = cy.node;
-                for d in 0..2 {
-                    top[d].clear();
-                    top[d].extend(columns.iter().map(|&cx| grid.along_x(cx, node)[d]));
-                    bottom[d].clear();
-                    bottom[d].extend(columns.iter().map(|&cx| grid.along_x(cx, node + 1)[d]));
+                top.iter_mut().chain(&mut bottom).for_each(Vec::clear);
+                for &cx in columns {
+                    let (above, below) = (grid.along_x(cx, node), grid.along_x(cx, node + 1));
+                    for d in 0..2 {
+                        top[d].push(above[d]);
+                        bottom[d].push(below[d]);
+                    }
                 }
             }
             for (d, out) in planes.into_iter().enumerate() {
