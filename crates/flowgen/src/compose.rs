@@ -134,6 +134,11 @@ pub struct Added<'a> {
 /// they stay in cache meanwhile.
 const BAND_ROWS: usize = 16;
 
+/// The bands of [`BAND_ROWS`] rows (the last one shorter) of a frame `h` rows high.
+fn bands(h: usize) -> impl Iterator<Item = Range<usize>> {
+    (0..h).step_by(BAND_ROWS).map(move |start| start..(start + BAND_ROWS).min(h))
+}
+
 /// Reusable row buffers of [`Composite::merge`].
 #[derive(Default)]
 struct RowBuffers {
@@ -245,8 +250,8 @@ impl Composite {
         };
         let (mut band, mut buffers) = (Band::default(), RowBuffers::default());
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
-            for start in (0..size.h).step_by(BAND_ROWS) {
-                band.fill(frame, added, start..(start + BAND_ROWS).min(size.h), size);
+            for rows in bands(size.h) {
+                band.fill(frame, added, rows, size);
                 composite.merge(frame, first, 0, 0, &band, &mut buffers);
                 for (n, layer) in added.iter().enumerate() {
                     composite.put(frame, layer, n + 1, &band, &mut buffers);
@@ -264,8 +269,8 @@ impl Composite {
     pub fn add(&mut self, layer: &Added) {
         let (mut band, mut buffers) = (Band::default(), RowBuffers::default());
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
-            for start in (0..self.size.h).step_by(BAND_ROWS) {
-                band.fill(frame, std::slice::from_ref(layer), start..(start + BAND_ROWS).min(self.size.h), self.size);
+            for rows in bands(self.size.h) {
+                band.fill(frame, std::slice::from_ref(layer), rows, self.size);
                 self.put(frame, layer, 1, &band, &mut buffers);
             }
         }
