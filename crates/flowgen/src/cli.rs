@@ -4,7 +4,7 @@ use crate::card::Card;
 use crate::channels::{channels, layout};
 use crate::coco::Coco;
 use crate::exr_write::ExrEncoder;
-use crate::files::{sample_path, write_atomic};
+use crate::files::{sample_path, WriteBehind};
 use crate::generator::{Generator, Outlines, StepTimes, Textures};
 use crate::grid::Size;
 use crate::recipe::Recipe;
@@ -138,13 +138,14 @@ fn write_files(generator: &Generator, out: &Path, start: u64, end: u64, totals: 
     let pending: Vec<u64> = (start..end).filter(|&i| !sample_path(out, i).exists()).collect();
     let bar = progress(end - start);
     bar.inc(end - start - pending.len() as u64);
-    pending.par_iter().try_for_each_init(ExrEncoder::default, |encoder, &index| {
+    let worker = || (ExrEncoder::default(), WriteBehind::default());
+    pending.par_iter().try_for_each_init(worker, |(encoder, files), &index| {
         let sample = generator.sample(index)?;
         let clock = Instant::now();
         let bytes = encoder.encode(generator.size, &channels(&sample.composite));
         let encode = clock.elapsed();
         let clock = Instant::now();
-        write_atomic(&sample_path(out, index), bytes)?;
+        files.write(&sample_path(out, index), bytes)?;
         totals.lock().expect("no panic while holding the lock").add(&sample.report.times, encode, clock.elapsed());
         bar.inc(1);
         anyhow::Ok(())
