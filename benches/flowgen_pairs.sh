@@ -6,6 +6,11 @@
 #
 #   BEFORE=/tmp/flowgen-before AFTER=target-flowgen/release/examples/flowgen PAIRS=7 COUNT=90 \
 #     bash benches/flowgen_pairs.sh
+#
+# Each run writes a new directory, and all of them are deleted only at the end: deleting a
+# run's files just before the next run would hand that run the freed page-cache memory,
+# which on this VM makes its writes several times cheaper than in a long run, where the
+# earlier files are still cached.
 set -euo pipefail
 : "${BEFORE:?the first build (path of a flowgen binary)}"
 AFTER=${AFTER:-target-flowgen/release/examples/flowgen}
@@ -19,11 +24,10 @@ date -u
 TIMEFORMAT='%U %S'
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 run() {
-  rm -rf "$OUT/set"
   if [ -n "${STREAM:-}" ]; then
     { time "$1" --stream --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log" >/dev/null; } 2>"$OUT/time"
   else
-    { time "$1" --out "$OUT/set" --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log"; } 2>"$OUT/time"
+    { time "$1" --out "$(mktemp -d "$OUT/set-XXXX")" --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log"; } 2>"$OUT/time"
   fi
   echo "$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <(grep '^timings:' "$OUT/log")) $(awk -v n="$COUNT" '{printf "%.0f", ($1 + $2) * 1000 / n}' "$OUT/time")"
 }
