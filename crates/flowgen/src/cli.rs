@@ -138,8 +138,8 @@ fn write_files(generator: &Generator, out: &Path, start: u64, end: u64, totals: 
     let pending: Vec<u64> = (start..end).filter(|&i| !sample_path(out, i).exists()).collect();
     let bar = progress(end - start);
     bar.inc(end - start - pending.len() as u64);
-    let worker = || (ExrEncoder::default(), WriteBehind::default());
-    pending.par_iter().try_for_each_init(worker, |(encoder, files), &index| {
+    let files = WriteBehind::default();
+    pending.par_iter().try_for_each_init(ExrEncoder::default, |encoder, &index| {
         let sample = generator.sample(index)?;
         let clock = Instant::now();
         let bytes = encoder.encode(generator.size, &channels(&sample.composite));

@@ -6,6 +6,7 @@ use std::collections::VecDeque;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
@@ -26,28 +27,33 @@ fn write_atomic_then(path: &Path, bytes: &[u8], written: impl FnOnce(&File)) -> 
 /// enough for that file's write-back, started when it was written, to have ended.
 const UNCACHE_AFTER: usize = 3;
 
-/// Writes a series of large output files atomically, keeping them out of the page cache (as
-/// `dd oflag=nocache` does): each file's write-back starts as soon as it is written, and its
-/// cached pages are dropped a few files later, once written back. The writes then reuse those
-/// pages. Otherwise every file takes fresh pages for its copy in the cache: on this 2-core VM
-/// the write of a 7 MB sample took 15 to 19 ms, against 3 ms (`docs/benchmarks.md`), and a long
-/// run fills memory with files that nothing reads back soon.
+/// Writes a series of large output files atomically, from any number of threads, keeping them
+/// out of the page cache (as `dd oflag=nocache` does): each file's write-back starts as soon as
+/// it is written, and its cached pages are dropped a few files later, once written back. The
+/// writes then reuse those pages. Otherwise every file takes fresh pages for its copy in the
+/// cache: on this 2-core VM the write of a 7 MB sample took 15 to 19 ms, against 3 ms
+/// (`docs/benchmarks.md`), and a long run fills memory with files that nothing reads back soon.
 #[derive(Default)]
 pub struct WriteBehind {
-    recent: VecDeque<PathBuf>,
+    recent: Mutex<VecDeque<PathBuf>>,
 }
 
 impl WriteBehind {
     /// Writes `bytes` to `path` atomically, then drops the oldest recent file from the cache.
-    pub fn write(&mut self, path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    pub fn write(&self, path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         write_atomic_then(path, bytes, advise_not_needed)?;
-        self.recent.push_back(path.to_owned());
-        if self.recent.len() > UNCACHE_AFTER {
-            let oldest = self.recent.pop_front().expect("more than UNCACHE_AFTER files");
-            // Only a hint: a file removed meanwhile is no error.
-            if let Ok(file) = File::open(&oldest) {
-                advise_not_needed(&file);
+        let oldest = {
+            let mut recent = self.recent.lock().expect("no panic while holding the lock");
+            recent.push_back(path.to_owned());
+            if recent.len() > UNCACHE_AFTER {
+                recent.pop_front()
+            } else {
+                None
             }
+        };
+        // Only a hint: a file removed meanwhile is no error.
+        if let Some(file) = oldest.and_then(|path| File::open(path).ok()) {
+            advise_not_needed(&file);
         }
         Ok(())
     }
@@ -87,7 +93,7 @@ mod tests {
     #[test]
     fn write_behind_writes_every_file_whole_and_tolerates_removed_ones() {
         let dir = tempfile::tempdir().expect("a temporary directory");
-        let mut files = WriteBehind::default();
+        let files = WriteBehind::default();
         let contents = |i: usize| vec![i as u8; 10_000 + i];
         for i in 0..2 * UNCACHE_AFTER + 1 {
             let path = dir.path().join(format!("{i}.bin"));
