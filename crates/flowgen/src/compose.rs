@@ -240,27 +240,27 @@ impl Composite {
     /// sign where a skipped value was negative).
     pub fn build(first: &Layer, added: &[Added], size: Size) -> Composite {
         let planes = first.image.channels;
+        // The buffers fill up row by row as the first layer is merged (see `merge_first`).
+        let rows = || Vec::with_capacity(size.len());
         let mut composite = Composite {
             size,
-            frames: std::array::from_fn(|_| vec![vec![0.0; size.len()]; planes]),
-            flow_0_to_t: Flow::zeros(size.len()),
-            flow_1_to_t: Flow::zeros(size.len()),
-            mask_t: vec![0.0; size.len()],
+            frames: std::array::from_fn(|_| (0..planes).map(|_| rows()).collect()),
+            flow_0_to_t: Flow { x: rows(), y: rows() },
+            flow_1_to_t: Flow { x: rows(), y: rows() },
+            mask_t: added.last().map_or_else(|| vec![0.0; size.len()], |last| last.mask_t.alpha.clone()),
             top: std::array::from_fn(|_| vec![0; size.len()]),
         };
         let (mut band, mut buffers) = (Band::default(), RowBuffers::default());
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
             for rows in bands(size.h) {
                 band.fill(frame, added, rows, size);
-                composite.merge(frame, first, 0, 0, &band, &mut buffers);
+                composite.merge_first(frame, first, &band, &mut buffers);
                 for (n, layer) in added.iter().enumerate() {
                     composite.put(frame, layer, n + 1, &band, &mut buffers);
                 }
             }
         }
-        if let Some(last) = added.last() {
-            composite.mask_t.copy_from_slice(&last.mask_t.alpha);
-        }
+        debug_assert!(composite.frames.iter().flatten().all(|plane| plane.len() == size.len()), "every row merged");
         composite
     }
 
@@ -287,91 +287,117 @@ impl Composite {
         self.merge(frame, &layer.layer, layer.id, position, band, buffers);
     }
 
+    /// The first layer (unmasked) at one frame on the band's rows, appended to the buffers,
+    /// which hold the rows above: Merge over the zeros that the composite starts from,
+    /// `1·src + 0·0 = src + 0` (a zero of either sign becomes +0), except where a layer above
+    /// covers the pixel wholly, which keeps the 0. The layer's id, 0, is what `top` starts with.
+    fn merge_first(&mut self, frame: usize, first: &Layer, band: &Band, buffers: &mut RowBuffers) {
+        let w = self.size.w;
+        let (planes, mut dest_flow, _) = self.frame_mut(frame);
+        for (r, y) in band.rows.clone().enumerate() {
+            buffers.visible.clear();
+            buffers.visible.extend(band.cover[r * w..][..w].iter().map(|&c| if c == 0 { 1.0 } else { 0.0 }));
+            let flow_row = sample_row(first, frame, [0, y], &buffers.visible, &mut buffers.src);
+            let over_zeros = |dest: &mut Vec<f32>, src: &[f32]| {
+                let visible = buffers.visible.iter();
+                dest.extend(visible.zip(src).map(|(&a, &s)| if a > 0.0 { s + 0.0 } else { 0.0 }));
+            };
+            for (dest, src) in planes.iter_mut().zip(buffers.src.chunks_exact(w)) {
+                over_zeros(dest, src);
+            }
+            if let (Some(dest), Some([fx, fy])) = (dest_flow.as_deref_mut(), flow_row) {
+                over_zeros(&mut dest.x, fx);
+                over_zeros(&mut dest.y, fy);
+            }
+        }
+    }
+
     /// Merge(dest, src, mask) at one frame on the band's rows: `dest = a·src + (1 − a)·dest`
-    /// for every buffer and the flow towards t, with `a` the mask of the layer at stack
-    /// position `position` (1 everywhere for the first layer, at position 0), except where a
-    /// layer above covers the pixel wholly; `src` is the layer's image warped by its flow.
-    /// Of each row only the columns of the layer's span in the band are visited.
+    /// for every buffer and the flow towards t, with `a` the mask of the added layer at stack
+    /// position `position` (≥ 1), except where a layer above covers the pixel wholly; `src`
+    /// is the layer's image warped by its flow. Of each row only the columns of the layer's
+    /// span in the band are visited.
     ///
     /// Row by row: the layer's visible pixels of the row are sampled first, plane by plane,
     /// then each destination plane takes its row in one branch-free pass that the compiler
     /// vectorizes.
     fn merge(&mut self, frame: usize, layer: &Layer, id: u16, position: usize, band: &Band, buffers: &mut RowBuffers) {
         let w = self.size.w;
-        let flow = layer.flow_to_t(frame);
-        let mut dest_flow = match frame {
-            FRAME_0 => Some(&mut self.flow_0_to_t),
-            FRAME_1 => Some(&mut self.flow_1_to_t),
-            _ => None,
-        };
-        let (image, window, channels) = (layer.image, layer.window, layer.image.channels);
-        for (r, y) in band.rows.clone().enumerate() {
-            let (columns, alpha) = match position {
-                0 => (0..w, None),
-                _ => {
-                    let (columns, alpha) = band.span(position, r);
-                    (columns, Some(alpha))
-                }
-            };
+        let (planes, mut dest_flow, top) = self.frame_mut(frame);
+        for r in 0..band.rows.len() {
+            let y = band.rows.start + r;
+            let (columns, alpha) = band.span(position, r);
             if columns.is_empty() {
                 continue;
             }
-            let (start, width) = (columns.start, columns.len());
-            let row = y * w + start..y * w + start + width;
+            let row = y * w + columns.start..y * w + columns.end;
             let cover = &band.cover[r * w..][columns.clone()];
-            buffers.visible.resize(width, 0.0);
-            let visible = &mut buffers.visible[..width];
             let position = position as u16;
-            match alpha {
-                Some(alpha) => {
-                    for ((v, &a), &c) in visible.iter_mut().zip(alpha).zip(cover) {
-                        *v = if c <= position { a } else { 0.0 };
-                    }
-                }
-                None => {
-                    for (v, &c) in visible.iter_mut().zip(cover) {
-                        *v = if c <= position { 1.0 } else { 0.0 };
-                    }
-                }
-            }
-            let visible = &*visible;
-            buffers.src.resize(width * channels, 0.0);
-            let src = &mut buffers.src[..width * channels];
-            let flow_row = flow.map(|f| f.row(y, columns.clone()));
-            match flow_row {
-                Some(f) => {
-                    let warp = match channels {
-                        PLANES_WITHOUT_NORMALS => warp_row::<PLANES_WITHOUT_NORMALS>,
-                        _ => warp_row::<PLANES_WITH_NORMALS>,
-                    };
-                    warp(layer, [start, y], visible, f, src);
-                }
-                // At t the layer is its window itself (what a zero-flow warp reads exactly).
-                None => {
-                    let first = ((window.y0 + y) * window.stride + window.x0 + start) * channels;
-                    let pixels = image.data[first..first + width * channels].chunks_exact(channels);
-                    for (k, pixel) in pixels.enumerate() {
-                        for (c, &v) in pixel.iter().enumerate() {
-                            src[c * width + k] = v;
-                        }
-                    }
-                }
-            }
-            let planes = self.frames[frame].iter_mut().map(|dest| &mut dest[row.clone()]);
+            buffers.visible.clear();
+            buffers.visible.extend(alpha.iter().zip(cover).map(|(&a, &c)| if c <= position { a } else { 0.0 }));
+            let visible = &buffers.visible;
+            let flow_row = sample_row(layer, frame, [columns.start, y], visible, &mut buffers.src);
+            let dests = planes.iter_mut().map(|dest| &mut dest[row.clone()]);
             let flows = match (dest_flow.as_deref_mut(), flow_row) {
                 (Some(dest), Some([fx, fy])) => Some([(&mut dest.x[row.clone()], fx), (&mut dest.y[row.clone()], fy)]),
                 _ => None,
             };
-            for (dest, src) in planes.zip(src.chunks_exact(width)).chain(flows.into_iter().flatten()) {
+            for (dest, src) in dests.zip(buffers.src.chunks_exact(columns.len())).chain(flows.into_iter().flatten()) {
                 blend_row(dest, visible, src);
             }
-            for (top, &a) in self.top[frame][row].iter_mut().zip(visible) {
+            for (top, &a) in top[row].iter_mut().zip(visible) {
                 if a > 0.0 {
                     *top = if a >= 1.0 { id } else { MIXED };
                 }
             }
         }
     }
+
+    /// The buffers of `frame`: its planes, its flow towards t (none at t itself), and `top`.
+    fn frame_mut(&mut self, frame: usize) -> (&mut [Vec<f32>], Option<&mut Flow>, &mut [u16]) {
+        let flow = match frame {
+            FRAME_0 => Some(&mut self.flow_0_to_t),
+            FRAME_1 => Some(&mut self.flow_1_to_t),
+            _ => None,
+        };
+        (&mut self.frames[frame], flow, &mut self.top[frame])
+    }
+}
+
+/// The layer's pixels at `frame` along row `y` from column `x0` on, as many as `visible` has,
+/// where `visible` is positive, into `src` plane after plane (other pixels are left as they
+/// were); returns the layer's flow towards t along those pixels (none at t).
+fn sample_row<'l>(
+    layer: &'l Layer,
+    frame: usize,
+    [x0, y]: [usize; 2],
+    visible: &[f32],
+    src: &mut Vec<f32>,
+) -> Option<[&'l [f32]; 2]> {
+    let (image, window, channels) = (layer.image, layer.window, layer.image.channels);
+    let width = visible.len();
+    src.resize(width * channels, 0.0);
+    let flow_row = layer.flow_to_t(frame).map(|f| f.row(y, x0..x0 + width));
+    match flow_row {
+        Some(f) => {
+            let warp = match channels {
+                PLANES_WITHOUT_NORMALS => warp_row::<PLANES_WITHOUT_NORMALS>,
+                _ => warp_row::<PLANES_WITH_NORMALS>,
+            };
+            warp(layer, [x0, y], visible, f, src);
+        }
+        // At t the layer is its window itself (what a zero-flow warp reads exactly).
+        None => {
+            let first = ((window.y0 + y) * window.stride + window.x0 + x0) * channels;
+            let pixels = image.data[first..first + width * channels].chunks_exact(channels);
+            for (k, pixel) in pixels.enumerate() {
+                for (c, &v) in pixel.iter().enumerate() {
+                    src[c * width + k] = v;
+                }
+            }
+        }
+    }
+    flow_row
 }
 
 /// The layer's image warped by `flow` (`[x, y]` components of the row) at the pixels of row
