@@ -6,6 +6,8 @@
 # less than the wall time.
 #
 #   VENV=/tmp/fgvenv RUNS=5 COUNT=40 bash benches/flowgen_bench.sh
+#
+# Each run writes a new directory, all deleted at the end (see benches/flowgen_pairs.sh).
 set -euo pipefail
 BIN=${FLOWGEN_BIN:-target-flowgen/release/examples/flowgen}
 RUNS=${RUNS:-5}
@@ -24,8 +26,7 @@ TIMEFORMAT='%U %S'
 for jobs in 1 $(nproc); do
   rates=() cpus=()
   for run in $(seq "$RUNS"); do
-    rm -rf "$OUT/set"
-    { time "$BIN" --out "$OUT/set" --count "$COUNT" --jobs "$jobs" --timings 2>"$OUT/log"; } 2>"$OUT/time"
+    { time "$BIN" --out "$(mktemp -d "$OUT/set-XXXX")" --count "$COUNT" --jobs "$jobs" --timings 2>"$OUT/log"; } 2>"$OUT/time"
     line=$(grep '^timings:' "$OUT/log")
     cpu=$(awk -v n="$COUNT" '{printf "%.0f", ($1 + $2) * 1000 / n}' "$OUT/time")
     echo "jobs $jobs run $run: $line; CPU $cpu ms/sample; load $(cut -d' ' -f1 /proc/loadavg)"
