@@ -31,7 +31,7 @@ const UNCACHE_AFTER: usize = 3;
 /// out of the page cache (as `dd oflag=nocache` does): each file's write-back starts as soon as
 /// it is written, and its cached pages are dropped a few files later, once written back. The
 /// writes then reuse those pages. Otherwise every file takes fresh pages for its copy in the
-/// cache: on this 2-core VM the write of a 7 MB sample took 15 to 19 ms, against 3 ms
+/// cache: on this 2-core VM the write of a 7 MB sample took 15 to 23 ms, against 3 ms
 /// (`docs/benchmarks.md`), and a long run fills memory with files that nothing reads back soon.
 #[derive(Default)]
 pub struct WriteBehind {
