@@ -139,7 +139,7 @@ fn bands(h: usize) -> impl Iterator<Item = Range<usize>> {
     (0..h).step_by(BAND_ROWS).map(move |start| start..(start + BAND_ROWS).min(h))
 }
 
-/// Reusable row buffers of [`Composite::merge`].
+/// Reusable row buffers of [`Composite::merge_first`] and [`Composite::merge`].
 #[derive(Default)]
 struct RowBuffers {
     /// The layer's pixels of a row, plane after plane.
@@ -324,6 +324,7 @@ impl Composite {
     fn merge(&mut self, frame: usize, layer: &Layer, id: u16, position: usize, band: &Band, buffers: &mut RowBuffers) {
         let w = self.size.w;
         let (planes, mut dest_flow, top) = self.frame_mut(frame);
+        let position_id = position as u16;
         for r in 0..band.rows.len() {
             let y = band.rows.start + r;
             let (columns, alpha) = band.span(position, r);
@@ -332,9 +333,8 @@ impl Composite {
             }
             let row = y * w + columns.start..y * w + columns.end;
             let cover = &band.cover[r * w..][columns.clone()];
-            let position = position as u16;
             buffers.visible.clear();
-            buffers.visible.extend(alpha.iter().zip(cover).map(|(&a, &c)| if c <= position { a } else { 0.0 }));
+            buffers.visible.extend(alpha.iter().zip(cover).map(|(&a, &c)| if c <= position_id { a } else { 0.0 }));
             let visible = &buffers.visible;
             let flow_row = sample_row(layer, frame, [columns.start, y], visible, &mut buffers.src);
             let dests = planes.iter_mut().map(|dest| &mut dest[row.clone()]);
