@@ -27,7 +27,7 @@ impl Storage {
     }
 
     /// The largest magnitude the type holds.
-    fn limit(self) -> f32 {
+    pub fn limit(self) -> f32 {
         match self {
             Storage::Half => 65504.0,
             Storage::Float => f32::MAX,

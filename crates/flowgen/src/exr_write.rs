@@ -10,7 +10,6 @@
 use crate::channels::{Channel, Storage};
 use crate::deflate::Compressor;
 use crate::grid::Size;
-use half::slice::HalfFloatSliceExt;
 
 /// Scanlines per ZIP block (fixed by the EXR format for ZIP_COMPRESSION).
 const LINES_PER_BLOCK: usize = 16;
@@ -107,8 +106,6 @@ struct BlockEncoder {
     compressor: Compressor<3>,
     split: Vec<u8>,
     predicted: Vec<u8>,
-    sanitized: Vec<f32>,
-    halves: Vec<half::f16>,
 }
 
 impl BlockEncoder {
@@ -125,45 +122,24 @@ impl BlockEncoder {
             compressor: Compressor::new([a, b, far]),
             split: Vec::new(),
             predicted: Vec::new(),
-            sanitized: Vec::new(),
-            halves: Vec::new(),
         }
     }
 
     /// One ZIP block: per scanline, per channel, the little-endian samples; then the
     /// byte-plane split (even bytes first), the delta predictor, and zlib. Stored raw if that
-    /// is not smaller. Appended to `out`. The split is written directly: every sample starts at
-    /// an even offset, so its even bytes go to the first half and its odd bytes to the second.
+    /// is not smaller. Appended to `out`. The split is written directly, channel row by
+    /// channel row ([`split_row`]).
     fn compress(&mut self, size: Size, channels: &[&Channel], rows: std::ops::Range<usize>, out: &mut Vec<u8>) {
         let total = self.bytes_per_row * rows.len();
         let split = &mut self.split;
         split.resize(total, 0);
         let (even, odd) = split.split_at_mut(total / 2);
         let mut at = 0; // position in each half
-        self.sanitized.resize(size.w, 0.0);
-        self.halves.resize(size.w, half::f16::ZERO);
         for y in rows {
             for c in channels {
-                c.storage.sanitize_into(&c.pixels[y * size.w..][..size.w], &mut self.sanitized);
                 let n = size.w * sample_bytes(c.storage) / 2;
-                let (even, odd) = (&mut even[at..at + n], &mut odd[at..at + n]);
+                split_row(c.storage, &c.pixels[y * size.w..][..size.w], &mut even[at..at + n], &mut odd[at..at + n]);
                 at += n;
-                match c.storage {
-                    Storage::Half => {
-                        self.halves.convert_from_f32_slice(&self.sanitized);
-                        for ((e, o), h) in even.iter_mut().zip(odd.iter_mut()).zip(&self.halves) {
-                            [*e, *o] = h.to_le_bytes();
-                        }
-                    }
-                    Storage::Float => {
-                        let pairs = even.chunks_exact_mut(2).zip(odd.chunks_exact_mut(2));
-                        for ((e, o), v) in pairs.zip(&self.sanitized) {
-                            let [b0, b1, b2, b3] = v.to_le_bytes();
-                            e.copy_from_slice(&[b0, b2]);
-                            o.copy_from_slice(&[b1, b3]);
-                        }
-                    }
-                }
             }
         }
         let predicted = &mut self.predicted;
@@ -186,10 +162,107 @@ impl BlockEncoder {
     }
 }
 
+/// Writes one channel row, sanitized ([`Storage::sanitize`]) and in its storage type, as the
+/// byte-plane split takes it: every sample starts at an even offset of the block, so the even
+/// bytes of the row's little-endian samples go to `even` and its odd bytes to `odd` (each half
+/// of them). On x86-64 with AVX2 and F16C (detected at run time) eight values at a time.
+fn split_row(storage: Storage, values: &[f32], even: &mut [u8], odd: &mut [u8]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("f16c") {
+        // SAFETY: the features the function is compiled for are present.
+        unsafe { split_row_avx2(storage, values, even, odd) };
+        return;
+    }
+    split_row_portable(storage, values, even, odd);
+}
+
+/// [`split_row`] value by value.
+fn split_row_portable(storage: Storage, values: &[f32], even: &mut [u8], odd: &mut [u8]) {
+    let n = sample_bytes(storage) / 2;
+    for ((&v, e), o) in values.iter().zip(even.chunks_exact_mut(n)).zip(odd.chunks_exact_mut(n)) {
+        let v = storage.sanitize(v);
+        match storage {
+            Storage::Half => [e[0], o[0]] = half::f16::from_f32(v).to_le_bytes(),
+            Storage::Float => {
+                let [b0, b1, b2, b3] = v.to_le_bytes();
+                e.copy_from_slice(&[b0, b2]);
+                o.copy_from_slice(&[b1, b3]);
+            }
+        }
+    }
+}
+
+/// [`split_row`] eight values at a time: one clamp, one half conversion and one byte shuffle
+/// each, instead of a pass per step. The clamp is `min(max(v, −limit), limit)`
+/// with NaN masked to 0 (for a NaN `max` returns its second operand, which the mask then
+/// clears), which is [`Storage::sanitize`] for every input, −0 included; the conversion rounds
+/// to nearest even, as [`half::f16::from_f32`] does. The last `len % 8` values go value by value.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,f16c")]
+unsafe fn split_row_avx2(storage: Storage, values: &[f32], even: &mut [u8], odd: &mut [u8]) {
+    use std::arch::x86_64::*;
+    let limit = storage.limit();
+    let (high, low) = (_mm256_set1_ps(limit), _mm256_set1_ps(-limit));
+    // Per 16 bytes: the even bytes to the low 8, the odd bytes to the high 8.
+    let deinterleave = _mm_setr_epi8(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
+    let sanitize =
+        |v: __m256| _mm256_and_ps(_mm256_min_ps(_mm256_max_ps(v, low), high), _mm256_cmp_ps::<_CMP_ORD_Q>(v, v));
+    let chunks = values.chunks_exact(8);
+    let tail = chunks.remainder();
+    let per_value = sample_bytes(storage) / 2; // bytes of a value in each half
+    for (k, chunk) in chunks.enumerate() {
+        // SAFETY: `chunk` holds 8 floats; each store writes 8 · per_value bytes at offset
+        // 8 · per_value · k of a half, inside it since the half holds per_value bytes per value.
+        let v = sanitize(_mm256_loadu_ps(chunk.as_ptr()));
+        let (e, o) = (even.as_mut_ptr().add(8 * per_value * k), odd.as_mut_ptr().add(8 * per_value * k));
+        match storage {
+            Storage::Half => {
+                let split = _mm_shuffle_epi8(_mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(v), deinterleave);
+                _mm_storel_epi64(e as *mut __m128i, split);
+                _mm_storel_epi64(o as *mut __m128i, _mm_unpackhi_epi64(split, split));
+            }
+            Storage::Float => {
+                let bytes = _mm256_castps_si256(v);
+                let a = _mm_shuffle_epi8(_mm256_castsi256_si128(bytes), deinterleave);
+                let b = _mm_shuffle_epi8(_mm256_extracti128_si256::<1>(bytes), deinterleave);
+                _mm_storeu_si128(e as *mut __m128i, _mm_unpacklo_epi64(a, b));
+                _mm_storeu_si128(o as *mut __m128i, _mm_unpackhi_epi64(a, b));
+            }
+        }
+    }
+    let at = (values.len() - tail.len()) * per_value;
+    split_row_portable(storage, tail, &mut even[at..], &mut odd[at..]);
+}
+
 /// Bytes per sample of a storage type.
 fn sample_bytes(storage: Storage) -> usize {
     match storage {
         Storage::Half => 2,
         Storage::Float => 4,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows of every length up to 40 mixing ordinary values with NaN, infinities, ±0, values
+    /// past the half range and subnormals, so that both the vector body and the tail see them.
+    #[test]
+    fn the_vector_split_equals_the_portable_one() {
+        let special = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, -0.0, 65504.0, 65519.0, -1e9, 6e-8, 1e-40];
+        let values: Vec<f32> = (0..40)
+            .map(|i| if i % 3 == 0 { special[i / 3 % special.len()] } else { (i as f32 * 0.731).sin() * 300.0 })
+            .collect();
+        for storage in [Storage::Half, Storage::Float] {
+            for len in 0..=values.len() {
+                let n = len * sample_bytes(storage) / 2;
+                let (mut even, mut odd) = (vec![0; n], vec![0; n]);
+                split_row(storage, &values[..len], &mut even, &mut odd);
+                let (mut even_portable, mut odd_portable) = (vec![0; n], vec![0; n]);
+                split_row_portable(storage, &values[..len], &mut even_portable, &mut odd_portable);
+                assert_eq!((even, odd), (even_portable, odd_portable), "{storage:?}, {len} values");
+            }
+        }
     }
 }
