@@ -100,13 +100,15 @@ pub fn run(args: &FlowgenArgs) -> anyhow::Result<()> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     keep_freed_memory();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
     let totals = Mutex::new(Totals::default());
     let clock = Instant::now();
-    pool.install(|| match &args.out {
-        Some(out) => write_files(&generator, out, args.start, end, &totals),
-        None => write_stream(&generator, args.start, end, jobs, &totals),
-    })?;
+    match &args.out {
+        Some(out) => {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
+            pool.install(|| write_files(&generator, out, args.start, end, &totals))?
+        }
+        None => write_stream(&generator, args.start, end, jobs, &totals, std::io::stdout().lock())?,
+    }
     if args.timings {
         totals.into_inner().expect("no panic while holding the lock").print(clock.elapsed(), jobs);
     }
@@ -154,7 +156,9 @@ fn write_files(generator: &Generator, out: &Path, start: u64, end: u64, totals: 
     Ok(())
 }
 
-/// Streams `[start, end)` to stdout in index order, generating `2 × jobs` samples at a time.
+/// Streams `[start, end)` to `out` (stdout) in index order. `jobs` worker threads generate
+/// samples while this thread writes them, at most `2 × jobs` ahead of the writing; no worker
+/// waits for the others (a batch at a time left cores idle until its slowest sample was done).
 /// A closed pipe (the consumer stopped reading) ends the stream quietly.
 fn write_stream(
     generator: &Generator,
@@ -162,51 +166,134 @@ fn write_stream(
     end: u64,
     jobs: usize,
     totals: &Mutex<Totals>,
+    out: impl Write,
 ) -> anyhow::Result<()> {
-    let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::stdout().lock());
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, out);
     let bar = progress(end - start);
-    let result = (|| -> anyhow::Result<()> {
-        stream::write_header(&mut out, generator.size, &layout(generator.has_normals()))?;
-        let batch = 2 * jobs as u64;
-        let mut frames = vec![Vec::new(); batch as usize];
-        let mut first = start;
-        while first < end {
-            let last = end.min(first.saturating_add(batch));
-            let frames = &mut frames[..(last - first) as usize];
-            let encoded: Vec<anyhow::Result<()>> = frames
-                .par_iter_mut()
-                .enumerate()
-                .map(|(k, frame)| {
-                    let index = first + k as u64;
-                    let sample = generator.sample(index)?;
-                    let clock = Instant::now();
-                    stream::encode_sample(index, &channels(&sample.composite), frame);
-                    totals.lock().expect("no panic while holding the lock").add(
-                        &sample.report.times,
-                        clock.elapsed(),
-                        Duration::ZERO,
-                    );
-                    Ok(())
-                })
-                .collect();
-            for (frame, result) in frames.iter().zip(encoded) {
-                result?;
+    let ahead = 2 * jobs as u64;
+    let queue = StreamQueue::new(start, ahead);
+    let result = std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                while let Some((index, mut frame)) = queue.claim(end) {
+                    let make = || {
+                        let sample = generator.sample(index)?;
+                        let clock = Instant::now();
+                        stream::encode_sample(index, &channels(&sample.composite), &mut frame);
+                        let mut totals = totals.lock().expect("no panic while holding the lock");
+                        totals.add(&sample.report.times, clock.elapsed(), Duration::ZERO);
+                        Ok(frame)
+                    };
+                    // A panic becomes the sample's error, so that the writer does not wait for it forever.
+                    let made = std::panic::catch_unwind(std::panic::AssertUnwindSafe(make))
+                        .unwrap_or_else(|_| Err(anyhow::anyhow!("generating sample {index} panicked")));
+                    queue.finish(index, made);
+                }
+            });
+        }
+        let written = (|| -> anyhow::Result<()> {
+            stream::write_header(&mut out, generator.size, &layout(generator.has_normals()))?;
+            for index in start..end {
+                let frame = queue.take(index)?;
                 let clock = Instant::now();
-                out.write_all(frame)?;
+                out.write_all(&frame)?;
                 totals.lock().expect("no panic while holding the lock").write += clock.elapsed();
+                queue.recycle(frame);
                 bar.inc(1);
             }
-            first = last;
-        }
-        out.flush()?;
-        Ok(())
-    })();
+            out.flush()?;
+            Ok(())
+        })();
+        // Stops the workers after an error, too (they finish the sample in hand).
+        queue.close();
+        written
+    });
     bar.finish();
     match result {
         Err(e) if e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) => {
             Ok(())
         }
         other => other,
+    }
+}
+
+/// The hand-over between the stream's workers and its writer: which index is generated next,
+/// the samples done but not yet written, and frame buffers to reuse (a fresh 20 MB buffer per
+/// sample would be faulted in every time).
+struct StreamQueue {
+    state: Mutex<QueueState>,
+    changed: std::sync::Condvar,
+    ahead: u64,
+}
+
+struct QueueState {
+    /// The next index a worker takes.
+    next: u64,
+    /// The next index the writer takes.
+    writing: u64,
+    done: std::collections::BTreeMap<u64, anyhow::Result<Vec<u8>>>,
+    spare: Vec<Vec<u8>>,
+    closed: bool,
+}
+
+impl StreamQueue {
+    fn new(start: u64, ahead: u64) -> StreamQueue {
+        let state =
+            QueueState { next: start, writing: start, done: Default::default(), spare: Vec::new(), closed: false };
+        StreamQueue { state: Mutex::new(state), changed: Default::default(), ahead }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, QueueState> {
+        self.state.lock().expect("no panic while holding the lock")
+    }
+
+    fn wait<'a>(&self, state: std::sync::MutexGuard<'a, QueueState>) -> std::sync::MutexGuard<'a, QueueState> {
+        self.changed.wait(state).expect("no panic while holding the lock")
+    }
+
+    /// The next index to generate below `end` with a buffer for its frame, once it is fewer
+    /// than `ahead` past the writer; none when all are taken or the queue is closed.
+    fn claim(&self, end: u64) -> Option<(u64, Vec<u8>)> {
+        let mut state = self.lock();
+        while !state.closed && state.next < end && state.next >= state.writing + self.ahead {
+            state = self.wait(state);
+        }
+        if state.closed || state.next >= end {
+            return None;
+        }
+        let index = state.next;
+        state.next += 1;
+        Some((index, state.spare.pop().unwrap_or_default()))
+    }
+
+    /// Hands over the frame of `index` (or why it could not be made).
+    fn finish(&self, index: u64, frame: anyhow::Result<Vec<u8>>) {
+        self.lock().done.insert(index, frame);
+        self.changed.notify_all();
+    }
+
+    /// The frame of `index`, the writer's next, once it is done.
+    fn take(&self, index: u64) -> anyhow::Result<Vec<u8>> {
+        let mut state = self.lock();
+        loop {
+            if let Some(frame) = state.done.remove(&index) {
+                state.writing = index + 1;
+                self.changed.notify_all();
+                return frame;
+            }
+            state = self.wait(state);
+        }
+    }
+
+    /// Keeps a written frame's buffer for a later sample.
+    fn recycle(&self, frame: Vec<u8>) {
+        self.lock().spare.push(frame);
+    }
+
+    /// Lets every worker stop.
+    fn close(&self) {
+        self.lock().closed = true;
+        self.changed.notify_all();
     }
 }
 
@@ -252,5 +339,77 @@ impl Totals {
             ms(self.encode),
             ms(self.write),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn generator(size: Size) -> Generator {
+        Generator {
+            recipe: Recipe::default(),
+            seed: 4,
+            size,
+            textures: Textures::Procedural,
+            outlines: Outlines::Procedural,
+        }
+    }
+
+    const SMALL: Size = Size { w: 24, h: 16 };
+
+    fn stream(size: Size, jobs: usize, out: impl Write) -> anyhow::Result<()> {
+        write_stream(&generator(size), 3, 12, jobs, &Mutex::default(), out)
+    }
+
+    #[test]
+    fn the_stream_holds_every_sample_in_index_order_whatever_the_worker_count() {
+        let generator = generator(SMALL);
+        let mut expected = Vec::new();
+        stream::write_header(&mut expected, generator.size, &layout(false)).unwrap();
+        let mut frame = Vec::new();
+        for index in 3..12 {
+            stream::encode_sample(index, &channels(&generator.sample(index).unwrap().composite), &mut frame);
+            expected.extend_from_slice(&frame);
+        }
+        for jobs in [1, 2, 5] {
+            let mut out = Vec::new();
+            stream(SMALL, jobs, &mut out).unwrap();
+            assert!(out == expected, "{jobs} workers");
+        }
+    }
+
+    /// A consumer that takes `left` bytes and then fails with `kind`.
+    struct FailingAfter {
+        left: usize,
+        kind: std::io::ErrorKind,
+    }
+
+    impl Write for FailingAfter {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.left == 0 {
+                return Err(self.kind.into());
+            }
+            let n = buf.len().min(self.left);
+            self.left -= n;
+            Ok(n)
+        }
+
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_closed_pipe_ends_the_stream_quietly_and_other_write_errors_are_reported() {
+        // Frames larger than the stream's 1 MiB buffer go straight to the consumer, which
+        // fails inside the third while the workers are still busy.
+        let size = Size { w: 128, h: 96 };
+        let left = 2 * size.len() * 26 * 4 + 1000;
+        for jobs in [1, 3] {
+            stream(size, jobs, FailingAfter { left, kind: std::io::ErrorKind::BrokenPipe }).unwrap();
+            let error = stream(size, jobs, FailingAfter { left, kind: std::io::ErrorKind::StorageFull }).unwrap_err();
+            assert_eq!(error.downcast_ref::<std::io::Error>().map(|e| e.kind()), Some(std::io::ErrorKind::StorageFull));
+        }
     }
 }
