@@ -6,7 +6,7 @@
 //! repeatedly averaging the known pixels of their `k × k` Gaussian neighbourhood (normalized
 //! convolution that writes only holes), until none is left.
 
-use crate::grid::{floor_i32, full_rect, rect_is_empty, Flow, FlowPatch, Rect, Size};
+use crate::grid::{coord, floor_i32, full_rect, rect_is_empty, Flow, FlowPatch, Rect, Size};
 use crate::recipe::HoleFillParams;
 
 /// Reusable buffers of ProjectFlow and its hole filling, so that the layers of a sample do not
@@ -102,11 +102,13 @@ fn splat_all(field: &Flow, range: [[f32; 2]; 2], sign: f32, size: Size, target: 
     };
     let (columns, rows) =
         (sources(target[0], target[2], range[0], size.w), sources(target[1], target[3], range[1], size.h));
+    // A slice, so that its start and length stay in registers across the splats' stores.
+    let acc = acc.as_mut_slice();
     for y in rows {
         let row = y * size.w + columns.start..y * size.w + columns.end.max(columns.start);
         for (x, (&fx, &fy)) in (columns.start..).zip(field.x[row.clone()].iter().zip(&field.y[row])) {
             let (gx, gy) = (sign * fx, sign * fy);
-            splat(acc, &target_splats, x as f32 + gx, y as f32 + gy, -gx, -gy);
+            splat(acc, &target_splats, coord(x) + gx, coord(y) + gy, -gx, -gy);
         }
     }
 }
