@@ -8,7 +8,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// Writes `bytes` to `path` atomically.
+/// Writes `bytes` to `path` atomically: through a temporary name and a rename, so a crash
+/// leaves no torn file under the final name. Not synced to disk, unlike the main crate's
+/// `package::write_atomic`: a sample lost in a crash is simply generated again when the run
+/// resumes, and waiting for the disk on every 7 MB sample would hold up the workers (writes
+/// that waited, with `O_DIRECT`, took 18 to 38 ms each; `docs/benchmarks.md`).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     write_atomic_then(path, bytes, |_| ())
 }
