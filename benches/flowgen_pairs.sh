@@ -2,7 +2,9 @@
 # Alternating runs of two flowgen builds (docs/benchmarks.md): on a machine whose speed drifts,
 # pairs run back to back compare better than sessions. Per run: samples/s and CPU (user +
 # system) ms per sample, with both cores and EXR files at 512x384 (or the stream to /dev/null
-# with STREAM=1); then the medians and how many pairs the second build won.
+# with STREAM=1, or read by the Python package's stream reader with STREAM=python and
+# PYTHON=a python with numpy; the CPU time then includes the reader's); then the medians and
+# how many pairs the second build won.
 #
 #   BEFORE=/tmp/flowgen-before AFTER=target-flowgen/release/examples/flowgen PAIRS=7 COUNT=90 \
 #     bash benches/flowgen_pairs.sh
@@ -20,11 +22,19 @@ JOBS=${JOBS:-$(nproc)}
 OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 
+# Reads every sample of the stream on stdin as a training job's FlowgenStream does.
+READER="import sys; sys.path.insert(0, 'python')
+from quintet.flowgen_stream import read_header, read_samples
+f = sys.stdin.buffer
+for _ in read_samples(f, read_header(f)): pass"
+
 date -u
 TIMEFORMAT='%U %S'
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 run() {
-  if [ -n "${STREAM:-}" ]; then
+  if [ "${STREAM:-}" = python ]; then
+    { time "$1" --stream --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log" | "${PYTHON:?a python with numpy}" -c "$READER"; } 2>"$OUT/time"
+  elif [ -n "${STREAM:-}" ]; then
     { time "$1" --stream --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log" >/dev/null; } 2>"$OUT/time"
   else
     { time "$1" --out "$(mktemp -d "$OUT/set-XXXX")" --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log"; } 2>"$OUT/time"
