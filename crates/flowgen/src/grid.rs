@@ -282,7 +282,25 @@ pub fn backwarp_sparse_row(
         return None;
     }
     debug_assert!(bounds[2] <= window.size.w && bounds[3] <= window.size.h, "bounds inside the window");
-    let [[u_lo, u_hi], [v_lo, v_hi]] = sample_reach(bounds, window.size);
+    let reach = sample_reach(bounds, window.size);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && vector_path_fits(src, window) {
+        // SAFETY: AVX2 is present, and every index the function reads lies in `src`.
+        return unsafe { backwarp_sparse_row_avx2(src, window, reach, flow, [x0, y], out) };
+    }
+    backwarp_sparse_row_portable(src, window, reach, flow, [x0, y], out)
+}
+
+/// [`backwarp_sparse_row`] pixel by pixel, on `out` zeroed, for sample positions that reach
+/// a non-zero pixel strictly inside `reach` ([`sample_reach`] of the bounds).
+fn backwarp_sparse_row_portable(
+    src: &[f32],
+    window: Window,
+    [[u_lo, u_hi], [v_lo, v_hi]]: [[f32; 2]; 2],
+    flow: [&[f32]; 2],
+    [x0, y]: [usize; 2],
+    out: &mut [f32],
+) -> Option<std::ops::Range<usize>> {
     let reaches = |x: usize, fx: f32, fy: f32| {
         let (u, v) = (coord(x) + fx, coord(y) + fy);
         (u > u_lo) & (u < u_hi) & (v > v_lo) & (v < v_hi)
@@ -308,6 +326,97 @@ pub fn backwarp_sparse_row(
         }
     }
     positive
+}
+
+/// Whether the vector path may sample `window` of `src`: the window is not empty, lies inside
+/// `src` (the gathers do not check), and its indices fit in 32 bits.
+#[cfg(target_arch = "x86_64")]
+fn vector_path_fits(src: &[f32], window: Window) -> bool {
+    let Window { stride, x0, y0, size } = window;
+    let end = (y0 + size.h).saturating_sub(1).saturating_mul(stride).saturating_add(x0 + size.w);
+    !size.is_empty() && x0 + size.w <= stride && end <= src.len() && src.len() <= i32::MAX as usize
+}
+
+/// [`backwarp_sparse_row_portable`] eight pixels at a time, with the same arithmetic in the
+/// same order per pixel (no fused multiply-adds; the clamp as `f32::clamp` does it), so the
+/// two agree bit for bit. The last `len % 8` pixels go through the portable path.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn backwarp_sparse_row_avx2(
+    src: &[f32],
+    window: Window,
+    reach: [[f32; 2]; 2],
+    flow: [&[f32]; 2],
+    [x0, y]: [usize; 2],
+    out: &mut [f32],
+) -> Option<std::ops::Range<usize>> {
+    use std::arch::x86_64::*;
+    let [[u_lo, u_hi], [v_lo, v_hi]] = reach.map(|axis| axis.map(|b| _mm256_set1_ps(b)));
+    let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+    let last = |n: usize| _mm256_set1_ps(coord(n - 1));
+    let (u_max, v_max) = (last(window.size.w), last(window.size.h));
+    let (w, h) = (_mm256_set1_epi32(window.size.w as i32), _mm256_set1_epi32(window.size.h as i32));
+    let (stride, one_i) = (_mm256_set1_epi32(window.stride as i32), _mm256_set1_epi32(1));
+    let origin = _mm256_set1_epi32((window.y0 * window.stride + window.x0) as i32);
+    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let v_row = _mm256_set1_ps(coord(y));
+    // `f32::clamp(v, 0, max)`: below 0 becomes 0, above max becomes max (−0 stays −0).
+    let clamp = |v: __m256, max: __m256| {
+        let v = _mm256_blendv_ps(v, zero, _mm256_cmp_ps::<_CMP_LT_OQ>(v, zero));
+        _mm256_blendv_ps(v, max, _mm256_cmp_ps::<_CMP_GT_OQ>(v, max))
+    };
+    let n = out.len().min(flow[0].len()).min(flow[1].len());
+    let body = n - n % 8;
+    let mut positive: Option<std::ops::Range<usize>> = None;
+    for k in (0..body).step_by(8) {
+        // SAFETY: k + 8 ≤ n, so the loads read and the store writes inside the slices.
+        let u =
+            _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), _mm256_loadu_ps(flow[0][k..].as_ptr()));
+        let v = _mm256_add_ps(v_row, _mm256_loadu_ps(flow[1][k..].as_ptr()));
+        let inside_u = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(u, u_lo), _mm256_cmp_ps::<_CMP_LT_OQ>(u, u_hi));
+        let inside_v = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(v, v_lo), _mm256_cmp_ps::<_CMP_LT_OQ>(v, v_hi));
+        let reaches = _mm256_and_ps(inside_u, inside_v);
+        if _mm256_movemask_ps(reaches) == 0 {
+            continue;
+        }
+        // `Window::taps`: cell, fraction and step to the next cell per axis.
+        let (cu, cv) = (clamp(u, u_max), clamp(v, v_max));
+        let (iu, iv) = (_mm256_cvttps_epi32(cu), _mm256_cvttps_epi32(cv));
+        let (fu, fv) = (_mm256_sub_ps(cu, _mm256_cvtepi32_ps(iu)), _mm256_sub_ps(cv, _mm256_cvtepi32_ps(iv)));
+        let next_column = _mm256_and_si256(_mm256_cmpgt_epi32(w, _mm256_add_epi32(iu, one_i)), one_i);
+        let next_row = _mm256_and_si256(_mm256_cmpgt_epi32(h, _mm256_add_epi32(iv, one_i)), stride);
+        let i00 = _mm256_add_epi32(origin, _mm256_add_epi32(_mm256_mullo_epi32(iv, stride), iu));
+        let i01 = _mm256_add_epi32(i00, next_row);
+        // SAFETY: the clamped cells and their steps lie inside the window, which lies in `src`.
+        let gather = |i: __m256i| _mm256_i32gather_ps::<4>(src.as_ptr(), i);
+        let (v00, v10) = (gather(i00), gather(_mm256_add_epi32(i00, next_column)));
+        let (v01, v11) = (gather(i01), gather(_mm256_add_epi32(i01, next_column)));
+        // `Taps::mix`.
+        let (gu, gv) = (_mm256_sub_ps(one, fu), _mm256_sub_ps(one, fv));
+        let top = _mm256_add_ps(_mm256_mul_ps(v00, gu), _mm256_mul_ps(v10, fu));
+        let bottom = _mm256_add_ps(_mm256_mul_ps(v01, gu), _mm256_mul_ps(v11, fu));
+        let sample = _mm256_add_ps(_mm256_mul_ps(top, gv), _mm256_mul_ps(bottom, fv));
+        let sample = _mm256_and_ps(sample, reaches);
+        _mm256_storeu_ps(out[k..].as_mut_ptr(), sample);
+        let above = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(sample, zero)) as u32;
+        if above != 0 {
+            let (first, last) = (k + above.trailing_zeros() as usize, k + 32 - above.leading_zeros() as usize);
+            positive = Some(positive.map_or(first, |p| p.start)..last);
+        }
+    }
+    let tail = backwarp_sparse_row_portable(
+        src,
+        window,
+        reach,
+        [&flow[0][body..n], &flow[1][body..n]],
+        [x0 + body, y],
+        &mut out[body..n],
+    );
+    match (positive, tail) {
+        (Some(p), Some(t)) => Some(p.start..body + t.end),
+        (p, None) => p,
+        (None, Some(t)) => Some(body + t.start..body + t.end),
+    }
 }
 
 /// The smallest and largest of `values` (`[+inf, −inf]` when empty), NaNs aside. Sixteen
@@ -382,6 +491,40 @@ mod tests {
         let sweep = (-20_000..20_000).map(|i| i as f32 * 0.012_345_7);
         for v in edges.into_iter().chain(sweep) {
             assert_eq!(floor_i32(v), v.floor() as i32, "floor_i32({v})");
+        }
+    }
+
+    /// The row warps of a mask (zero outside `bounds`, values in [0, 1] and some exact 0s and
+    /// 1s) through the dispatching function, which takes the vector path where the machine
+    /// has one, and through the portable one agree bit for bit: windows at an offset in a
+    /// larger plane, bounds at the edges (unbounded reach) and inside, rows of every length up
+    /// to 40 from several start columns, flows from 0 to past the image.
+    #[test]
+    fn the_sparse_row_warp_paths_agree() {
+        let plane = Size { w: 37, h: 29 };
+        let src: Vec<f32> = (0..plane.len()).map(|i| [0.0, 1.0, ((i * 7919) % 1013) as f32 / 1013.0][i % 3]).collect();
+        let windows = [Window::full(plane), Window { stride: plane.w, x0: 5, y0: 3, size: Size { w: 23, h: 17 } }];
+        let flows = |n: usize, scale: f32| -> [Vec<f32>; 2] {
+            [0.37f32, 0.61].map(|phase| (0..n).map(|k| (k as f32 * phase).sin() * scale).collect())
+        };
+        for window in windows {
+            let Size { w, h } = window.size;
+            for bounds in [[0, 0, w, h], [3, 2, 11, 9], [w - 4, h - 3, w, h]] {
+                for scale in [0.0, 0.4, 6.5, 60.0] {
+                    for (x0, len, y) in [(0, 40, 0), (1, 17, 5), (7, 8, h - 1), (2, 1, 4), (3, 0, 2)] {
+                        let [fx, fy] = flows(len, scale);
+                        let (mut dispatched, mut portable) = (vec![9.0; len], vec![0.0; len]);
+                        let got = backwarp_sparse_row(&src, window, bounds, [&fx, &fy], [x0, y], &mut dispatched);
+                        let reach = sample_reach(bounds, window.size);
+                        let want =
+                            backwarp_sparse_row_portable(&src, window, reach, [&fx, &fy], [x0, y], &mut portable);
+                        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        let case = format!("window {window:?}, bounds {bounds:?}, scale {scale}, row {y} from {x0}");
+                        assert_eq!(bits(&dispatched), bits(&portable), "{case}");
+                        assert_eq!(got, want, "{case}");
+                    }
+                }
+            }
         }
     }
 }
