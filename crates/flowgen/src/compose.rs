@@ -365,8 +365,8 @@ impl Composite {
 }
 
 /// The layer's pixels at `frame` along row `y` from column `x0` on, as many as `visible` has,
-/// where `visible` is positive, into `src` plane after plane (other pixels are left as they
-/// were); returns the layer's flow towards t along those pixels (none at t).
+/// where `visible` is positive, into `src` plane after plane (other pixels get values that no
+/// caller reads); returns the layer's flow towards t along those pixels (none at t).
 fn sample_row<'l>(
     layer: &'l Layer,
     frame: usize,
@@ -402,23 +402,129 @@ fn sample_row<'l>(
 
 /// The layer's image warped by `flow` (`[x, y]` components of the row) at the pixels of row
 /// `y` from `x0` on where `alpha` is positive, into `src` plane after plane; for images of `N`
-/// channels, so that a pixel's taps are read and blended unrolled.
-fn warp_row<const N: usize>(
+/// channels, so that a pixel's taps are read and blended unrolled. Other pixels get values
+/// that no caller reads. On x86-64 with AVX2 (detected at run time) eight pixels at a time.
+fn warp_row<const N: usize>(layer: &Layer, at: [usize; 2], alpha: &[f32], flow: [&[f32]; 2], src: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && layer.window.fits_taps8(layer.image.data.len() / N) {
+        // SAFETY: AVX2 is present, and the window lies inside the image.
+        unsafe { warp_row_avx2::<N>(layer, at, alpha, flow, src) };
+        return;
+    }
+    warp_pixels::<N>(layer, at, alpha, flow, src, 0..flow[0].len());
+}
+
+/// [`warp_row`] pixel by pixel, for the pixels `columns` of the row (of `flow`'s length).
+fn warp_pixels<const N: usize>(
     layer: &Layer,
     [x0, y]: [usize; 2],
     alpha: &[f32],
     [flow_x, flow_y]: [&[f32]; 2],
     src: &mut [f32],
+    columns: Range<usize>,
 ) {
     let span = flow_x.len();
-    for (k, (&fx, &fy)) in flow_x.iter().zip(flow_y).enumerate() {
+    for k in columns {
         if alpha[k] > 0.0 {
+            let (fx, fy) = (flow_x[k], flow_y[k]);
             let pixel = layer.window.taps(coord(x0 + k) + fx, coord(y) + fy).sample_pixel::<N>(&layer.image.data);
             for (c, v) in pixel.into_iter().enumerate() {
                 src[c * span + k] = v;
             }
         }
     }
+}
+
+/// [`warp_pixels`] eight pixels at a time: their taps at once ([`crate::grid::Window::taps8`]),
+/// then per pixel its channels blended eight at a time with masked loads, in the order and
+/// with the operations of [`crate::grid::Taps::sample_pixel`] (no fused multiply-adds), so
+/// the two agree bit for bit; the eight pixels' channels are then transposed into the planes.
+/// A group of eight pixels is skipped when none is visible and written whole otherwise. The
+/// last `len % 8` pixels go pixel by pixel.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn warp_row_avx2<const N: usize>(
+    layer: &Layer,
+    [x0, y]: [usize; 2],
+    alpha: &[f32],
+    flow: [&[f32]; 2],
+    src: &mut [f32],
+) {
+    use std::arch::x86_64::*;
+    let span = flow[0].len();
+    let body = span - span % 8;
+    let data = layer.image.data.as_ptr();
+    let zero = _mm256_setzero_ps();
+    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let v_row = _mm256_set1_ps(coord(y));
+    let lane_index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for k in (0..body).step_by(8) {
+        // SAFETY (loads and stores of this loop): k + 8 ≤ span, the length of `alpha`, of
+        // both flow rows and of each of the N planes of `src`; every tap is a pixel of the
+        // window, which lies inside the image (`fits_taps8`), and the masked loads read only
+        // the pixel's own channels.
+        if _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(_mm256_loadu_ps(alpha[k..].as_ptr()), zero)) == 0 {
+            continue;
+        }
+        let u =
+            _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), _mm256_loadu_ps(flow[0][k..].as_ptr()));
+        let v = _mm256_add_ps(v_row, _mm256_loadu_ps(flow[1][k..].as_ptr()));
+        let taps = layer.window.taps8(u, v);
+        let mut offsets = [[0i32; 8]; 3];
+        for (o, indices) in offsets.iter_mut().zip([taps.top_left, taps.right, taps.down]) {
+            _mm256_storeu_si256(
+                o.as_mut_ptr() as *mut __m256i,
+                _mm256_mullo_epi32(indices, _mm256_set1_epi32(N as i32)),
+            );
+        }
+        let mut weights = [[0f32; 8]; 4];
+        for (w, lanes) in weights.iter_mut().zip([taps.fx, taps.gx, taps.fy, taps.gy]) {
+            _mm256_storeu_ps(w.as_mut_ptr(), lanes);
+        }
+        for group in (0..N).step_by(8) {
+            let channels = (N - group).min(8);
+            let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(channels as i32), lane_index);
+            let mut pixels = [zero; 8];
+            for (p, pixel) in pixels.iter_mut().enumerate() {
+                let [top_left, right, down] = offsets.map(|o| o[p] as usize);
+                let load = |offset: usize| _mm256_maskload_ps(data.add(top_left + group + offset), mask);
+                let [fx, gx, fy, gy] = weights.map(|w| _mm256_set1_ps(w[p]));
+                let top = _mm256_add_ps(_mm256_mul_ps(load(0), gx), _mm256_mul_ps(load(right), fx));
+                let bottom = _mm256_add_ps(_mm256_mul_ps(load(down), gx), _mm256_mul_ps(load(down + right), fx));
+                *pixel = _mm256_add_ps(_mm256_mul_ps(top, gy), _mm256_mul_ps(bottom, fy));
+            }
+            for (c, plane) in transpose8(pixels).into_iter().take(channels).enumerate() {
+                _mm256_storeu_ps(src[(group + c) * span + k..].as_mut_ptr(), plane);
+            }
+        }
+    }
+    warp_pixels::<N>(layer, [x0, y], alpha, flow, src, body..span);
+}
+
+/// The 8 × 8 transpose of eight vectors: lane `j` of vector `i` becomes lane `i` of vector `j`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn transpose8(rows: [std::arch::x86_64::__m256; 8]) -> [std::arch::x86_64::__m256; 8] {
+    use std::arch::x86_64::*;
+    let [r0, r1, r2, r3, r4, r5, r6, r7] = rows;
+    let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
+    let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
+    let (t4, t5) = (_mm256_unpacklo_ps(r4, r5), _mm256_unpackhi_ps(r4, r5));
+    let (t6, t7) = (_mm256_unpacklo_ps(r6, r7), _mm256_unpackhi_ps(r6, r7));
+    let (s0, s1) = (_mm256_shuffle_ps::<0x44>(t0, t2), _mm256_shuffle_ps::<0xee>(t0, t2));
+    let (s2, s3) = (_mm256_shuffle_ps::<0x44>(t1, t3), _mm256_shuffle_ps::<0xee>(t1, t3));
+    let (s4, s5) = (_mm256_shuffle_ps::<0x44>(t4, t6), _mm256_shuffle_ps::<0xee>(t4, t6));
+    let (s6, s7) = (_mm256_shuffle_ps::<0x44>(t5, t7), _mm256_shuffle_ps::<0xee>(t5, t7));
+    [
+        _mm256_permute2f128_ps::<0x20>(s0, s4),
+        _mm256_permute2f128_ps::<0x20>(s1, s5),
+        _mm256_permute2f128_ps::<0x20>(s2, s6),
+        _mm256_permute2f128_ps::<0x20>(s3, s7),
+        _mm256_permute2f128_ps::<0x31>(s0, s4),
+        _mm256_permute2f128_ps::<0x31>(s1, s5),
+        _mm256_permute2f128_ps::<0x31>(s2, s6),
+        _mm256_permute2f128_ps::<0x31>(s3, s7),
+    ]
 }
 
 /// `dest = a·src + (1 − a)·dest` along a row wherever `a > 0` (elsewhere `dest` is kept).
@@ -428,5 +534,62 @@ fn blend_row(dest: &mut [f32], alpha: &[f32], src: &[f32]) {
         // Computed for every pixel and then selected, so that it vectorizes.
         let mixed = a * s + (1.0 - a) * *d;
         *d = if a > 0.0 { mixed } else { *d };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::appearance::Appearance;
+    use crate::grid::Flow;
+
+    /// A layer over `image` seen through `window`; the warps read nothing else of it.
+    fn layer(image: &Appearance, window: Window) -> Layer<'_> {
+        let draw = FlowDraw { uniform: [0.0; 2], zoom: None, rotation: None, local: None };
+        let none = || FlowPatch { rect: [0; 4], flow: Flow::zeros(0) };
+        Layer { draw, image, window, flows_to_t: [none(), none()] }
+    }
+
+    fn warp_paths_agree<const N: usize>() {
+        let size = Size { w: 31, h: 23 };
+        let planes: Vec<Vec<f32>> = (0..N)
+            .map(|c| (0..size.len()).map(|i| ((i * 7919 + c * 104729) % 1013) as f32 / 101.3 - 4.0).collect())
+            .collect();
+        let image = Appearance::from_planes(size, &planes);
+        let windows = [image.window(0, 0, size), image.window(4, 3, Size { w: 20, h: 15 })];
+        let alphas: [fn(usize) -> f32; 4] =
+            [|_| 1.0, |k| (k % 2) as f32, |k| if k % 5 == 3 { 0.5 } else { 0.0 }, |k| [0.0, 0.25, 1.0][k % 3]];
+        for window in windows {
+            let layer = layer(&image, window);
+            for scale in [0.0, 0.4, 7.0, 80.0] {
+                for (x0, len, y) in [(0, 40, 0), (3, 13, 7), (1, 8, window.size.h - 1), (5, 1, 2), (2, 0, 1)] {
+                    let flow: [Vec<f32>; 2] =
+                        [0.29f32, 0.53].map(|phase| (0..len).map(|k| (k as f32 * phase + 0.1).sin() * scale).collect());
+                    for alpha in alphas {
+                        let alpha: Vec<f32> = (0..len).map(alpha).collect();
+                        let (mut dispatched, mut portable) = (vec![0.0; len * N], vec![0.0; len * N]);
+                        warp_row::<N>(&layer, [x0, y], &alpha, [&flow[0], &flow[1]], &mut dispatched);
+                        warp_pixels::<N>(&layer, [x0, y], &alpha, [&flow[0], &flow[1]], &mut portable, 0..len);
+                        for (i, (d, p)) in dispatched.iter().zip(&portable).enumerate() {
+                            if alpha[i % len.max(1)] > 0.0 {
+                                assert_eq!(
+                                    d.to_bits(),
+                                    p.to_bits(),
+                                    "{N} channels, {window:?}, scale {scale}, value {i}"
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The row warps of the vector path (where the machine has one) and the pixel-by-pixel path
+    /// agree bit for bit at every visible pixel, with and without normals.
+    #[test]
+    fn the_row_warp_paths_agree() {
+        warp_paths_agree::<PLANES_WITHOUT_NORMALS>();
+        warp_paths_agree::<PLANES_WITH_NORMALS>();
     }
 }

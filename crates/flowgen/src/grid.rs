@@ -284,7 +284,7 @@ pub fn backwarp_sparse_row(
     debug_assert!(bounds[2] <= window.size.w && bounds[3] <= window.size.h, "bounds inside the window");
     let reach = sample_reach(bounds, window.size);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && vector_path_fits(src, window) {
+    if std::arch::is_x86_feature_detected!("avx2") && window.fits_taps8(src.len()) {
         // SAFETY: AVX2 is present, and every index the function reads lies in `src`.
         return unsafe { backwarp_sparse_row_avx2(src, window, reach, flow, [x0, y], out) };
     }
@@ -328,18 +328,66 @@ fn backwarp_sparse_row_portable(
     positive
 }
 
-/// Whether the vector path may sample `window` of `src`: the window is not empty, lies inside
-/// `src` (the gathers do not check), and its indices fit in 32 bits.
+/// [`Window::taps`] of eight positions at once: the plane index of each top-left tap, the
+/// steps to the tap on the right and the one below (0 at the window's last column and row),
+/// and the fractions with their complements (`1 − f`), computed as the scalar path does.
 #[cfg(target_arch = "x86_64")]
-fn vector_path_fits(src: &[f32], window: Window) -> bool {
-    let Window { stride, x0, y0, size } = window;
-    let end = (y0 + size.h).saturating_sub(1).saturating_mul(stride).saturating_add(x0 + size.w);
-    !size.is_empty() && x0 + size.w <= stride && end <= src.len() && src.len() <= i32::MAX as usize
+#[derive(Clone, Copy)]
+pub struct Taps8 {
+    pub top_left: std::arch::x86_64::__m256i,
+    pub right: std::arch::x86_64::__m256i,
+    pub down: std::arch::x86_64::__m256i,
+    pub fx: std::arch::x86_64::__m256,
+    pub gx: std::arch::x86_64::__m256,
+    pub fy: std::arch::x86_64::__m256,
+    pub gy: std::arch::x86_64::__m256,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Window {
+    /// Whether [`Window::taps8`] may index a plane of `len` values per channel with this
+    /// window: the window is not empty, lies inside the plane, and its indices fit in 32 bits.
+    pub fn fits_taps8(&self, len: usize) -> bool {
+        let Window { stride, x0, y0, size } = *self;
+        let end = (y0 + size.h).saturating_sub(1).saturating_mul(stride).saturating_add(x0 + size.w);
+        !size.is_empty() && x0 + size.w <= stride && end <= len && len <= i32::MAX as usize
+    }
+
+    /// The taps of the positions `(u, v)`, lane by lane; the window must pass
+    /// [`Window::fits_taps8`].
+    #[target_feature(enable = "avx2")]
+    pub fn taps8(&self, u: std::arch::x86_64::__m256, v: std::arch::x86_64::__m256) -> Taps8 {
+        use std::arch::x86_64::*;
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        // `f32::clamp(p, 0, n − 1)`: below 0 becomes 0, above n − 1 becomes n − 1 (−0 stays −0).
+        let axis = |p: __m256, n: usize| {
+            let last = _mm256_set1_ps(coord(n - 1));
+            let p = _mm256_blendv_ps(p, zero, _mm256_cmp_ps::<_CMP_LT_OQ>(p, zero));
+            let p = _mm256_blendv_ps(p, last, _mm256_cmp_ps::<_CMP_GT_OQ>(p, last));
+            let cell = _mm256_cvttps_epi32(p);
+            let has_next = _mm256_cmpgt_epi32(_mm256_set1_epi32(n as i32 - 1), cell);
+            (cell, _mm256_sub_ps(p, _mm256_cvtepi32_ps(cell)), has_next)
+        };
+        let (column, fx, right) = axis(u, self.size.w);
+        let (row, fy, below) = axis(v, self.size.h);
+        let stride = _mm256_set1_epi32(self.stride as i32);
+        let origin = _mm256_set1_epi32((self.y0 * self.stride + self.x0) as i32);
+        Taps8 {
+            top_left: _mm256_add_epi32(origin, _mm256_add_epi32(_mm256_mullo_epi32(row, stride), column)),
+            right: _mm256_and_si256(right, _mm256_set1_epi32(1)),
+            down: _mm256_and_si256(below, stride),
+            fx,
+            gx: _mm256_sub_ps(one, fx),
+            fy,
+            gy: _mm256_sub_ps(one, fy),
+        }
+    }
 }
 
 /// [`backwarp_sparse_row_portable`] eight pixels at a time, with the same arithmetic in the
-/// same order per pixel (no fused multiply-adds; the clamp as `f32::clamp` does it), so the
-/// two agree bit for bit. The last `len % 8` pixels go through the portable path.
+/// same order per pixel (no fused multiply-adds), so the two agree bit for bit. The last
+/// `len % 8` pixels go through the portable path.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn backwarp_sparse_row_avx2(
@@ -352,19 +400,9 @@ unsafe fn backwarp_sparse_row_avx2(
 ) -> Option<std::ops::Range<usize>> {
     use std::arch::x86_64::*;
     let [[u_lo, u_hi], [v_lo, v_hi]] = reach.map(|axis| axis.map(|b| _mm256_set1_ps(b)));
-    let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
-    let last = |n: usize| _mm256_set1_ps(coord(n - 1));
-    let (u_max, v_max) = (last(window.size.w), last(window.size.h));
-    let (w, h) = (_mm256_set1_epi32(window.size.w as i32), _mm256_set1_epi32(window.size.h as i32));
-    let (stride, one_i) = (_mm256_set1_epi32(window.stride as i32), _mm256_set1_epi32(1));
-    let origin = _mm256_set1_epi32((window.y0 * window.stride + window.x0) as i32);
+    let zero = _mm256_setzero_ps();
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
     let v_row = _mm256_set1_ps(coord(y));
-    // `f32::clamp(v, 0, max)`: below 0 becomes 0, above max becomes max (−0 stays −0).
-    let clamp = |v: __m256, max: __m256| {
-        let v = _mm256_blendv_ps(v, zero, _mm256_cmp_ps::<_CMP_LT_OQ>(v, zero));
-        _mm256_blendv_ps(v, max, _mm256_cmp_ps::<_CMP_GT_OQ>(v, max))
-    };
     let n = out.len().min(flow[0].len()).min(flow[1].len());
     let body = n - n % 8;
     let mut positive: Option<std::ops::Range<usize>> = None;
@@ -379,23 +417,16 @@ unsafe fn backwarp_sparse_row_avx2(
         if _mm256_movemask_ps(reaches) == 0 {
             continue;
         }
-        // `Window::taps`: cell, fraction and step to the next cell per axis.
-        let (cu, cv) = (clamp(u, u_max), clamp(v, v_max));
-        let (iu, iv) = (_mm256_cvttps_epi32(cu), _mm256_cvttps_epi32(cv));
-        let (fu, fv) = (_mm256_sub_ps(cu, _mm256_cvtepi32_ps(iu)), _mm256_sub_ps(cv, _mm256_cvtepi32_ps(iv)));
-        let next_column = _mm256_and_si256(_mm256_cmpgt_epi32(w, _mm256_add_epi32(iu, one_i)), one_i);
-        let next_row = _mm256_and_si256(_mm256_cmpgt_epi32(h, _mm256_add_epi32(iv, one_i)), stride);
-        let i00 = _mm256_add_epi32(origin, _mm256_add_epi32(_mm256_mullo_epi32(iv, stride), iu));
-        let i01 = _mm256_add_epi32(i00, next_row);
-        // SAFETY: the clamped cells and their steps lie inside the window, which lies in `src`.
+        let t = window.taps8(u, v);
+        // SAFETY: the taps lie inside the window, which lies in `src` (`fits_taps8`).
         let gather = |i: __m256i| _mm256_i32gather_ps::<4>(src.as_ptr(), i);
-        let (v00, v10) = (gather(i00), gather(_mm256_add_epi32(i00, next_column)));
-        let (v01, v11) = (gather(i01), gather(_mm256_add_epi32(i01, next_column)));
+        let below = _mm256_add_epi32(t.top_left, t.down);
+        let (v00, v10) = (gather(t.top_left), gather(_mm256_add_epi32(t.top_left, t.right)));
+        let (v01, v11) = (gather(below), gather(_mm256_add_epi32(below, t.right)));
         // `Taps::mix`.
-        let (gu, gv) = (_mm256_sub_ps(one, fu), _mm256_sub_ps(one, fv));
-        let top = _mm256_add_ps(_mm256_mul_ps(v00, gu), _mm256_mul_ps(v10, fu));
-        let bottom = _mm256_add_ps(_mm256_mul_ps(v01, gu), _mm256_mul_ps(v11, fu));
-        let sample = _mm256_add_ps(_mm256_mul_ps(top, gv), _mm256_mul_ps(bottom, fv));
+        let top = _mm256_add_ps(_mm256_mul_ps(v00, t.gx), _mm256_mul_ps(v10, t.fx));
+        let bottom = _mm256_add_ps(_mm256_mul_ps(v01, t.gx), _mm256_mul_ps(v11, t.fx));
+        let sample = _mm256_add_ps(_mm256_mul_ps(top, t.gy), _mm256_mul_ps(bottom, t.fy));
         let sample = _mm256_and_ps(sample, reaches);
         _mm256_storeu_ps(out[k..].as_mut_ptr(), sample);
         let above = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(sample, zero)) as u32;
