@@ -353,8 +353,13 @@ impl Window {
         !size.is_empty() && x0 + size.w <= stride && end <= len && len <= i32::MAX as usize
     }
 
-    /// The taps of the positions `(u, v)`, lane by lane; the window must pass
-    /// [`Window::fits_taps8`].
+    /// The taps of the positions `(u, v)`, lane by lane. The indices are those of a plane the
+    /// window passes [`Window::fits_taps8`] for.
+    ///
+    /// # Safety
+    ///
+    /// Outside code compiled for AVX2, the caller makes sure the CPU has it. The function
+    /// reads no memory.
     #[target_feature(enable = "avx2")]
     pub fn taps8(&self, u: std::arch::x86_64::__m256, v: std::arch::x86_64::__m256) -> Taps8 {
         use std::arch::x86_64::*;
