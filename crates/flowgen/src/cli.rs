@@ -231,8 +231,11 @@ struct QueueState {
     next: u64,
     /// The next index the writer takes.
     writing: u64,
+    /// The frames made and not yet taken by the writer (or why one could not be made).
     done: std::collections::BTreeMap<u64, anyhow::Result<Vec<u8>>>,
+    /// Written frames' buffers, for the next samples.
     spare: Vec<Vec<u8>>,
+    /// Set when the writer is done or has failed: workers take no more indices.
     closed: bool,
 }
 
