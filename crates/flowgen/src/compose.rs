@@ -450,25 +450,22 @@ unsafe fn warp_row_avx2<const N: usize>(
     flow: [&[f32]; 2],
     src: &mut [f32],
 ) {
+    use crate::grid::{mix8, positions8};
     use std::arch::x86_64::*;
     let span = flow[0].len();
     let body = span - span % 8;
     let data = layer.image.data.as_ptr();
     let zero = _mm256_setzero_ps();
-    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
-    let v_row = _mm256_set1_ps(coord(y));
     let lane_index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     for k in (0..body).step_by(8) {
-        // SAFETY (loads and stores of this loop): k + 8 ≤ span, the length of `alpha`, of
-        // both flow rows and of each of the N planes of `src`; every tap is a pixel of the
+        // SAFETY (unchecked loads and stores of this loop): k + 8 ≤ span, the length of
+        // `alpha` and of each of the N planes of `src`; every tap is a pixel of the
         // window, which lies inside the image (`fits_taps8`), and the masked loads read only
         // the pixel's own channels.
         if _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(_mm256_loadu_ps(alpha[k..].as_ptr()), zero)) == 0 {
             continue;
         }
-        let u =
-            _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), _mm256_loadu_ps(flow[0][k..].as_ptr()));
-        let v = _mm256_add_ps(v_row, _mm256_loadu_ps(flow[1][k..].as_ptr()));
+        let [u, v] = positions8(flow, [x0, y], k);
         let taps = layer.window.taps8(u, v);
         let mut offsets = [[0i32; 8]; 3];
         for (o, indices) in offsets.iter_mut().zip([taps.top_left, taps.right, taps.down]) {
@@ -478,7 +475,7 @@ unsafe fn warp_row_avx2<const N: usize>(
             );
         }
         let mut weights = [[0f32; 8]; 4];
-        for (w, lanes) in weights.iter_mut().zip([taps.fx, taps.gx, taps.fy, taps.gy]) {
+        for (w, lanes) in weights.iter_mut().zip(taps.weights()) {
             _mm256_storeu_ps(w.as_mut_ptr(), lanes);
         }
         for group in (0..N).step_by(8) {
@@ -488,10 +485,8 @@ unsafe fn warp_row_avx2<const N: usize>(
             for (p, pixel) in pixels.iter_mut().enumerate() {
                 let [top_left, right, down] = offsets.map(|o| o[p] as usize);
                 let load = |offset: usize| _mm256_maskload_ps(data.add(top_left + group + offset), mask);
-                let [fx, gx, fy, gy] = weights.map(|w| _mm256_set1_ps(w[p]));
-                let top = _mm256_add_ps(_mm256_mul_ps(load(0), gx), _mm256_mul_ps(load(right), fx));
-                let bottom = _mm256_add_ps(_mm256_mul_ps(load(down), gx), _mm256_mul_ps(load(down + right), fx));
-                *pixel = _mm256_add_ps(_mm256_mul_ps(top, gy), _mm256_mul_ps(bottom, fy));
+                let corners = [0, right, down, down + right].map(load);
+                *pixel = mix8(corners, weights.map(|w| _mm256_set1_ps(w[p])));
             }
             for (c, plane) in transpose8(pixels).into_iter().take(channels).enumerate() {
                 _mm256_storeu_ps(src[(group + c) * span + k..].as_mut_ptr(), plane);

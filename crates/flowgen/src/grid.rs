@@ -344,6 +344,14 @@ pub struct Taps8 {
 }
 
 #[cfg(target_arch = "x86_64")]
+impl Taps8 {
+    /// The weights as [`mix8`] takes them: `[fx, 1 − fx, fy, 1 − fy]`.
+    pub fn weights(&self) -> [std::arch::x86_64::__m256; 4] {
+        [self.fx, self.gx, self.fy, self.gy]
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
 impl Window {
     /// Whether [`Window::taps8`] may index a plane of `len` values per channel with this
     /// window: the window is not empty, lies inside the plane, and its indices fit in 32 bits.
@@ -390,6 +398,50 @@ impl Window {
     }
 }
 
+/// The sample positions `p + f(p)` (pixel-index coordinates) of the eight pixels `k..k + 8`
+/// of the row `flow` belongs to, row `y` from column `x0` on; as the scalar paths compute them.
+///
+/// # Safety
+///
+/// Outside code compiled for AVX2, the caller makes sure the CPU has it. The reads are
+/// bounds-checked (`k + 8` past a row's end panics).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub fn positions8(flow: [&[f32]; 2], [x0, y]: [usize; 2], k: usize) -> [std::arch::x86_64::__m256; 2] {
+    use std::arch::x86_64::*;
+    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let load = |values: &[f32]| {
+        let values: &[f32; 8] = values[k..k + 8].try_into().expect("8 values");
+        // SAFETY: the load reads the eight floats of `values`.
+        unsafe { _mm256_loadu_ps(values.as_ptr()) }
+    };
+    // Pixel indices below 2^24 are exact as floats, so `coord(x0 + k) + j` is `coord(x0 + k + j)`.
+    let u = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), load(flow[0]));
+    [u, _mm256_add_ps(_mm256_set1_ps(coord(y)), load(flow[1]))]
+}
+
+/// [`Taps::mix`] lane by lane: the bilinear blend of the values at the taps
+/// `[00, 10, 01, 11]` with the weights `[fx, 1 − fx, fy, 1 − fy]`, the same operations in the
+/// same order (no fused multiply-adds).
+///
+/// # Safety
+///
+/// Outside code compiled for AVX2, the caller makes sure the CPU has it. The function reads
+/// no memory.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub fn mix8(
+    [v00, v10, v01, v11]: [std::arch::x86_64::__m256; 4],
+    [fx, gx, fy, gy]: [std::arch::x86_64::__m256; 4],
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let top = _mm256_add_ps(_mm256_mul_ps(v00, gx), _mm256_mul_ps(v10, fx));
+    let bottom = _mm256_add_ps(_mm256_mul_ps(v01, gx), _mm256_mul_ps(v11, fx));
+    _mm256_add_ps(_mm256_mul_ps(top, gy), _mm256_mul_ps(bottom, fy))
+}
+
 /// [`backwarp_sparse_row_portable`] eight pixels at a time, with the same arithmetic in the
 /// same order per pixel (no fused multiply-adds), so the two agree bit for bit. The last
 /// `len % 8` pixels go through the portable path.
@@ -406,16 +458,11 @@ unsafe fn backwarp_sparse_row_avx2(
     use std::arch::x86_64::*;
     let [[u_lo, u_hi], [v_lo, v_hi]] = reach.map(|axis| axis.map(|b| _mm256_set1_ps(b)));
     let zero = _mm256_setzero_ps();
-    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
-    let v_row = _mm256_set1_ps(coord(y));
     let n = out.len().min(flow[0].len()).min(flow[1].len());
     let body = n - n % 8;
     let mut positive: Option<std::ops::Range<usize>> = None;
     for k in (0..body).step_by(8) {
-        // SAFETY: k + 8 ≤ n, so the loads read and the store writes inside the slices.
-        let u =
-            _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), _mm256_loadu_ps(flow[0][k..].as_ptr()));
-        let v = _mm256_add_ps(v_row, _mm256_loadu_ps(flow[1][k..].as_ptr()));
+        let [u, v] = positions8(flow, [x0, y], k);
         let inside_u = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(u, u_lo), _mm256_cmp_ps::<_CMP_LT_OQ>(u, u_hi));
         let inside_v = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(v, v_lo), _mm256_cmp_ps::<_CMP_LT_OQ>(v, v_hi));
         let reaches = _mm256_and_ps(inside_u, inside_v);
@@ -426,13 +473,9 @@ unsafe fn backwarp_sparse_row_avx2(
         // SAFETY: the taps lie inside the window, which lies in `src` (`fits_taps8`).
         let gather = |i: __m256i| _mm256_i32gather_ps::<4>(src.as_ptr(), i);
         let below = _mm256_add_epi32(t.top_left, t.down);
-        let (v00, v10) = (gather(t.top_left), gather(_mm256_add_epi32(t.top_left, t.right)));
-        let (v01, v11) = (gather(below), gather(_mm256_add_epi32(below, t.right)));
-        // `Taps::mix`.
-        let top = _mm256_add_ps(_mm256_mul_ps(v00, t.gx), _mm256_mul_ps(v10, t.fx));
-        let bottom = _mm256_add_ps(_mm256_mul_ps(v01, t.gx), _mm256_mul_ps(v11, t.fx));
-        let sample = _mm256_add_ps(_mm256_mul_ps(top, t.gy), _mm256_mul_ps(bottom, t.fy));
-        let sample = _mm256_and_ps(sample, reaches);
+        let corners = [t.top_left, _mm256_add_epi32(t.top_left, t.right), below, _mm256_add_epi32(below, t.right)];
+        let sample = _mm256_and_ps(mix8(corners.map(gather), t.weights()), reaches);
+        // SAFETY: k + 8 ≤ n, the length of `out`.
         _mm256_storeu_ps(out[k..].as_mut_ptr(), sample);
         let above = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(sample, zero)) as u32;
         if above != 0 {
