@@ -62,6 +62,29 @@ fn project(
     if rect_is_empty(need) {
         return FlowPatch { rect: need, flow: Flow::zeros(0) };
     }
+    let [[x, x_hi], [y, y_hi]] = range;
+    if x == x_hi && y == y_hi {
+        // A constant flow (a layer drawn with only its uniform component): every splat and
+        // every hole-filling mean averages the one value −g, so ProjectFlow is −g exactly,
+        // and the splats would only add rounding (`0.0 −` keeps a zero flow +0, as the splat
+        // sums make it).
+        let n = rect_size(need).len();
+        let (vx, vy) = (0.0 - sign * x, 0.0 - sign * y);
+        return FlowPatch { rect: need, flow: Flow { x: vec![vx; n], y: vec![vy; n] } };
+    }
+    project_splatted(field, range, sign, size, need, fill, scratch)
+}
+
+/// [`project`] by splatting and hole filling, for any flow.
+fn project_splatted(
+    field: &Flow,
+    range: [[f32; 2]; 2],
+    sign: f32,
+    size: Size,
+    need: Rect,
+    fill: &HoleFillParams,
+    scratch: &mut Scratch,
+) -> FlowPatch {
     let r = (fill.kernel_size / 2) as usize;
     // Left, top, right, bottom.
     let mut margins = [FIRST_MARGIN; 4];
@@ -569,5 +592,41 @@ fn row_sums(values: &[[f32; 4]], w: usize, taps: &[f32], r: usize, x: usize, row
             }
         }
         sums[y] = out;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recipe::Recipe;
+
+    /// The splatting path, which constant flows skip, still inverts them up to rounding.
+    #[test]
+    fn splatting_a_constant_flow_gives_the_constant_up_to_rounding() {
+        let size = Size { w: 40, h: 30 };
+        let fill = Recipe::default().hole_fill;
+        for c in [[0.0, 0.0], [3.0, -2.0], [0.37, 0.81], [-12.5, 7.25], [39.9, 0.0], [1000.0, -800.0], [-1e6, 1e6]] {
+            let field = Flow { x: vec![c[0]; size.len()], y: vec![c[1]; size.len()] };
+            for sign in [-1.0, 1.0] {
+                let projected = project_splatted(
+                    &field,
+                    field.range(),
+                    sign,
+                    size,
+                    full_rect(size),
+                    &fill,
+                    &mut Scratch::default(),
+                );
+                let shortcut = project(&field, field.range(), sign, size, full_rect(size), &fill, &mut Scratch::default());
+                let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
+                for i in 0..size.len() {
+                    let (x, y) = (projected.flow.x[i], projected.flow.y[i]);
+                    assert!(
+                        (x - shortcut.flow.x[i]).abs().max((y - shortcut.flow.y[i]).abs()) <= tolerance,
+                        "flow {c:?}, sign {sign}: pixel {i} splatted to ({x}, {y})"
+                    );
+                }
+            }
+        }
     }
 }

@@ -78,11 +78,9 @@ fn project_flow_inverts_a_constant_flow() {
         let field = constant(size.len(), c);
         let both = project_both(&field, field.range(), size, [full_rect(size); 2], &fill, &mut Default::default());
         for (sign, projected, expected) in [(-1.0, &both[0].flow, c), (1.0, &both[1].flow, [-c[0], -c[1]])] {
-            let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
             for i in 0..size.len() {
-                let err = (projected.x[i] - expected[0]).abs().max((projected.y[i] - expected[1]).abs());
                 assert!(
-                    err <= tolerance,
+                    projected.x[i] == expected[0] && projected.y[i] == expected[1],
                     "flow {c:?}, sign {sign}: pixel {i} got ({}, {})",
                     projected.x[i],
                     projected.y[i]
