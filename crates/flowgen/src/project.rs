@@ -425,6 +425,7 @@ fn fill_listed_holes(
     column_sums.resize(size.h, [0.0; 4]);
     column_stamp.clear();
     column_stamp.resize(size.h, 0);
+    needed_rows.resize(size.h + 1, 0);
     let mut visit = 0u32;
     let mut start = 0;
     // The taps whose rows lie inside the image for a hole in row y: rows y + t − r in 0..h.
@@ -434,16 +435,17 @@ fn fill_listed_holes(
         for column in holes[start..end].chunk_by(|a, b| a[0] == b[0]) {
             let x = column[0][0] as usize;
             visit += 1;
-            needed_rows.clear();
+            // Every tap row is written, and counted only if new to this visit: no branch to
+            // mispredict. At most `h` rows are new, so `h + 1` slots hold the writes.
+            let mut needed = 0;
             for &[_, y] in column {
                 for yy in tap_rows(y as usize).map(|t| y as usize + t - r) {
-                    if column_stamp[yy] != visit {
-                        column_stamp[yy] = visit;
-                        needed_rows.push(yy);
-                    }
+                    needed_rows[needed] = yy;
+                    needed += (column_stamp[yy] != visit) as usize;
+                    column_stamp[yy] = visit;
                 }
             }
-            row_sums(values, size.w, &taps, r, x, needed_rows, column_sums);
+            row_sums(values, size.w, &taps, r, x, &needed_rows[..needed], column_sums);
             for &[_, y] in column {
                 let (y, rows) = (y as usize, tap_rows(y as usize));
                 let sums = &column_sums[y + rows.start - r..y + rows.end - r];
