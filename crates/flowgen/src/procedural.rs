@@ -15,31 +15,142 @@ pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
     let base_depth = dist::uniform(rng, 2.0, 20.0) as f32;
     let tilt_dir = dist::direction(rng);
     let tilt = dist::uniform(rng, 0.0, 0.5) as f32 / size.w.max(size.h) as f32;
-    let (tx, ty) = (tilt_dir[0] as f32 * tilt, tilt_dir[1] as f32 * tilt);
-    let (cx, cy) = (size.w as f32 / 2.0, size.h as f32 / 2.0);
+    let look = Look {
+        palette,
+        base_depth,
+        tilt: [tilt_dir[0] as f32 * tilt, tilt_dir[1] as f32 * tilt],
+        centre: [size.w as f32 / 2.0, size.h as f32 / 2.0],
+    };
 
     let channels = PLANES_WITHOUT_NORMALS;
     let mut data = vec![0.0f32; size.len() * channels];
     let (mut pattern_rows, mut shading_row, mut relief_row) = Default::default();
     let mut pattern_values = Vec::with_capacity(size.w);
     for (y, row) in data.chunks_exact_mut(size.w * channels).enumerate() {
-        let py = y as f32 + 0.5;
         pattern.row(y, size.w, &mut pattern_rows, &mut pattern_values);
-        let shades = shading.row(y, &mut shading_row);
-        let reliefs = relief.row(y, &mut relief_row);
-        for (x, pixel) in row.chunks_exact_mut(channels).enumerate() {
+        let rows = Rows {
+            pattern: &pattern_values,
+            shades: shading.row(y, &mut shading_row),
+            reliefs: relief.row(y, &mut relief_row),
+        };
+        look.paint_row(y, &rows, row);
+    }
+    Appearance { size, channels, data }
+}
+
+/// What turns a texture's noise rows into pixels: the palette, and the tilted plane of depth.
+struct Look {
+    palette: Vec<[f32; 3]>,
+    base_depth: f32,
+    /// Depth slope per pixel along x and y, relative to `base_depth`.
+    tilt: [f32; 2],
+    /// The image centre, where the tilt adds nothing.
+    centre: [f32; 2],
+}
+
+/// The scalar rows of one pixel row that [`Look`] paints from, each one value per pixel.
+struct Rows<'a> {
+    /// Palette position in [0, 1].
+    pattern: &'a [f32],
+    shades: &'a [f32],
+    reliefs: &'a [f32],
+}
+
+impl Look {
+    /// The pixels (colour, albedo, depth) of pixel row `y` into `row`. On x86-64 with AVX2
+    /// (detected at run time) eight pixels at a time, with the same operations in the same
+    /// order as [`Look::paint_pixels`], which does the rest.
+    fn paint_row(&self, y: usize, rows: &Rows, row: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.palette.len() <= 8 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present.
+            let done = unsafe { self.paint_row_avx2(y, rows, row) };
+            self.paint_pixels(y, rows, row, done..rows.pattern.len());
+            return;
+        }
+        self.paint_pixels(y, rows, row, 0..rows.pattern.len());
+    }
+
+    /// [`Look::paint_row`] at the pixels `columns`, one at a time.
+    fn paint_pixels(&self, y: usize, rows: &Rows, row: &mut [f32], columns: std::ops::Range<usize>) {
+        let channels = PLANES_WITHOUT_NORMALS;
+        let ([tx, ty], [cx, cy], py) = (self.tilt, self.centre, y as f32 + 0.5);
+        for x in columns {
+            let pixel = &mut row[x * channels..(x + 1) * channels];
             let px = x as f32 + 0.5;
-            let albedo = gradient(&palette, pattern_values[x]);
-            let shade = 0.55 + 0.6 * shades[x];
+            let albedo = gradient(&self.palette, rows.pattern[x]);
+            let shade = 0.55 + 0.6 * rows.shades[x];
             for c in 0..3 {
                 pixel[c] = albedo[c] * shade;
                 pixel[3 + c] = albedo[c];
             }
             let plane_offset = tx * (px - cx) + ty * (py - cy);
-            pixel[DEPTH] = base_depth * (1.0 + plane_offset + 0.3 * (reliefs[x] - 0.5));
+            pixel[DEPTH] = self.base_depth * (1.0 + plane_offset + 0.3 * (rows.reliefs[x] - 0.5));
         }
     }
-    Appearance { size, channels, data }
+
+    /// [`Look::paint_pixels`] eight pixels at a time from the start of the row, as long as a
+    /// float past the group is still in `row` (each pixel is stored as eight lanes, the eighth
+    /// overwritten by the next pixel); returns how many pixels it painted. The palette (at
+    /// most eight colours) is looked up by lane permutes, and the eight pixels' planes are
+    /// transposed into their seven interleaved channels.
+    ///
+    /// # Safety
+    ///
+    /// The CPU has AVX2. The loads and stores are bounds-checked.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn paint_row_avx2(&self, y: usize, rows: &Rows, row: &mut [f32]) -> usize {
+        use crate::grid::transpose8;
+        use std::arch::x86_64::*;
+        const _: () = assert!(PLANES_WITHOUT_NORMALS == 7 && DEPTH == 6, "colour, albedo, depth");
+        let channels = PLANES_WITHOUT_NORMALS;
+        let load = |values: &[f32], x: usize| {
+            let values: &[f32; 8] = values[x..x + 8].try_into().expect("8 values");
+            // SAFETY: the load reads the eight floats of `values`.
+            unsafe { _mm256_loadu_ps(values.as_ptr()) }
+        };
+        let n = self.palette.len();
+        let palette: [__m256; 3] = std::array::from_fn(|c| {
+            let lanes: [f32; 8] = std::array::from_fn(|k| self.palette.get(k).map_or(0.0, |colour| colour[c]));
+            // SAFETY: the load reads the eight floats of `lanes`.
+            unsafe { _mm256_loadu_ps(lanes.as_ptr()) }
+        });
+        let (zero, half, one) = (_mm256_set1_ps(0.0), _mm256_set1_ps(0.5), _mm256_set1_ps(1.0));
+        let ([tx, ty], [cx, cy], py) = (self.tilt, self.centre, y as f32 + 0.5);
+        let plane_y = _mm256_set1_ps(ty * (py - cy));
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let mut x = 0;
+        while (x + 8) * channels < row.len() {
+            // gradient(): the palette position, its segment and the fraction along it.
+            let s = _mm256_min_ps(_mm256_max_ps(load(rows.pattern, x), zero), one);
+            let g = _mm256_mul_ps(s, _mm256_set1_ps((n - 1) as f32));
+            let i = _mm256_min_epi32(_mm256_cvttps_epi32(g), _mm256_set1_epi32(n as i32 - 2));
+            let t = _mm256_sub_ps(g, _mm256_cvtepi32_ps(i));
+            let next = _mm256_add_epi32(i, _mm256_set1_epi32(1));
+            let albedo = palette.map(|p| {
+                let from = _mm256_mul_ps(_mm256_permutevar8x32_ps(p, i), _mm256_sub_ps(one, t));
+                _mm256_add_ps(from, _mm256_mul_ps(_mm256_permutevar8x32_ps(p, next), t))
+            });
+            let shade = _mm256_add_ps(_mm256_set1_ps(0.55), _mm256_mul_ps(_mm256_set1_ps(0.6), load(rows.shades, x)));
+            // Column indices below 2^24 are exact as floats.
+            let px = _mm256_add_ps(_mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(x as i32), lanes)), half);
+            let plane_offset =
+                _mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(tx), _mm256_sub_ps(px, _mm256_set1_ps(cx))), plane_y);
+            let relief = _mm256_mul_ps(_mm256_set1_ps(0.3), _mm256_sub_ps(load(rows.reliefs, x), half));
+            let depth =
+                _mm256_mul_ps(_mm256_set1_ps(self.base_depth), _mm256_add_ps(_mm256_add_ps(one, plane_offset), relief));
+            let colour = albedo.map(|a| _mm256_mul_ps(a, shade));
+            let planes = [colour[0], colour[1], colour[2], albedo[0], albedo[1], albedo[2], depth, zero];
+            for (k, pixel) in transpose8(planes).into_iter().enumerate() {
+                let out: &mut [f32; 8] = (&mut row[(x + k) * channels..][..8]).try_into().expect("8 floats");
+                // SAFETY: the store writes the eight floats of `out`.
+                unsafe { _mm256_storeu_ps(out.as_mut_ptr(), pixel) };
+            }
+            x += 8;
+        }
+        x
+    }
 }
 
 /// Piecewise-linear colour ramp through the palette, `s` in [0, 1].
@@ -177,4 +288,35 @@ struct NoiseRow {
     top: Vec<f32>,
     bottom: Vec<f32>,
     values: Vec<f32>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vector path of [`Look::paint_row`] (where the CPU has it) paints the same bits as
+    /// the pixel-by-pixel one, for every palette size and for rows that do not fill a group.
+    #[test]
+    fn the_row_paths_agree() {
+        let mut rng = dist::sample_rng(7, 0);
+        for (colours, width) in [(2, 1), (2, 9), (3, 16), (4, 17), (5, 64), (8, 77), (9, 40)] {
+            let mut draw = |lo, hi| (0..width).map(|_| dist::uniform(&mut rng, lo, hi) as f32).collect::<Vec<_>>();
+            // Pattern values reach past [0, 1] and hit it exactly, to test the clamp.
+            let mut pattern = draw(-0.2, 1.2);
+            pattern[0] = 1.0;
+            let (shades, reliefs) = (draw(0.0, 1.0), draw(0.0, 1.0));
+            let palette = (0..colours).map(|c| [0.1 * c as f32, 0.9 - 0.05 * c as f32, 0.5]).collect();
+            let look = Look { palette, base_depth: 7.5, tilt: [0.001, -0.0004], centre: [width as f32 / 2.0, 3.0] };
+            let rows = Rows { pattern: &pattern, shades: &shades, reliefs: &reliefs };
+            let channels = PLANES_WITHOUT_NORMALS;
+            let (mut fast, mut plain) = (vec![0.0; width * channels], vec![0.0; width * channels]);
+            look.paint_row(5, &rows, &mut fast);
+            look.paint_pixels(5, &rows, &mut plain, 0..width);
+            assert_eq!(
+                fast.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                plain.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                "{colours} colours, width {width}"
+            );
+        }
+    }
 }

@@ -619,7 +619,8 @@ mod tests {
                     &fill,
                     &mut Scratch::default(),
                 );
-                let shortcut = project(&field, field.range(), sign, size, full_rect(size), &fill, &mut Scratch::default());
+                let shortcut =
+                    project(&field, field.range(), sign, size, full_rect(size), &fill, &mut Scratch::default());
                 let tolerance = 1e-4 * (1.0 + c[0].abs().max(c[1].abs()));
                 for i in 0..size.len() {
                     let (x, y) = (projected.flow.x[i], projected.flow.y[i]);
