@@ -129,11 +129,137 @@ fn splat_all(field: &Flow, range: [[f32; 2]; 2], sign: f32, size: Size, target: 
     let acc = acc.as_mut_slice();
     for y in rows {
         let row = y * size.w + columns.start..y * size.w + columns.end.max(columns.start);
-        for (x, (&fx, &fy)) in (columns.start..).zip(field.x[row.clone()].iter().zip(&field.y[row])) {
-            let (gx, gy) = (sign * fx, sign * fy);
-            splat(acc, &target_splats, coord(x) + gx, coord(y) + gy, -gx, -gy);
-        }
+        splat_row(acc, &target_splats, [&field.x[row.clone()], &field.y[row]], [columns.start, y], sign);
     }
+}
+
+/// Splats `g = sign · f` of the pixels of row `y` from column `x0` on, whose `f` is `row`
+/// (`[x, y]` components), in pixel order. On x86-64 with AVX2 (detected at run time) eight
+/// pixels' targets and weights at a time.
+#[inline]
+fn splat_row(acc: &mut [[f32; 4]], target: &Target, row: [&[f32]; 2], [x0, y]: [usize; 2], sign: f32) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present.
+        let done = unsafe { splat_row_avx2(acc, target, row, [x0, y], sign) };
+        splat_pixels(acc, target, [&row[0][done..], &row[1][done..]], [x0 + done, y], sign);
+        return;
+    }
+    splat_pixels(acc, target, row, [x0, y], sign);
+}
+
+/// [`splat_row`] one pixel at a time.
+#[inline(always)]
+fn splat_pixels(acc: &mut [[f32; 4]], target: &Target, [fx, fy]: [&[f32]; 2], [x0, y]: [usize; 2], sign: f32) {
+    for (x, (&fx, &fy)) in (x0..).zip(fx.iter().zip(fy)) {
+        let (gx, gy) = (sign * fx, sign * fy);
+        splat(acc, target, coord(x) + gx, coord(y) + gy, -gx, -gy);
+    }
+}
+
+/// [`splat_pixels`] of the row's groups of eight pixels from its start, the targets and
+/// weights of a group computed side by side (the same operations as [`splat`]), then added
+/// pixel by pixel; returns how many pixels it splatted. Pixels whose four taps are not all
+/// inside the target take [`splat`] itself.
+///
+/// # Safety
+///
+/// The CPU has AVX2. The loads and stores are bounds-checked.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn splat_row_avx2(
+    acc: &mut [[f32; 4]],
+    target: &Target,
+    [fx, fy]: [&[f32]; 2],
+    [x0, y]: [usize; 2],
+    sign: f32,
+) -> usize {
+    use crate::grid::transpose8;
+    use std::arch::x86_64::*;
+    let load = |values: &[f32], k: usize| {
+        let values: &[f32; 8] = values[k..k + 8].try_into().expect("8 values");
+        // SAFETY: the load reads the eight floats of `values`.
+        unsafe { _mm256_loadu_ps(values.as_ptr()) }
+    };
+    let store = |vector: __m256| {
+        let mut lanes = [0.0f32; 8];
+        // SAFETY: the store writes the eight floats of `lanes`.
+        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), vector) };
+        lanes
+    };
+    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let (zero, one, negative_zero) = (_mm256_set1_ps(0.0), _mm256_set1_ps(1.0), _mm256_set1_ps(-0.0));
+    let [lo_x, lo_y, hi_x, hi_y] = [target.lo[0], target.lo[1], target.hi[0], target.hi[1]].map(|b| _mm256_set1_ps(b));
+    // The four taps lie inside when x0 − origin is in 0..w − 1 (and likewise y).
+    let [origin_x, origin_y] = target.origin.map(|o| _mm256_set1_epi32(o));
+    let (last_x, last_y) = (_mm256_set1_epi32(target.w - 1), _mm256_set1_epi32(target.h - 1));
+    let (minus_one, stride) = (_mm256_set1_epi32(-1), _mm256_set1_epi32(target.size.w as i32));
+    let v_row = _mm256_set1_ps(coord(y));
+    let mut k = 0;
+    while k + 8 <= fx.len() {
+        let (gx, gy) =
+            (_mm256_mul_ps(_mm256_set1_ps(sign), load(fx, k)), _mm256_mul_ps(_mm256_set1_ps(sign), load(fy, k)));
+        // Pixel indices below 2^24 are exact as floats, so `coord(x0 + k) + j` is `coord(x0 + k + j)`.
+        let u = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), gx);
+        let v = _mm256_add_ps(v_row, gy);
+        let inside = _mm256_and_ps(
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(u, lo_x), _mm256_cmp_ps::<_CMP_GT_OQ>(v, lo_y)),
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(u, hi_x), _mm256_cmp_ps::<_CMP_LT_OQ>(v, hi_y)),
+        );
+        let inside = _mm256_movemask_ps(inside) as u32;
+        if inside == 0 {
+            k += 8;
+            continue;
+        }
+        // Inside the target the coordinates are small, and the floors are floor_i32's.
+        let (floor_u, floor_v) = (_mm256_floor_ps(u), _mm256_floor_ps(v));
+        let (ax, ay) = (_mm256_sub_ps(u, floor_u), _mm256_sub_ps(v, floor_v));
+        let (bx, by) = (_mm256_sub_ps(one, ax), _mm256_sub_ps(one, ay));
+        let weights =
+            [_mm256_mul_ps(bx, by), _mm256_mul_ps(ax, by), _mm256_mul_ps(bx, ay), _mm256_mul_ps(ax, ay)].map(store);
+        let cell_x = _mm256_sub_epi32(_mm256_cvtps_epi32(floor_u), origin_x);
+        let cell_y = _mm256_sub_epi32(_mm256_cvtps_epi32(floor_v), origin_y);
+        let all_taps = _mm256_and_si256(
+            _mm256_and_si256(_mm256_cmpgt_epi32(cell_x, minus_one), _mm256_cmpgt_epi32(cell_y, minus_one)),
+            _mm256_and_si256(_mm256_cmpgt_epi32(last_x, cell_x), _mm256_cmpgt_epi32(last_y, cell_y)),
+        );
+        let all_taps = _mm256_movemask_ps(_mm256_castsi256_ps(all_taps)) as u32 & inside;
+        let mut cells = [0i32; 8];
+        // SAFETY: the store writes the eight integers of `cells`.
+        unsafe {
+            _mm256_storeu_si256(cells.as_mut_ptr().cast(), _mm256_add_epi32(_mm256_mullo_epi32(cell_y, stride), cell_x))
+        };
+        // The splatted values −g, and per pixel the four lanes (−gx, −gy, 1, 0) it adds.
+        let (vx, vy) = (_mm256_xor_ps(gx, negative_zero), _mm256_xor_ps(gy, negative_zero));
+        let values = transpose8([vx, vy, one, zero, zero, zero, zero, zero]);
+        let mut pixels = inside;
+        while pixels != 0 {
+            let j = pixels.trailing_zeros() as usize;
+            pixels &= pixels - 1;
+            if all_taps >> j & 1 == 0 {
+                let [u, v, vx, vy] = [u, v, vx, vy].map(store).map(|lane| lane[j]);
+                splat(acc, target, u, v, vx, vy);
+                continue;
+            }
+            let value = _mm256_castps256_ps128(values[j]);
+            let add = |a: &mut [f32; 4], w: f32| {
+                // SAFETY: the loads read the four floats of `a`, the store writes them.
+                unsafe {
+                    _mm_storeu_ps(
+                        a.as_mut_ptr(),
+                        _mm_add_ps(_mm_loadu_ps(a.as_ptr()), _mm_mul_ps(_mm_set1_ps(w), value)),
+                    )
+                };
+            };
+            let (top, bottom) = acc[cells[j] as usize..].split_at_mut(target.size.w);
+            add(&mut top[0], weights[0][j]);
+            add(&mut top[1], weights[1][j]);
+            add(&mut bottom[0], weights[2][j]);
+            add(&mut bottom[1], weights[3][j]);
+        }
+        k += 8;
+    }
+    k
 }
 
 /// The projection on `target` from its splat accumulator: the normalised values with every
@@ -601,6 +727,30 @@ fn row_sums(values: &[[f32; 4]], w: usize, taps: &[f32], r: usize, x: usize, row
 mod tests {
     use super::*;
     use crate::recipe::Recipe;
+
+    /// The vector path of [`splat_row`] (where the CPU has it) adds the same bits as the
+    /// pixel-by-pixel one, for splats inside, across and outside the target's border and rows
+    /// that do not fill a group.
+    #[test]
+    fn the_splat_row_paths_agree() {
+        let mut rng = crate::dist::sample_rng(3, 1);
+        let target = Target::new([5, 4, 37, 29]);
+        for (width, spread) in [(1, 3.0), (7, 3.0), (8, 0.5), (45, 6.0), (64, 40.0), (100, 1e3)] {
+            for sign in [-1.0, 1.0] {
+                let mut draw =
+                    || (0..width).map(|_| crate::dist::uniform(&mut rng, -spread, spread) as f32).collect::<Vec<_>>();
+                let (fx, fy) = (draw(), draw());
+                let (mut fast, mut plain) = (vec![[0.0; 4]; 32 * 25], vec![[0.0; 4]; 32 * 25]);
+                for y in [3, 10, 28] {
+                    splat_row(&mut fast, &target, [&fx, &fy], [2, y], sign);
+                    splat_pixels(&mut plain, &target, [&fx, &fy], [2, y], sign);
+                }
+                let bits = |acc: &[[f32; 4]]| acc.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fast), bits(&plain), "width {width}, spread {spread}, sign {sign}");
+                assert!(width < 8 || spread > 100.0 || plain.iter().any(|a| a[2] > 0.0), "nothing landed");
+            }
+        }
+    }
 
     /// The splatting path, which constant flows skip, still inverts them up to rounding.
     #[test]
