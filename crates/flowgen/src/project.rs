@@ -8,6 +8,7 @@
 
 use crate::grid::{coord, floor_i32, full_rect, rect_is_empty, Flow, FlowPatch, Rect, Size};
 use crate::recipe::HoleFillParams;
+use std::ops::Range;
 
 /// Reusable buffers of ProjectFlow and its hole filling, so that the layers of a sample do not
 /// allocate (and page-fault) them again for every projection.
@@ -476,8 +477,10 @@ pub struct FillScratch {
     column_starts: Vec<usize>,
     /// Per row, the row sums of the column being visited (lanes as in [`row_sums`]).
     column_sums: Vec<[f32; 4]>,
-    column_stamp: Vec<u32>,
-    /// The rows whose sums the column being visited needs and that are not cached yet.
+    /// A bit per row: the rows whose sums the column being visited needs, as its holes'
+    /// windows are collected (all clear between visits).
+    needed_bits: Vec<u64>,
+    /// Those rows, in increasing order.
     needed_rows: Vec<usize>,
     updates: Vec<(usize, [f32; 4])>,
 }
@@ -545,14 +548,12 @@ fn fill_listed_holes(
         .collect();
     holes_by_pass(known, size, r, scratch);
     // Holes are visited column by column: per column, the row sums its holes need are computed
-    // once, several rows at a time, into a per-row cache stamped with the column visit.
-    let FillScratch { holes, pass_ends, column_sums, column_stamp, needed_rows, updates, .. } = scratch;
+    // once, several rows at a time, into a per-row cache.
+    let FillScratch { holes, pass_ends, column_sums, needed_bits, needed_rows, updates, .. } = scratch;
     column_sums.clear();
     column_sums.resize(size.h, [0.0; 4]);
-    column_stamp.clear();
-    column_stamp.resize(size.h, 0);
-    needed_rows.resize(size.h + 1, 0);
-    let mut visit = 0u32;
+    needed_bits.clear();
+    needed_bits.resize(size.h.div_ceil(64), 0);
     let mut start = 0;
     // The taps whose rows lie inside the image for a hole in row y: rows y + t − r in 0..h.
     let tap_rows = |y: usize| r.saturating_sub(y)..(size.h + r - y).min(taps.len());
@@ -560,18 +561,25 @@ fn fill_listed_holes(
         updates.clear();
         for column in holes[start..end].chunk_by(|a, b| a[0] == b[0]) {
             let x = column[0][0] as usize;
-            visit += 1;
-            // Every tap row is written, and counted only if new to this visit: no branch to
-            // mispredict. At most `h` rows are new, so `h + 1` slots hold the writes.
-            let mut needed = 0;
+            // The union of the holes' windows, as bit ranges (the holes of a pass are in no
+            // order along the column), then read off in order.
+            let (mut first, mut last) = (usize::MAX, 0);
             for &[_, y] in column {
-                for yy in tap_rows(y as usize).map(|t| y as usize + t - r) {
-                    needed_rows[needed] = yy;
-                    needed += (column_stamp[yy] != visit) as usize;
-                    column_stamp[yy] = visit;
+                let (y, taps) = (y as usize, tap_rows(y as usize));
+                let rows = y + taps.start - r..y + taps.end - r;
+                (first, last) = (first.min(rows.start), last.max(rows.end));
+                set_bits(needed_bits, rows);
+            }
+            needed_rows.clear();
+            let words = first / 64..last.div_ceil(64);
+            for (word, bits) in words.clone().zip(&mut needed_bits[words]) {
+                let mut bits = std::mem::take(bits);
+                while bits != 0 {
+                    needed_rows.push(word * 64 + bits.trailing_zeros() as usize);
+                    bits &= bits - 1;
                 }
             }
-            row_sums(values, size.w, &taps, r, x, &needed_rows[..needed], column_sums);
+            row_sums(values, size.w, &taps, r, x, needed_rows, column_sums);
             for &[_, y] in column {
                 let (y, rows) = (y as usize, tap_rows(y as usize));
                 let sums = &column_sums[y + rows.start - r..y + rows.end - r];
@@ -592,6 +600,17 @@ fn fill_listed_holes(
         start = end;
     }
     true
+}
+
+/// Sets the bits `range` of the bit set `bits` (bit `i` is bit `i % 64` of word `i / 64`).
+fn set_bits(bits: &mut [u64], range: Range<usize>) {
+    let (mut lo, hi) = (range.start, range.end);
+    while lo < hi {
+        let (word, bit) = (lo / 64, lo % 64);
+        let n = (hi - lo).min(64 - bit);
+        bits[word] |= (u64::MAX >> (64 - n)) << bit;
+        lo += n;
+    }
 }
 
 /// The holes grouped by the pass that fills them, from `scratch.holes` (all holes, raster
