@@ -389,15 +389,56 @@ fn sample_row<'l>(
         // At t the layer is its window itself (what a zero-flow warp reads exactly).
         None => {
             let first = ((window.y0 + y) * window.stride + window.x0 + x0) * channels;
-            let pixels = image.data[first..first + width * channels].chunks_exact(channels);
-            for (k, pixel) in pixels.enumerate() {
-                for (c, &v) in pixel.iter().enumerate() {
-                    src[c * width + k] = v;
-                }
-            }
+            deinterleave(&image.data[first..], channels, width, src);
         }
     }
     flow_row
+}
+
+/// The first `width` pixels of `channels` interleaved channels of `pixels` into `planes`,
+/// plane after plane. On x86-64 with AVX2 (detected at run time) and at most eight channels,
+/// eight pixels at a time.
+fn deinterleave(pixels: &[f32], channels: usize, width: usize, planes: &mut [f32]) {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if channels <= 8 && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present.
+        done = unsafe { deinterleave_avx2(pixels, channels, width, planes) };
+    }
+    for k in done..width {
+        for c in 0..channels {
+            planes[c * width + k] = pixels[k * channels + c];
+        }
+    }
+}
+
+/// [`deinterleave`] of groups of eight pixels from the start, as long as eight floats can be
+/// read from a group's last pixel on (one vector per pixel, transposed into planes); returns
+/// how many pixels it moved.
+///
+/// # Safety
+///
+/// The CPU has AVX2. The loads and stores are bounds-checked.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn deinterleave_avx2(pixels: &[f32], channels: usize, width: usize, planes: &mut [f32]) -> usize {
+    use crate::grid::transpose8;
+    use std::arch::x86_64::*;
+    let mut k = 0;
+    while k + 8 <= width && (k + 7) * channels + 8 <= pixels.len() {
+        let rows: [__m256; 8] = std::array::from_fn(|j| {
+            let pixel: &[f32; 8] = pixels[(k + j) * channels..][..8].try_into().expect("8 floats");
+            // SAFETY: the load reads the eight floats of `pixel`.
+            unsafe { _mm256_loadu_ps(pixel.as_ptr()) }
+        });
+        for (c, plane) in transpose8(rows).into_iter().take(channels).enumerate() {
+            let out: &mut [f32; 8] = (&mut planes[c * width + k..][..8]).try_into().expect("8 floats");
+            // SAFETY: the store writes the eight floats of `out`.
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), plane) };
+        }
+        k += 8;
+    }
+    k
 }
 
 /// The layer's image warped by `flow` (`[x, y]` components of the row) at the pixels of row
@@ -548,6 +589,24 @@ mod tests {
                                 );
                             }
                         }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The vector path of [`deinterleave`] (where the CPU has it) moves every pixel where the
+    /// plain loop does, for any channel count and for rows that do not fill a group.
+    #[test]
+    fn deinterleaving_puts_every_channel_in_its_plane() {
+        for channels in [1, 3, 7, 8, 10] {
+            for width in [1, 7, 8, 9, 33] {
+                let pixels: Vec<f32> = (0..width * channels).map(|i| i as f32).collect();
+                let mut planes = vec![-1.0; width * channels];
+                deinterleave(&pixels, channels, width, &mut planes);
+                for (c, plane) in planes.chunks_exact(width).enumerate() {
+                    for (k, &v) in plane.iter().enumerate() {
+                        assert_eq!(v, (k * channels + c) as f32, "{channels} channels, width {width}");
                     }
                 }
             }
