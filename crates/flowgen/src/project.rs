@@ -351,18 +351,117 @@ fn normalize(acc: &mut [[f32; 4]], w: usize, out: &mut Flow, known: &mut Vec<boo
     }
     let rows = acc.chunks_exact_mut(w).zip(out.x.chunks_exact_mut(w)).zip(out.y.chunks_exact_mut(w));
     for (y, (((acc, xs), ys), known)) in rows.zip(known.chunks_exact_mut(w)).enumerate() {
-        for (x, (((a, vx), vy), known)) in acc.iter_mut().zip(xs).zip(ys).zip(known).enumerate() {
+        let mut row = NormalRow { acc, out: [xs, ys], known, y: y as u32 };
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present.
+            done = unsafe { row.normalize_avx2(holes) };
+        }
+        row.normalize(done, holes);
+    }
+}
+
+/// One row of [`normalize`]: the accumulator, the output planes (zeros on entry) and the
+/// known marks of row `y`.
+struct NormalRow<'a> {
+    acc: &'a mut [[f32; 4]],
+    out: [&'a mut [f32]; 2],
+    known: &'a mut [bool],
+    y: u32,
+}
+
+impl NormalRow<'_> {
+    /// [`normalize`] of the row's pixels from `start` on, one at a time.
+    fn normalize(&mut self, start: usize, holes: &mut Vec<[u32; 2]>) {
+        for x in start..self.acc.len() {
+            let a = &mut self.acc[x];
             let weight = a[2];
             if weight > 0.0 {
-                (*vx, *vy) = (a[0] / weight, a[1] / weight);
-                *known = true;
-                *a = known_value(*vx, *vy);
+                let (vx, vy) = (a[0] / weight, a[1] / weight);
+                (self.out[0][x], self.out[1][x]) = (vx, vy);
+                self.known[x] = true;
+                *a = known_value(vx, vy);
             } else {
-                holes.push([x as u32, y as u32]);
+                holes.push([x as u32, self.y]);
                 *a = [0.0; 4];
             }
         }
     }
+
+    /// [`NormalRow::normalize`] of the row's groups of eight pixels from its start, their
+    /// sums transposed into lanes and divided side by side; returns how many it did.
+    ///
+    /// # Safety
+    ///
+    /// The CPU has AVX2. The loads and stores are bounds-checked.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn normalize_avx2(&mut self, holes: &mut Vec<[u32; 2]>) -> usize {
+        use std::arch::x86_64::*;
+        let (zero, one) = (_mm256_set1_ps(0.0), _mm256_set1_ps(1.0));
+        let mut k = 0;
+        while k + 8 <= self.acc.len() {
+            let cells: &mut [[f32; 4]; 8] = (&mut self.acc[k..k + 8]).try_into().expect("8 cells");
+            // Cells j and j + 4 side by side, so that the in-lane transpose below gives the
+            // eight pixels in order.
+            // SAFETY: each load reads the four floats of a cell.
+            let pairs: [__m256; 4] = std::array::from_fn(|j| unsafe {
+                _mm256_setr_m128(_mm_loadu_ps(cells[j].as_ptr()), _mm_loadu_ps(cells[j + 4].as_ptr()))
+            });
+            let [sum_x, sum_y, weight, _] = transpose4x2(pairs);
+            let known = _mm256_cmp_ps::<_CMP_GT_OQ>(weight, zero);
+            // Holes divide by zero here, and the mask then clears what they got.
+            let vx = _mm256_and_ps(known, _mm256_div_ps(sum_x, weight));
+            let vy = _mm256_and_ps(known, _mm256_div_ps(sum_y, weight));
+            for (plane, v) in self.out.iter_mut().zip([vx, vy]) {
+                let plane: &mut [f32; 8] = (&mut plane[k..k + 8]).try_into().expect("8 floats");
+                // SAFETY: the store writes the eight floats of `plane`.
+                unsafe { _mm256_storeu_ps(plane.as_mut_ptr(), v) };
+            }
+            let values = transpose4x2([vx, vy, _mm256_and_ps(known, one), zero]);
+            for (j, pair) in values.into_iter().enumerate() {
+                // SAFETY: each store writes the four floats of a cell.
+                unsafe {
+                    _mm_storeu_ps(cells[j].as_mut_ptr(), _mm256_castps256_ps128(pair));
+                    _mm_storeu_ps(cells[j + 4].as_mut_ptr(), _mm256_extractf128_ps::<1>(pair));
+                }
+            }
+            let bits = _mm256_movemask_ps(known) as u32;
+            for (j, known) in self.known[k..k + 8].iter_mut().enumerate() {
+                *known = bits >> j & 1 != 0;
+            }
+            let mut hole_bits = !bits & 0xff;
+            while hole_bits != 0 {
+                holes.push([(k + hole_bits.trailing_zeros() as usize) as u32, self.y]);
+                hole_bits &= hole_bits - 1;
+            }
+            k += 8;
+        }
+        k
+    }
+}
+
+/// The 4 × 4 transpose of each 128-bit half of four vectors: lane `j` of vector `i` becomes
+/// lane `i` of vector `j`, in the low and the high half alike.
+///
+/// # Safety
+///
+/// Outside code compiled for AVX2, the caller makes sure the CPU has it. The function reads
+/// no memory.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn transpose4x2([r0, r1, r2, r3]: [std::arch::x86_64::__m256; 4]) -> [std::arch::x86_64::__m256; 4] {
+    use std::arch::x86_64::*;
+    let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
+    let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
+    [
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xee>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xee>(t1, t3),
+    ]
 }
 
 /// A known pixel as the window sums of the hole filling take it: value, value, weight 1 and an
@@ -768,6 +867,36 @@ mod tests {
                 assert_eq!(bits(&fast), bits(&plain), "width {width}, spread {spread}, sign {sign}");
                 assert!(width < 8 || spread > 100.0 || plain.iter().any(|a| a[2] > 0.0), "nothing landed");
             }
+        }
+    }
+
+    /// [`normalize`] (with its vector path where the CPU has it) gives the bits, marks and
+    /// holes that the pixel-by-pixel row normalisation gives.
+    #[test]
+    fn the_normalize_paths_agree() {
+        let mut rng = crate::dist::sample_rng(5, 2);
+        for (w, h) in [(1, 3), (7, 2), (8, 1), (21, 5), (64, 3)] {
+            let acc: Vec<[f32; 4]> = (0..w * h)
+                .map(|_| {
+                    let mut u = || crate::dist::uniform(&mut rng, -40.0, 40.0) as f32;
+                    let weight = u();
+                    [u(), u(), if weight < 0.0 { 0.0 } else { weight / 10.0 }, 0.0]
+                })
+                .collect();
+            let (mut fast_acc, mut fast_out, mut fast_known, mut fast_holes) =
+                (acc.clone(), Flow::zeros(w * h), Vec::new(), Vec::new());
+            normalize(&mut fast_acc, w, &mut fast_out, &mut fast_known, &mut fast_holes);
+            let (mut plain_acc, mut plain_out, mut plain_known, mut plain_holes) =
+                (acc, Flow::zeros(w * h), vec![false; w * h], Vec::new());
+            let rows =
+                plain_acc.chunks_exact_mut(w).zip(plain_out.x.chunks_exact_mut(w)).zip(plain_out.y.chunks_exact_mut(w));
+            for (y, (((acc, xs), ys), known)) in rows.zip(plain_known.chunks_exact_mut(w)).enumerate() {
+                NormalRow { acc, out: [xs, ys], known, y: y as u32 }.normalize(0, &mut plain_holes);
+            }
+            let bits = |v: &[f32]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(fast_acc.as_flattened()), bits(plain_acc.as_flattened()), "{w}×{h}");
+            assert_eq!((bits(&fast_out.x), bits(&fast_out.y)), (bits(&plain_out.x), bits(&plain_out.y)), "{w}×{h}");
+            assert_eq!((fast_known, fast_holes), (plain_known, plain_holes), "{w}×{h}");
         }
     }
 
