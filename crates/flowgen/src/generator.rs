@@ -17,6 +17,9 @@ thread_local! {
     /// ProjectFlow's buffers, kept per worker thread from one sample to the next so that they
     /// are not allocated and page-faulted again for every sample (they never affect the output).
     static SCRATCH: std::cell::Cell<Scratch> = std::cell::Cell::default();
+    /// The storage of the last sample's procedural images, for the next sample's, for the
+    /// same reason ([`procedural::texture_in`] paints every value).
+    static TEXTURE_BUFFERS: std::cell::Cell<Vec<Vec<f32>>> = std::cell::Cell::default();
 }
 
 /// Where static images come from.
@@ -157,7 +160,12 @@ impl Generator {
             added.push(Added { layer, id: id as u16, mask_t, depth_shift });
         }
         SCRATCH.set(scratch);
-        Ok(finish(&first, &added, Report { added_layers, flows, depth_offsets, times }))
+        let result = finish(&first, &added, Report { added_layers, flows, depth_offsets, times });
+        drop((first, added));
+        if let Textures::Procedural = self.textures {
+            TEXTURE_BUFFERS.set(images.into_iter().map(|image| image.data).collect());
+        }
+        Ok(result)
     }
 
     /// The sample's pool of static images, each at least a quarter larger than the output in
@@ -167,7 +175,8 @@ impl Generator {
         match &self.textures {
             Textures::Procedural => {
                 let pool = Size { w: self.size.w + self.size.w / 4, h: self.size.h + self.size.h / 4 };
-                Ok((0..n).map(|_| procedural::texture(rng, pool)).collect())
+                let mut buffers = TEXTURE_BUFFERS.take();
+                Ok((0..n).map(|_| procedural::texture_in(rng, pool, buffers.pop().unwrap_or_default())).collect())
             }
             Textures::Dataset(dataset) => (0..n)
                 .map(|_| dataset.load(dist::index(rng, dataset.frames.len()), self.size, self.recipe.environment_depth))

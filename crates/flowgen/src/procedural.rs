@@ -7,6 +7,13 @@ use crate::grid::{floor_i32, Size};
 
 /// Draws one procedural static image of `size` (no normals).
 pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
+    texture_in(rng, size, Vec::new())
+}
+
+/// [`texture`] in the storage of `buffer`, which may hold anything: every value is painted,
+/// so a buffer kept from an earlier image saves the allocation, its page faults and zeroing,
+/// and never shows.
+pub fn texture_in(rng: &mut SampleRng, size: Size, buffer: Vec<f32>) -> Appearance {
     let palette: Vec<[f32; 3]> =
         (0..dist::int(rng, 2, 5)).map(|_| std::array::from_fn(|_| dist::uniform(rng, 0.03, 0.9) as f32)).collect();
     let pattern = Pattern::draw(rng, size);
@@ -23,7 +30,8 @@ pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
     };
 
     let channels = PLANES_WITHOUT_NORMALS;
-    let mut data = vec![0.0f32; size.len() * channels];
+    let mut data = buffer;
+    data.resize(size.len() * channels, 0.0);
     let (mut pattern_rows, mut shading_row, mut relief_row) = Default::default();
     let mut pattern_values = Vec::with_capacity(size.w);
     for (y, row) in data.chunks_exact_mut(size.w * channels).enumerate() {
