@@ -790,14 +790,16 @@ fn for_neighbours(size: Size, x: usize, y: usize, mut visit: impl FnMut(usize, u
 fn sort_by_column(pixels: &mut [[u32; 2]], size: Size, sorted: &mut Vec<[u32; 2]>, starts: &mut Vec<usize>) {
     starts.clear();
     starts.resize(size.w + 1, 0);
+    sorted.clear();
+    sorted.resize(pixels.len(), [0, 0]);
+    // Slices, so that their starts and lengths stay in registers across the stores.
+    let (starts, sorted) = (starts.as_mut_slice(), sorted.as_mut_slice());
     for &[x, _] in pixels.iter() {
         starts[x as usize + 1] += 1;
     }
     for x in 0..size.w {
         starts[x + 1] += starts[x];
     }
-    sorted.clear();
-    sorted.resize(pixels.len(), [0, 0]);
     for &p in pixels.iter() {
         let slot = &mut starts[p[0] as usize];
         sorted[*slot] = p;
