@@ -73,6 +73,29 @@ impl FlowDraw {
     /// column for all the pixel rows between the same two grid rows. Each component is written
     /// along a row in its own pass, which the compiler vectorizes.
     pub fn render(&self, size: Size) -> Flow {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present.
+            return unsafe { self.render_avx2(size) };
+        }
+        self.render_rows(size)
+    }
+
+    /// [`FlowDraw::render`] compiled for AVX2, whose wider vectors the row passes then use
+    /// (the same operations, so the same values).
+    ///
+    /// # Safety
+    ///
+    /// The CPU has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn render_avx2(&self, size: Size) -> Flow {
+        self.render_rows(size)
+    }
+
+    /// [`FlowDraw::render`] for the features the code is compiled for.
+    #[inline(always)]
+    fn render_rows(&self, size: Size) -> Flow {
         let (m, b) = self.affine();
         let mut flow = Flow { x: Vec::with_capacity(size.len()), y: Vec::with_capacity(size.len()) };
         let centres: Vec<f64> = (0..size.w).map(|x| x as f64 + 0.5).collect();
