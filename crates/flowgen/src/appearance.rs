@@ -78,46 +78,13 @@ pub struct DepthRuns {
 }
 
 impl DepthRuns {
-    /// The runs of `image` (at least `w` wide) of width `w ≥ 1`, by van Herk's algorithm: per
-    /// `w`-aligned block, the maxima from the block's start and to its end, two of which make
-    /// up any run. Eight rows side by side, so that the running maxima are vector operations
-    /// rather than chains of dependent comparisons.
+    /// The runs of `image` (at least `w` wide) of width `w ≥ 1`.
     pub fn new(image: &Appearance, w: usize) -> DepthRuns {
-        const ROWS: usize = 8;
-        let (width, c) = (image.size.w, image.channels);
-        assert!(w >= 1 && w <= width, "runs of width {w} in rows of {width}");
-        let runs = width - w + 1;
-        let mut maxima = vec![0.0f32; runs * image.size.h];
-        let max = |a: [f32; ROWS], b: [f32; ROWS]| -> [f32; ROWS] {
-            std::array::from_fn(|r| if b[r] > a[r] { b[r] } else { a[r] })
-        };
-        let mut depth = vec![[0.0f32; ROWS]; width];
-        let (mut from_start, mut to_end) = (depth.clone(), depth.clone());
-        for (group, out) in image.data.chunks(ROWS * width * c).zip(maxima.chunks_mut(ROWS * runs)) {
-            for (r, row) in group.chunks_exact(width * c).enumerate() {
-                for (d, pixel) in depth.iter_mut().zip(row.chunks_exact(c)) {
-                    d[r] = pixel[DEPTH];
-                }
-            }
-            for ((block, start), end) in depth.chunks(w).zip(from_start.chunks_mut(w)).zip(to_end.chunks_mut(w)) {
-                let mut m = [f32::NEG_INFINITY; ROWS];
-                for (s, &d) in start.iter_mut().zip(block) {
-                    m = max(m, d);
-                    *s = m;
-                }
-                let mut m = [f32::NEG_INFINITY; ROWS];
-                for (e, &d) in end.iter_mut().zip(block).rev() {
-                    m = max(m, d);
-                    *e = m;
-                }
-            }
-            for (r, out) in out.chunks_exact_mut(runs).enumerate() {
-                for (x, out) in out.iter_mut().enumerate() {
-                    *out = to_end[x][r].max(from_start[x + w - 1][r]);
-                }
-            }
+        let mut runs = DepthRunsBuilder::new(image.size, w);
+        for row in image.data.chunks_exact(image.size.w * image.channels) {
+            runs.add_row(row.chunks_exact(image.channels).map(|pixel| pixel[DEPTH]));
         }
-        DepthRuns { runs, maxima }
+        runs.finish()
     }
 
     /// The largest depth inside `window` (whose width the runs were made for), at least 0.
@@ -125,6 +92,90 @@ impl DepthRuns {
         debug_assert!(window.x0 < self.runs, "window inside the image");
         let rows = self.maxima[window.y0 * self.runs..].chunks_exact(self.runs).take(window.size.h);
         rows.fold(0.0, |m, row| m.max(row[window.x0]))
+    }
+}
+
+/// [`DepthRuns`] of an image given row by row, so that an image being painted can give each
+/// row while it is still in cache. By van Herk's algorithm: per `w`-aligned block, the maxima
+/// from the block's start and to its end, two of which make up any run. Eight rows side by
+/// side, so that the running maxima are vector operations rather than chains of dependent
+/// comparisons.
+pub struct DepthRunsBuilder {
+    w: usize,
+    runs: usize,
+    maxima: Vec<f32>,
+    /// Per column, the depth of the rows of the group being collected.
+    depth: Vec<[f32; RUN_ROWS]>,
+    /// Rows collected in the group.
+    rows: usize,
+    from_start: Vec<[f32; RUN_ROWS]>,
+    to_end: Vec<[f32; RUN_ROWS]>,
+}
+
+/// Rows that [`DepthRunsBuilder`] processes side by side.
+const RUN_ROWS: usize = 8;
+
+impl DepthRunsBuilder {
+    /// A builder for the runs of width `w ≥ 1` of an image of `size` (at least `w` wide).
+    pub fn new(size: Size, w: usize) -> DepthRunsBuilder {
+        assert!(w >= 1 && w <= size.w, "runs of width {w} in rows of {}", size.w);
+        let runs = size.w - w + 1;
+        let columns = vec![[0.0f32; RUN_ROWS]; size.w];
+        DepthRunsBuilder {
+            w,
+            runs,
+            maxima: Vec::with_capacity(runs * size.h),
+            depth: columns.clone(),
+            rows: 0,
+            from_start: columns.clone(),
+            to_end: columns,
+        }
+    }
+
+    /// Takes the next row's depth, one value per column.
+    pub fn add_row(&mut self, depth: impl Iterator<Item = f32>) {
+        let r = self.rows;
+        for (d, z) in self.depth.iter_mut().zip(depth) {
+            d[r] = z;
+        }
+        self.rows += 1;
+        if self.rows == RUN_ROWS {
+            self.flush();
+        }
+    }
+
+    /// The runs of every row given.
+    pub fn finish(mut self) -> DepthRuns {
+        self.flush();
+        debug_assert_eq!(self.maxima.len(), self.maxima.capacity(), "every row given");
+        DepthRuns { runs: self.runs, maxima: self.maxima }
+    }
+
+    /// The runs of the rows collected (lanes past them hold stale values, which no run of
+    /// those rows reads).
+    fn flush(&mut self) {
+        let max = |a: [f32; RUN_ROWS], b: [f32; RUN_ROWS]| -> [f32; RUN_ROWS] {
+            std::array::from_fn(|r| if b[r] > a[r] { b[r] } else { a[r] })
+        };
+        let w = self.w;
+        let blocks = self.depth.chunks(w).zip(self.from_start.chunks_mut(w)).zip(self.to_end.chunks_mut(w));
+        for ((block, start), end) in blocks {
+            let mut m = [f32::NEG_INFINITY; RUN_ROWS];
+            for (s, &d) in start.iter_mut().zip(block) {
+                m = max(m, d);
+                *s = m;
+            }
+            let mut m = [f32::NEG_INFINITY; RUN_ROWS];
+            for (e, &d) in end.iter_mut().zip(block).rev() {
+                m = max(m, d);
+                *e = m;
+            }
+        }
+        for r in 0..self.rows {
+            let (to_end, from_start) = (&self.to_end, &self.from_start[w - 1..]);
+            self.maxima.extend((0..self.runs).map(|x| to_end[x][r].max(from_start[x][r])));
+        }
+        self.rows = 0;
     }
 }
 

@@ -1,6 +1,6 @@
 //! The generator: a sample as a pure function of (recipe, seed, index), in memory.
 
-use crate::appearance::{Appearance, DepthRuns};
+use crate::appearance::{Appearance, DepthRuns, DepthRunsBuilder, DEPTH, PLANES_WITHOUT_NORMALS};
 use crate::coco::Coco;
 use crate::compose::{draw_layer, Added, Composite, Layer};
 use crate::dist::{self, sample_rng, SampleRng};
@@ -117,7 +117,7 @@ impl Generator {
         let mut rng = sample_rng(self.seed, index);
         let mut times = StepTimes::default();
         let clock = Instant::now();
-        let images = self.draw_images(&mut rng)?;
+        let (images, depth_runs) = self.draw_images(&mut rng)?;
         times.textures = clock.elapsed();
         let clock = Instant::now();
         let shapes = self.draw_shapes(&mut rng)?;
@@ -133,9 +133,6 @@ impl Generator {
         let mut flows = vec![first.draw.clone()];
         let mut depth_offsets = Vec::new();
         let mut added = Vec::new();
-        let clock = Instant::now();
-        let depth_runs: Vec<DepthRuns> = images.iter().map(|image| DepthRuns::new(image, size.w)).collect();
-        times.merge += clock.elapsed();
         for id in 1..=added_layers {
             let clock = Instant::now();
             let pick_image = dist::index(&mut rng, images.len());
@@ -169,18 +166,37 @@ impl Generator {
     }
 
     /// The sample's pool of static images, each at least a quarter larger than the output in
-    /// both directions (procedural) or the source frame (data set), so layers take random crops.
-    fn draw_images(&self, rng: &mut SampleRng) -> anyhow::Result<Vec<Appearance>> {
-        let n = self.recipe.textures_per_sample as usize;
+    /// both directions (procedural) or the source frame (data set), so layers take random crops;
+    /// with the [`DepthRuns`] of each for windows of the output's width.
+    fn draw_images(&self, rng: &mut SampleRng) -> anyhow::Result<(Vec<Appearance>, Vec<DepthRuns>)> {
+        let (n, run_width) = (self.recipe.textures_per_sample as usize, self.size.w);
         match &self.textures {
             Textures::Procedural => {
                 let pool = Size { w: self.size.w + self.size.w / 4, h: self.size.h + self.size.h / 4 };
                 let mut buffers = TEXTURE_BUFFERS.take();
-                Ok((0..n).map(|_| procedural::texture_in(rng, pool, buffers.pop().unwrap_or_default())).collect())
+                let mut draw = || {
+                    // The runs take each row as it is painted, while it is in cache.
+                    let mut runs = DepthRunsBuilder::new(pool, run_width);
+                    let image = procedural::texture_in(rng, pool, buffers.pop().unwrap_or_default(), |row| {
+                        runs.add_row(row.chunks_exact(PLANES_WITHOUT_NORMALS).map(|pixel| pixel[DEPTH]))
+                    });
+                    (image, runs.finish())
+                };
+                Ok((0..n).map(|_| draw()).unzip())
             }
-            Textures::Dataset(dataset) => (0..n)
-                .map(|_| dataset.load(dist::index(rng, dataset.frames.len()), self.size, self.recipe.environment_depth))
-                .collect(),
+            Textures::Dataset(dataset) => {
+                let mut draw = || -> anyhow::Result<(Appearance, DepthRuns)> {
+                    let image = dataset.load(
+                        dist::index(rng, dataset.frames.len()),
+                        self.size,
+                        self.recipe.environment_depth,
+                    )?;
+                    let runs = DepthRuns::new(&image, run_width);
+                    Ok((image, runs))
+                };
+                let pairs = (0..n).map(|_| draw()).collect::<anyhow::Result<Vec<_>>>()?;
+                Ok(pairs.into_iter().unzip())
+            }
         }
     }
 

@@ -7,13 +7,13 @@ use crate::grid::{floor_i32, Size};
 
 /// Draws one procedural static image of `size` (no normals).
 pub fn texture(rng: &mut SampleRng, size: Size) -> Appearance {
-    texture_in(rng, size, Vec::new())
+    texture_in(rng, size, Vec::new(), |_| {})
 }
 
 /// [`texture`] in the storage of `buffer`, which may hold anything: every value is painted,
 /// so a buffer kept from an earlier image saves the allocation, its page faults and zeroing,
-/// and never shows.
-pub fn texture_in(rng: &mut SampleRng, size: Size, buffer: Vec<f32>) -> Appearance {
+/// and never shows. Each row, once painted, is handed to `each_row` while it is in cache.
+pub fn texture_in(rng: &mut SampleRng, size: Size, buffer: Vec<f32>, mut each_row: impl FnMut(&[f32])) -> Appearance {
     let palette: Vec<[f32; 3]> =
         (0..dist::int(rng, 2, 5)).map(|_| std::array::from_fn(|_| dist::uniform(rng, 0.03, 0.9) as f32)).collect();
     let pattern = Pattern::draw(rng, size);
@@ -42,6 +42,7 @@ pub fn texture_in(rng: &mut SampleRng, size: Size, buffer: Vec<f32>) -> Appearan
             reliefs: relief.row(y, &mut relief_row),
         };
         look.paint_row(y, &rows, row);
+        each_row(row);
     }
     Appearance { size, channels, data }
 }
