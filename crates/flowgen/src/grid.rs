@@ -491,6 +491,7 @@ unsafe fn backwarp_sparse_row_avx2(
     use std::arch::x86_64::*;
     let [[u_lo, u_hi], [v_lo, v_hi]] = reach.map(|axis| axis.map(|b| _mm256_set1_ps(b)));
     let zero = _mm256_setzero_ps();
+    let lane_index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let n = out.len().min(flow[0].len()).min(flow[1].len());
     let body = n - n % 8;
     let mut positive: Option<std::ops::Range<usize>> = None;
@@ -503,11 +504,28 @@ unsafe fn backwarp_sparse_row_avx2(
             continue;
         }
         let t = window.taps8(u, v);
-        // SAFETY: the taps lie inside the window, which lies in `src` (`fits_taps8`).
-        let gather = |i: __m256i| _mm256_i32gather_ps::<4>(src.as_ptr(), i);
         let below = _mm256_add_epi32(t.top_left, t.down);
         let corners = [t.top_left, _mm256_add_epi32(t.top_left, t.right), below, _mm256_add_epi32(below, t.right)];
-        let sample = _mm256_and_ps(mix8(corners.map(gather), t.weights()), reaches);
+        // Where the flow is smooth, the eight pixels' taps are often consecutive: each corner
+        // is then one load of eight floats, the same ones the gathers would read.
+        let first = _mm256_extract_epi32::<0>(t.top_left);
+        let consecutive = _mm256_and_si256(
+            _mm256_cmpeq_epi32(t.top_left, _mm256_add_epi32(_mm256_set1_epi32(first), lane_index)),
+            _mm256_and_si256(
+                _mm256_cmpeq_epi32(t.right, _mm256_set1_epi32(1)),
+                _mm256_cmpeq_epi32(t.down, _mm256_set1_epi32(_mm256_extract_epi32::<0>(t.down))),
+            ),
+        );
+        let values = if _mm256_movemask_epi8(consecutive) == -1 {
+            let (first, down) = (first as usize, _mm256_extract_epi32::<0>(t.down) as usize);
+            // SAFETY: the loads read the taps of the eight pixels, which lie inside the window,
+            // which lies in `src` (`fits_taps8`).
+            [first, first + 1, first + down, first + down + 1].map(|i| _mm256_loadu_ps(src[i..i + 8].as_ptr()))
+        } else {
+            // SAFETY: the taps lie inside the window, which lies in `src` (`fits_taps8`).
+            corners.map(|i| _mm256_i32gather_ps::<4>(src.as_ptr(), i))
+        };
+        let sample = _mm256_and_ps(mix8(values, t.weights()), reaches);
         // SAFETY: k + 8 ≤ n, the length of `out`.
         _mm256_storeu_ps(out[k..].as_mut_ptr(), sample);
         let above = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(sample, zero)) as u32;
@@ -616,22 +634,24 @@ mod tests {
         let plane = Size { w: 37, h: 29 };
         let src: Vec<f32> = (0..plane.len()).map(|i| [0.0, 1.0, ((i * 7919) % 1013) as f32 / 1013.0][i % 3]).collect();
         let windows = [Window::full(plane), Window { stride: plane.w, x0: 5, y0: 3, size: Size { w: 23, h: 17 } }];
-        let flows = |n: usize, scale: f32| -> [Vec<f32>; 2] {
-            [0.37f32, 0.61].map(|phase| (0..n).map(|k| (k as f32 * phase).sin() * scale).collect())
+        // An offset plus a wave; a small wave keeps eight pixels' taps consecutive (the vector
+        // path's plain loads), a large one scatters them (its gathers).
+        let flows = |n: usize, (offset, scale): (f32, f32)| -> [Vec<f32>; 2] {
+            [0.37f32, 0.61].map(|phase| (0..n).map(|k| offset + (k as f32 * phase).sin() * scale).collect())
         };
         for window in windows {
             let Size { w, h } = window.size;
             for bounds in [[0, 0, w, h], [3, 2, 11, 9], [w - 4, h - 3, w, h]] {
-                for scale in [0.0, 0.4, 6.5, 60.0] {
+                for wave in [(0.0, 0.0), (0.0, 0.4), (0.0, 6.5), (0.0, 60.0), (2.3, 0.01), (-1.6, 0.02)] {
                     for (x0, len, y) in [(0, 40, 0), (1, 17, 5), (7, 8, h - 1), (2, 1, 4), (3, 0, 2)] {
-                        let [fx, fy] = flows(len, scale);
+                        let [fx, fy] = flows(len, wave);
                         let (mut dispatched, mut portable) = (vec![9.0; len], vec![0.0; len]);
                         let got = backwarp_sparse_row(&src, window, bounds, [&fx, &fy], [x0, y], &mut dispatched);
                         let reach = sample_reach(bounds, window.size);
                         let want =
                             backwarp_sparse_row_portable(&src, window, reach, [&fx, &fy], [x0, y], &mut portable);
                         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                        let case = format!("window {window:?}, bounds {bounds:?}, scale {scale}, row {y} from {x0}");
+                        let case = format!("window {window:?}, bounds {bounds:?}, flow {wave:?}, row {y} from {x0}");
                         assert_eq!(bits(&dispatched), bits(&portable), "{case}");
                         assert_eq!(got, want, "{case}");
                     }
