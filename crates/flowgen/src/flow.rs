@@ -106,17 +106,11 @@ impl FlowDraw {
         for y in 0..size.h {
             let py = y as f64 + 0.5;
             let rows = [b[0] + m[0][1] * py, b[1] + m[1][1] * py];
-            // This row of each plane, as slices indexed by column (which vectorizes).
-            let planes = [&mut flow.x, &mut flow.y].map(|plane| {
-                plane.resize(plane.len() + size.w, 0.0);
-                let start = plane.len() - size.w;
-                &mut plane[start..]
-            });
+            // Each plane's row is appended as it is computed (not zeroed first).
+            let planes = [&mut flow.x, &mut flow.y];
             let Some((grid, columns, grid_rows)) = &local else {
-                for (d, out) in planes.into_iter().enumerate() {
-                    for (out, &px) in out.iter_mut().zip(&centres) {
-                        *out = (rows[d] + m[d][0] * px) as f32;
-                    }
+                for (d, plane) in planes.into_iter().enumerate() {
+                    plane.extend(centres.iter().map(|&px| (rows[d] + m[d][0] * px) as f32));
                 }
                 continue;
             };
@@ -132,11 +126,9 @@ impl FlowDraw {
                     }
                 }
             }
-            for (d, out) in planes.into_iter().enumerate() {
-                let (top, bottom) = (&top[d][..size.w], &bottom[d][..size.w]);
-                for x in 0..size.w {
-                    out[x] = (rows[d] + m[d][0] * centres[x] + lerp(top[x], bottom[x], cy.frac)) as f32;
-                }
+            for (d, plane) in planes.into_iter().enumerate() {
+                let grid_x = top[d].iter().zip(&bottom[d]).map(|(&top, &bottom)| lerp(top, bottom, cy.frac));
+                plane.extend(centres.iter().zip(grid_x).map(|(&px, g)| (rows[d] + m[d][0] * px + g) as f32));
             }
         }
         flow
