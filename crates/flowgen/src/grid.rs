@@ -345,6 +345,29 @@ pub struct Taps8 {
 
 #[cfg(target_arch = "x86_64")]
 impl Taps8 {
+    /// Whether the eight pixels' top-left taps are consecutive pixels, each with its right
+    /// and lower neighbours as its other taps (none clamped at the window's edge), so that
+    /// each row of taps is nine consecutive pixels.
+    ///
+    /// # Safety
+    ///
+    /// Outside code compiled for AVX2, the caller makes sure the CPU has it. The function reads
+    /// no memory.
+    #[target_feature(enable = "avx2")]
+    pub fn consecutive(&self) -> bool {
+        use std::arch::x86_64::*;
+        let first = _mm256_set1_epi32(_mm256_extract_epi32::<0>(self.top_left));
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let all = _mm256_and_si256(
+            _mm256_cmpeq_epi32(self.top_left, _mm256_add_epi32(first, lanes)),
+            _mm256_and_si256(
+                _mm256_cmpeq_epi32(self.right, _mm256_set1_epi32(1)),
+                _mm256_cmpeq_epi32(self.down, _mm256_set1_epi32(_mm256_extract_epi32::<0>(self.down))),
+            ),
+        );
+        _mm256_movemask_epi8(all) == -1
+    }
+
     /// The weights as [`mix8`] takes them: `[fx, 1 − fx, fy, 1 − fy]`.
     pub fn weights(&self) -> [std::arch::x86_64::__m256; 4] {
         [self.fx, self.gx, self.fy, self.gy]
@@ -491,7 +514,6 @@ unsafe fn backwarp_sparse_row_avx2(
     use std::arch::x86_64::*;
     let [[u_lo, u_hi], [v_lo, v_hi]] = reach.map(|axis| axis.map(|b| _mm256_set1_ps(b)));
     let zero = _mm256_setzero_ps();
-    let lane_index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let n = out.len().min(flow[0].len()).min(flow[1].len());
     let body = n - n % 8;
     let mut positive: Option<std::ops::Range<usize>> = None;
@@ -508,16 +530,9 @@ unsafe fn backwarp_sparse_row_avx2(
         let corners = [t.top_left, _mm256_add_epi32(t.top_left, t.right), below, _mm256_add_epi32(below, t.right)];
         // Where the flow is smooth, the eight pixels' taps are often consecutive: each corner
         // is then one load of eight floats, the same ones the gathers would read.
-        let first = _mm256_extract_epi32::<0>(t.top_left);
-        let consecutive = _mm256_and_si256(
-            _mm256_cmpeq_epi32(t.top_left, _mm256_add_epi32(_mm256_set1_epi32(first), lane_index)),
-            _mm256_and_si256(
-                _mm256_cmpeq_epi32(t.right, _mm256_set1_epi32(1)),
-                _mm256_cmpeq_epi32(t.down, _mm256_set1_epi32(_mm256_extract_epi32::<0>(t.down))),
-            ),
-        );
-        let values = if _mm256_movemask_epi8(consecutive) == -1 {
-            let (first, down) = (first as usize, _mm256_extract_epi32::<0>(t.down) as usize);
+        let values = if t.consecutive() {
+            let first = _mm256_extract_epi32::<0>(t.top_left) as usize;
+            let down = _mm256_extract_epi32::<0>(t.down) as usize;
             // SAFETY: the loads read the taps of the eight pixels, which lie inside the window,
             // which lies in `src` (`fits_taps8`).
             [first, first + 1, first + down, first + down + 1].map(|i| _mm256_loadu_ps(src[i..i + 8].as_ptr()))
