@@ -85,7 +85,7 @@ pub fn layout(has_normals: bool) -> Vec<(String, Storage)> {
         flow_0_to_t: crate::grid::Flow::zeros(0),
         flow_1_to_t: crate::grid::Flow::zeros(0),
         mask_t: Vec::new(),
-        top: std::array::from_fn(|_| Vec::new()),
+        top: None,
     };
     channels(&composite).into_iter().map(|c| (c.name, c.storage)).collect()
 }

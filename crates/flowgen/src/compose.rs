@@ -108,7 +108,8 @@ impl Layer<'_> {
 }
 
 /// The composite of a sample: frames 0, t, 1 with their buffers, flows towards t, `mask_t` of
-/// the top-most added layer, and (for checks) which layer is wholly on top at each pixel.
+/// the top-most added layer, and, when asked for (for checks), which layer is wholly on top at
+/// each pixel.
 #[derive(Debug, Clone)]
 pub struct Composite {
     pub size: Size,
@@ -117,8 +118,10 @@ pub struct Composite {
     pub flow_0_to_t: Flow,
     pub flow_1_to_t: Flow,
     pub mask_t: Vec<f32>,
-    /// Per frame, the id of the layer written with alpha 1 last, or [`MIXED`].
-    pub top: [Vec<u16>; 3],
+    /// Per frame, the id of the layer written with alpha 1 last, or [`MIXED`]: only in a
+    /// composite from [`Composite::build_tracked`] (and the layers [`Composite::add`]s to it),
+    /// as no output needs it.
+    pub top: Option<[Vec<u16>; 3]>,
 }
 
 /// An added layer with what Algorithm 1 draws for it besides GetLayer(): its id, `mask_t`, and
@@ -239,6 +242,15 @@ impl Composite {
     /// one by one ([`Composite::add`]), so the two agree in every value (a zero may differ in
     /// sign where a skipped value was negative).
     pub fn build(first: &Layer, added: &[Added], size: Size) -> Composite {
+        Composite::build_bands(first, added, size, false)
+    }
+
+    /// [`Composite::build`] with [`Composite::top`], for checks.
+    pub fn build_tracked(first: &Layer, added: &[Added], size: Size) -> Composite {
+        Composite::build_bands(first, added, size, true)
+    }
+
+    fn build_bands(first: &Layer, added: &[Added], size: Size, track_top: bool) -> Composite {
         let planes = first.image.channels;
         // The buffers fill up row by row as the first layer is merged (see `merge_first`).
         let rows = || Vec::with_capacity(size.len());
@@ -248,7 +260,7 @@ impl Composite {
             flow_0_to_t: Flow { x: rows(), y: rows() },
             flow_1_to_t: Flow { x: rows(), y: rows() },
             mask_t: added.last().map_or_else(|| vec![0.0; size.len()], |last| last.mask_t.alpha.clone()),
-            top: std::array::from_fn(|_| vec![0; size.len()]),
+            top: track_top.then(|| std::array::from_fn(|_| vec![0; size.len()])),
         };
         let (mut band, mut buffers) = (Band::default(), RowBuffers::default());
         for frame in [FRAME_0, FRAME_T, FRAME_1] {
@@ -323,7 +335,7 @@ impl Composite {
     /// vectorizes.
     fn merge(&mut self, frame: usize, layer: &Layer, id: u16, position: usize, band: &Band, buffers: &mut RowBuffers) {
         let w = self.size.w;
-        let (planes, mut dest_flow, top) = self.frame_mut(frame);
+        let (planes, mut dest_flow, mut top) = self.frame_mut(frame);
         let position_id = position as u16;
         for r in 0..band.rows.len() {
             let y = band.rows.start + r;
@@ -345,22 +357,25 @@ impl Composite {
             for (dest, src) in dests.zip(buffers.src.chunks_exact(columns.len())).chain(flows.into_iter().flatten()) {
                 blend_row(dest, visible, src);
             }
-            for (top, &a) in top[row].iter_mut().zip(visible) {
-                if a > 0.0 {
-                    *top = if a >= 1.0 { id } else { MIXED };
+            if let Some(top) = top.as_deref_mut() {
+                for (top, &a) in top[row].iter_mut().zip(visible) {
+                    if a > 0.0 {
+                        *top = if a >= 1.0 { id } else { MIXED };
+                    }
                 }
             }
         }
     }
 
-    /// The buffers of `frame`: its planes, its flow towards t (none at t itself), and `top`.
-    fn frame_mut(&mut self, frame: usize) -> (&mut [Vec<f32>], Option<&mut Flow>, &mut [u16]) {
+    /// The buffers of `frame`: its planes, its flow towards t (none at t itself), and `top`
+    /// (if tracked).
+    fn frame_mut(&mut self, frame: usize) -> (&mut [Vec<f32>], Option<&mut Flow>, Option<&mut [u16]>) {
         let flow = match frame {
             FRAME_0 => Some(&mut self.flow_0_to_t),
             FRAME_1 => Some(&mut self.flow_1_to_t),
             _ => None,
         };
-        (&mut self.frames[frame], flow, &mut self.top[frame])
+        (&mut self.frames[frame], flow, self.top.as_mut().map(|top| top[frame].as_mut_slice()))
     }
 }
 

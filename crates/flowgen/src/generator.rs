@@ -93,9 +93,18 @@ impl Generator {
 
     /// Sample `index`.
     pub fn sample(&self, index: u64) -> anyhow::Result<Sample> {
+        self.sample_built(index, Composite::build)
+    }
+
+    /// [`Generator::sample`] with [`Composite::top`], for checks.
+    pub fn sample_tracked(&self, index: u64) -> anyhow::Result<Sample> {
+        self.sample_built(index, Composite::build_tracked)
+    }
+
+    fn sample_built(&self, index: u64, build: fn(&Layer, &[Added], Size) -> Composite) -> anyhow::Result<Sample> {
         self.with_layers(index, |first, added, mut report| {
             let clock = Instant::now();
-            let composite = Composite::build(first, added, self.size);
+            let composite = build(first, added, self.size);
             report.times.merge += clock.elapsed();
             Sample { index, composite, report }
         })

@@ -84,7 +84,7 @@ fn empty_and_full_masks() {
     let size = Size { w: 16, h: 12 };
     let (a, b) = (image(size, 2.0), image(Size { w: 16, h: 12 }, 0.5));
     let shift = |n: usize| Flow { x: vec![1.5; n], y: vec![-0.5; n] };
-    let mut c = Composite::build(&layer(&a, shift(size.len()), shift(size.len())), &[], size);
+    let mut c = Composite::build_tracked(&layer(&a, shift(size.len()), shift(size.len())), &[], size);
     let before = c.clone();
     c.add(&added(layer(&b, shift(size.len()), shift(size.len())), 1, Mask::new(vec![0.0; size.len()], size), 4.0));
     for f in [FRAME_0, FRAME_T, FRAME_1] {
@@ -103,7 +103,7 @@ fn empty_and_full_masks() {
     ));
     for f in [FRAME_0, FRAME_T, FRAME_1] {
         assert_eq!(c.frames[f], planes(size, 0.5), "a full mask leaves only the new layer at frame {f}");
-        assert!(c.top[f].iter().all(|&t| t == 2));
+        assert!(c.top.as_ref().expect("tracked")[f].iter().all(|&t| t == 2));
     }
     finite(&c);
 }

@@ -25,11 +25,12 @@ fn consistency(c: &Composite, frame: usize) -> (f32, f64) {
     let flow = if frame == FRAME_0 { &c.flow_0_to_t } else { &c.flow_1_to_t };
     let window = Window::full(size);
     let (mut agree, mut worst) = (0usize, 0.0f32);
+    let tops = c.top.as_ref().expect("a tracked composite");
     for i in 0..size.len() {
-        let top = c.top[frame][i];
+        let top = tops[frame][i];
         let (x, y) = ((i % size.w) as f32, (i / size.w) as f32);
         let taps = window.taps(x + flow.x[i], y + flow.y[i]);
-        if top == MIXED || taps.indices().iter().any(|&j| c.top[FRAME_T][j] != top) {
+        if top == MIXED || taps.indices().iter().any(|&j| tops[FRAME_T][j] != top) {
             continue;
         }
         agree += 1;
@@ -46,7 +47,7 @@ fn frames_0_and_1_are_backward_warps_of_t_where_the_top_layers_agree() {
         let g = generator(size);
         let (mut min_fraction, mut sum_fraction) = (1.0f64, 0.0);
         for index in 0..count {
-            let sample = g.sample(index).unwrap();
+            let sample = g.sample_tracked(index).unwrap();
             for frame in [FRAME_0, FRAME_1] {
                 let (worst, fraction) = consistency(&sample.composite, frame);
                 assert!(worst < 1e-5, "sample {index} frame {frame}: error {worst}");
@@ -305,8 +306,8 @@ fn a_composite_built_band_by_band_and_culled_equals_adding_the_layers_one_by_one
             Added { layer, id, mask_t, depth_shift }
         })
         .collect();
-    let built = Composite::build(&first, &added, size);
-    let mut one_by_one = Composite::build(&first, &[], size);
+    let built = Composite::build_tracked(&first, &added, size);
+    let mut one_by_one = Composite::build_tracked(&first, &[], size);
     for layer in &added {
         one_by_one.add(layer);
     }
@@ -326,5 +327,7 @@ fn a_composite_built_band_by_band_and_culled_equals_adding_the_layers_one_by_one
     assert!(differing.clone().all(|(&a, &b)| a == 0.0 && b == 0.0), "values differ");
     assert_eq!(built.top, one_by_one.top);
     // The test has layers that cover others wholly, so the skipping is exercised.
-    assert!(built.top.iter().flatten().any(|&id| id > 1));
+    assert!(built.top.iter().flatten().flatten().any(|&id| id > 1));
+    // Untracked, the same values.
+    assert_eq!(values(&Composite::build(&first, &added, size)), built_values);
 }
