@@ -437,19 +437,12 @@ fn deinterleave(pixels: &[f32], channels: usize, width: usize, planes: &mut [f32
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn deinterleave_avx2(pixels: &[f32], channels: usize, width: usize, planes: &mut [f32]) -> usize {
-    use crate::grid::transpose8;
-    use std::arch::x86_64::*;
+    use crate::grid::{load8, store8, transpose8};
     let mut k = 0;
     while k + 8 <= width && (k + 7) * channels + 8 <= pixels.len() {
-        let rows: [__m256; 8] = std::array::from_fn(|j| {
-            let pixel: &[f32; 8] = pixels[(k + j) * channels..][..8].try_into().expect("8 floats");
-            // SAFETY: the load reads the eight floats of `pixel`.
-            unsafe { _mm256_loadu_ps(pixel.as_ptr()) }
-        });
+        let rows = std::array::from_fn(|j| load8(pixels, (k + j) * channels));
         for (c, plane) in transpose8(rows).into_iter().take(channels).enumerate() {
-            let out: &mut [f32; 8] = (&mut planes[c * width + k..][..8]).try_into().expect("8 floats");
-            // SAFETY: the store writes the eight floats of `out`.
-            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), plane) };
+            store8(planes, c * width + k, plane);
         }
         k += 8;
     }

@@ -421,6 +421,36 @@ impl Window {
     }
 }
 
+/// The eight floats of `values` from `at` on, as a vector: an unaligned load, bounds-checked
+/// (`at + 8` past the end panics).
+///
+/// # Safety
+///
+/// Outside code compiled for AVX2, the caller makes sure the CPU has it.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub fn load8(values: &[f32], at: usize) -> std::arch::x86_64::__m256 {
+    let values: &[f32; 8] = values[at..at + 8].try_into().expect("8 floats");
+    // SAFETY: the load reads the eight floats of `values`.
+    unsafe { std::arch::x86_64::_mm256_loadu_ps(values.as_ptr()) }
+}
+
+/// Stores the lanes of `vector` into the eight floats of `out` from `at` on: an unaligned
+/// store, bounds-checked (`at + 8` past the end panics).
+///
+/// # Safety
+///
+/// Outside code compiled for AVX2, the caller makes sure the CPU has it.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub fn store8(out: &mut [f32], at: usize, vector: std::arch::x86_64::__m256) {
+    let out: &mut [f32; 8] = (&mut out[at..at + 8]).try_into().expect("8 floats");
+    // SAFETY: the store writes the eight floats of `out`.
+    unsafe { std::arch::x86_64::_mm256_storeu_ps(out.as_mut_ptr(), vector) }
+}
+
 /// The sample positions `p + f(p)` (pixel-index coordinates) of the eight pixels `k..k + 8`
 /// of the row `flow` belongs to, row `y` from column `x0` on; as the scalar paths compute them.
 ///
@@ -434,14 +464,31 @@ impl Window {
 pub fn positions8(flow: [&[f32]; 2], [x0, y]: [usize; 2], k: usize) -> [std::arch::x86_64::__m256; 2] {
     use std::arch::x86_64::*;
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
-    let load = |values: &[f32]| {
-        let values: &[f32; 8] = values[k..k + 8].try_into().expect("8 values");
-        // SAFETY: the load reads the eight floats of `values`.
-        unsafe { _mm256_loadu_ps(values.as_ptr()) }
-    };
     // Pixel indices below 2^24 are exact as floats, so `coord(x0 + k) + j` is `coord(x0 + k + j)`.
-    let u = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), load(flow[0]));
-    [u, _mm256_add_ps(_mm256_set1_ps(coord(y)), load(flow[1]))]
+    let u = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(coord(x0 + k)), lanes), load8(flow[0], k));
+    [u, _mm256_add_ps(_mm256_set1_ps(coord(y)), load8(flow[1], k))]
+}
+
+/// The 4 × 4 transpose of each 128-bit half of four vectors: lane `j` of vector `i` becomes
+/// lane `i` of vector `j`, in the low and the high half alike.
+///
+/// # Safety
+///
+/// Outside code compiled for AVX2, the caller makes sure the CPU has it. The function reads
+/// no memory.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub fn transpose4x2([r0, r1, r2, r3]: [std::arch::x86_64::__m256; 4]) -> [std::arch::x86_64::__m256; 4] {
+    use std::arch::x86_64::*;
+    let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
+    let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
+    [
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xee>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xee>(t1, t3),
+    ]
 }
 
 /// The 8 × 8 transpose of eight vectors: lane `j` of vector `i` becomes lane `i` of vector
@@ -456,15 +503,10 @@ pub fn positions8(flow: [&[f32]; 2], [x0, y]: [usize; 2], k: usize) -> [std::arc
 #[inline]
 pub fn transpose8(rows: [std::arch::x86_64::__m256; 8]) -> [std::arch::x86_64::__m256; 8] {
     use std::arch::x86_64::*;
+    // Each half of each group of four rows transposed, then the halves swapped across.
     let [r0, r1, r2, r3, r4, r5, r6, r7] = rows;
-    let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
-    let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
-    let (t4, t5) = (_mm256_unpacklo_ps(r4, r5), _mm256_unpackhi_ps(r4, r5));
-    let (t6, t7) = (_mm256_unpacklo_ps(r6, r7), _mm256_unpackhi_ps(r6, r7));
-    let (s0, s1) = (_mm256_shuffle_ps::<0x44>(t0, t2), _mm256_shuffle_ps::<0xee>(t0, t2));
-    let (s2, s3) = (_mm256_shuffle_ps::<0x44>(t1, t3), _mm256_shuffle_ps::<0xee>(t1, t3));
-    let (s4, s5) = (_mm256_shuffle_ps::<0x44>(t4, t6), _mm256_shuffle_ps::<0xee>(t4, t6));
-    let (s6, s7) = (_mm256_shuffle_ps::<0x44>(t5, t7), _mm256_shuffle_ps::<0xee>(t5, t7));
+    let [s0, s1, s2, s3] = transpose4x2([r0, r1, r2, r3]);
+    let [s4, s5, s6, s7] = transpose4x2([r4, r5, r6, r7]);
     [
         _mm256_permute2f128_ps::<0x20>(s0, s4),
         _mm256_permute2f128_ps::<0x20>(s1, s5),

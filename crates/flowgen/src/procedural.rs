@@ -110,20 +110,14 @@ impl Look {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn paint_row_avx2(&self, y: usize, rows: &Rows, row: &mut [f32]) -> usize {
-        use crate::grid::transpose8;
+        use crate::grid::{load8 as load, store8, transpose8};
         use std::arch::x86_64::*;
         const _: () = assert!(PLANES_WITHOUT_NORMALS == 7 && DEPTH == 6, "colour, albedo, depth");
         let channels = PLANES_WITHOUT_NORMALS;
-        let load = |values: &[f32], x: usize| {
-            let values: &[f32; 8] = values[x..x + 8].try_into().expect("8 values");
-            // SAFETY: the load reads the eight floats of `values`.
-            unsafe { _mm256_loadu_ps(values.as_ptr()) }
-        };
         let n = self.palette.len();
         let palette: [__m256; 3] = std::array::from_fn(|c| {
             let lanes: [f32; 8] = std::array::from_fn(|k| self.palette.get(k).map_or(0.0, |colour| colour[c]));
-            // SAFETY: the load reads the eight floats of `lanes`.
-            unsafe { _mm256_loadu_ps(lanes.as_ptr()) }
+            load(&lanes, 0)
         });
         let (zero, half, one) = (_mm256_set1_ps(0.0), _mm256_set1_ps(0.5), _mm256_set1_ps(1.0));
         let ([tx, ty], [cx, cy], py) = (self.tilt, self.centre, y as f32 + 0.5);
@@ -152,9 +146,7 @@ impl Look {
             let colour = albedo.map(|a| _mm256_mul_ps(a, shade));
             let planes = [colour[0], colour[1], colour[2], albedo[0], albedo[1], albedo[2], depth, zero];
             for (k, pixel) in transpose8(planes).into_iter().enumerate() {
-                let out: &mut [f32; 8] = (&mut row[(x + k) * channels..][..8]).try_into().expect("8 floats");
-                // SAFETY: the store writes the eight floats of `out`.
-                unsafe { _mm256_storeu_ps(out.as_mut_ptr(), pixel) };
+                store8(row, (x + k) * channels, pixel);
             }
             x += 8;
         }

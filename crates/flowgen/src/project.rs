@@ -175,17 +175,11 @@ unsafe fn splat_row_avx2(
     [x0, y]: [usize; 2],
     sign: f32,
 ) -> usize {
-    use crate::grid::transpose8;
+    use crate::grid::{load8 as load, store8, transpose8};
     use std::arch::x86_64::*;
-    let load = |values: &[f32], k: usize| {
-        let values: &[f32; 8] = values[k..k + 8].try_into().expect("8 values");
-        // SAFETY: the load reads the eight floats of `values`.
-        unsafe { _mm256_loadu_ps(values.as_ptr()) }
-    };
     let store = |vector: __m256| {
         let mut lanes = [0.0f32; 8];
-        // SAFETY: the store writes the eight floats of `lanes`.
-        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), vector) };
+        store8(&mut lanes, 0, vector);
         lanes
     };
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
@@ -398,6 +392,7 @@ impl NormalRow<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn normalize_avx2(&mut self, holes: &mut Vec<[u32; 2]>) -> usize {
+        use crate::grid::{store8, transpose4x2};
         use std::arch::x86_64::*;
         let (zero, one) = (_mm256_set1_ps(0.0), _mm256_set1_ps(1.0));
         let mut k = 0;
@@ -415,9 +410,7 @@ impl NormalRow<'_> {
             let vx = _mm256_and_ps(known, _mm256_div_ps(sum_x, weight));
             let vy = _mm256_and_ps(known, _mm256_div_ps(sum_y, weight));
             for (plane, v) in self.out.iter_mut().zip([vx, vy]) {
-                let plane: &mut [f32; 8] = (&mut plane[k..k + 8]).try_into().expect("8 floats");
-                // SAFETY: the store writes the eight floats of `plane`.
-                unsafe { _mm256_storeu_ps(plane.as_mut_ptr(), v) };
+                store8(plane, k, v);
             }
             let values = transpose4x2([vx, vy, _mm256_and_ps(known, one), zero]);
             for (j, pair) in values.into_iter().enumerate() {
@@ -440,28 +433,6 @@ impl NormalRow<'_> {
         }
         k
     }
-}
-
-/// The 4 × 4 transpose of each 128-bit half of four vectors: lane `j` of vector `i` becomes
-/// lane `i` of vector `j`, in the low and the high half alike.
-///
-/// # Safety
-///
-/// Outside code compiled for AVX2, the caller makes sure the CPU has it. The function reads
-/// no memory.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-fn transpose4x2([r0, r1, r2, r3]: [std::arch::x86_64::__m256; 4]) -> [std::arch::x86_64::__m256; 4] {
-    use std::arch::x86_64::*;
-    let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
-    let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
-    [
-        _mm256_shuffle_ps::<0x44>(t0, t2),
-        _mm256_shuffle_ps::<0xee>(t0, t2),
-        _mm256_shuffle_ps::<0x44>(t1, t3),
-        _mm256_shuffle_ps::<0xee>(t1, t3),
-    ]
 }
 
 /// A known pixel as the window sums of the hole filling take it: value, value, weight 1 and an
