@@ -13,16 +13,17 @@ pub enum Storage {
 
 impl Storage {
     /// The value as output: NaN becomes 0 and values past the type's range are clamped (±65504
-    /// for half). A last guard: the generator itself produces only finite values.
+    /// for half). A last guard: the generator itself produces only finite values. Plain
+    /// comparisons and selects, so that loops over it vectorize.
+    #[inline(always)]
     pub fn sanitize(self, v: f32) -> f32 {
-        sanitize_with(v, self.limit())
-    }
-
-    /// [`Storage::sanitize`] of every value of `values` into `out` (as long), vectorized.
-    pub fn sanitize_into(self, values: &[f32], out: &mut [f32]) {
         let limit = self.limit();
-        for (out, &v) in out.iter_mut().zip(values) {
-            *out = sanitize_with(v, limit);
+        let clamped = if v < -limit { -limit } else { v };
+        let clamped = if clamped > limit { limit } else { clamped };
+        if v.is_nan() {
+            0.0
+        } else {
+            clamped
         }
     }
 
@@ -32,18 +33,6 @@ impl Storage {
             Storage::Half => 65504.0,
             Storage::Float => f32::MAX,
         }
-    }
-}
-
-/// `v` clamped to `±limit`, NaN to 0: plain comparisons and selects, so that loops vectorize.
-#[inline(always)]
-fn sanitize_with(v: f32, limit: f32) -> f32 {
-    let clamped = if v < -limit { -limit } else { v };
-    let clamped = if clamped > limit { limit } else { clamped };
-    if v.is_nan() {
-        0.0
-    } else {
-        clamped
     }
 }
 
