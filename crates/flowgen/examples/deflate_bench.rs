@@ -52,8 +52,8 @@ fn run<const N: usize>(blocks: &[&[u8]], distances: &[usize]) {
                     out.resize(libdeflate.zlib_compress_bound(block.len()), 0);
                     total += libdeflate.zlib_compress(block, &mut out).expect("the bound fits");
                 } else {
-                    ours.zlib_compress(block, &mut out);
-                    total += out.len();
+                    out.resize(Compressor::<N>::zlib_compress_bound(block.len()), 0);
+                    total += ours.zlib_compress(block, &mut out);
                 }
             }
             times.push((start.elapsed().as_secs_f64(), total));

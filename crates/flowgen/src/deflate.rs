@@ -134,11 +134,13 @@ impl<const N: usize> Compressor<N> {
         2 + 4 + length + 6 * pieces + 8
     }
 
-    /// Compresses `input` into a zlib stream, appended to `out`.
-    pub fn zlib_compress(&mut self, input: &[u8], out: &mut Vec<u8>) {
-        let start = out.len();
-        out.resize(start + Self::zlib_compress_bound(input.len()), 0);
-        let mut bits = BitWriter { out: &mut out[start..], pos: 0, buf: 0, count: 0 };
+    /// Compresses `input` into a zlib stream at the start of `out`, which must hold
+    /// [`Compressor::zlib_compress_bound`] bytes, and returns the stream's length. What `out`
+    /// held is overwritten, so a buffer kept from earlier streams serves without being zeroed.
+    pub fn zlib_compress(&mut self, input: &[u8], out: &mut [u8]) -> usize {
+        let bound = Self::zlib_compress_bound(input.len());
+        assert!(out.len() >= bound, "{} bytes of output space for a bound of {bound}", out.len());
+        let mut bits = BitWriter { out, pos: 0, buf: 0, count: 0 };
         bits.bits(0x0178, 16); // CMF 0x78 (deflate, 32 KiB window), FLG 0x01 (fastest)
         let mut block_start = 0;
         loop {
@@ -151,9 +153,8 @@ impl<const N: usize> Compressor<N> {
             }
         }
         bits.align();
-        let length = bits.pos;
-        out.truncate(start + length);
-        out.extend_from_slice(&libdeflater::adler32(input).to_be_bytes());
+        bits.bytes(&libdeflater::adler32(input).to_be_bytes());
+        bits.pos
     }
 
     /// Greedy matching of one block from `start`: fills the symbols and their histograms and
@@ -671,9 +672,11 @@ mod tests {
     const DISTANCES: [usize; 6] = [1, 2, 4, 8, 512, 16896];
 
     fn round_trip(input: &[u8]) -> usize {
-        let mut out = Vec::new();
-        Compressor::new(DISTANCES).zlib_compress(input, &mut out);
-        assert!(out.len() <= Compressor::<6>::zlib_compress_bound(input.len()) - 8);
+        // Filled with garbage, which the stream must overwrite wherever it reaches.
+        let mut out = vec![0xa5; Compressor::<6>::zlib_compress_bound(input.len())];
+        let length = Compressor::new(DISTANCES).zlib_compress(input, &mut out);
+        assert!(length <= out.len() - 8);
+        out.truncate(length);
         let mut back = vec![0u8; input.len()];
         let n = Decompressor::new().zlib_decompress(&out, &mut back).expect("a valid zlib stream");
         assert_eq!(n, input.len());

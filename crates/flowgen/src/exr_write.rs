@@ -19,7 +19,8 @@ const LINES_PER_BLOCK: usize = 16;
 const SHORT_DISTANCES: [usize; 2] = [1, 2];
 
 /// Encodes samples into complete EXR files, one after another, reusing its buffers: a fresh
-/// file-sized buffer per sample would be faulted in (and zeroed by the kernel) every time.
+/// file-sized buffer per sample would be faulted in (and zeroed by the kernel) every time,
+/// and so the file buffer only ever grows, and each file overwrites the one before it.
 #[derive(Default)]
 pub struct ExrEncoder {
     blocks: Option<BlockEncoder>,
@@ -38,23 +39,27 @@ impl ExrEncoder {
             Some(blocks) if blocks.bytes_per_row == bytes_per_row => blocks,
             slot => slot.insert(BlockEncoder::new(bytes_per_row)),
         };
-        let file = &mut self.file;
-        file.clear();
-        file.extend_from_slice(&header(size, &sorted));
-        let table = file.len();
+        let header = header(size, &sorted);
         let count = size.h.div_ceil(LINES_PER_BLOCK);
-        file.resize(table + 8 * count, 0);
-        for b in 0..count {
-            let offset = file.len() as u64;
-            file[table + 8 * b..][..8].copy_from_slice(&offset.to_le_bytes());
-            file.extend_from_slice(&((b * LINES_PER_BLOCK) as i32).to_le_bytes());
-            let length_at = file.len();
-            file.extend_from_slice(&[0; 4]);
-            blocks.compress(size, &sorted, b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h), file);
-            let length = (file.len() - length_at - 4) as i32;
-            file[length_at..][..4].copy_from_slice(&length.to_le_bytes());
+        let table = header.len();
+        // Per block: its first line, its length and at most its bound.
+        let block_bound = 8 + BlockEncoder::bound(bytes_per_row * LINES_PER_BLOCK.min(size.h));
+        let bound = table + 8 * count + count * block_bound;
+        if self.file.len() < bound {
+            self.file.resize(bound, 0);
         }
-        file
+        let file = self.file.as_mut_slice();
+        file[..table].copy_from_slice(&header);
+        let mut length = table + 8 * count;
+        for b in 0..count {
+            file[table + 8 * b..][..8].copy_from_slice(&(length as u64).to_le_bytes());
+            file[length..][..4].copy_from_slice(&((b * LINES_PER_BLOCK) as i32).to_le_bytes());
+            let rows = b * LINES_PER_BLOCK..((b + 1) * LINES_PER_BLOCK).min(size.h);
+            let data = blocks.compress(size, &sorted, rows, &mut file[length + 8..]);
+            file[length + 4..][..4].copy_from_slice(&(data as i32).to_le_bytes());
+            length += 8 + data;
+        }
+        &self.file[..length]
     }
 }
 
@@ -125,11 +130,17 @@ impl BlockEncoder {
         }
     }
 
+    /// The most bytes [`BlockEncoder::compress`] writes for a block of `total` bytes.
+    fn bound(total: usize) -> usize {
+        Compressor::<3>::zlib_compress_bound(total).max(total)
+    }
+
     /// One ZIP block: per scanline, per channel, the little-endian samples; then the
     /// byte-plane split (even bytes first), the delta predictor, and zlib. Stored raw if that
-    /// is not smaller. Appended to `out`. The split is written directly, channel row by
-    /// channel row ([`split_row`]).
-    fn compress(&mut self, size: Size, channels: &[&Channel], rows: std::ops::Range<usize>, out: &mut Vec<u8>) {
+    /// is not smaller. Written at the start of `out` (which holds [`BlockEncoder::bound`]
+    /// bytes); returns its length. The split is written directly, channel row by channel row
+    /// ([`split_row`]).
+    fn compress(&mut self, size: Size, channels: &[&Channel], rows: std::ops::Range<usize>, out: &mut [u8]) -> usize {
         let total = self.bytes_per_row * rows.len();
         let split = &mut self.split;
         split.resize(total, 0);
@@ -150,15 +161,16 @@ impl BlockEncoder {
         for (p, s) in predicted[1..].iter_mut().zip(split.windows(2)) {
             *p = s[1].wrapping_sub(s[0]).wrapping_add(128);
         }
-        let start = out.len();
-        self.compressor.zlib_compress(predicted, out);
-        if out.len() - start < total {
-            return;
+        let length = self.compressor.zlib_compress(predicted, out);
+        if length < total {
+            return length;
         }
         // Stored uncompressed: the split undone, in plain little-endian order.
-        out.truncate(start);
         let (even, odd) = split.split_at(total / 2);
-        out.extend(even.iter().zip(odd).flat_map(|(&e, &o)| [e, o]));
+        for ((pair, &e), &o) in out[..total].chunks_exact_mut(2).zip(even).zip(odd) {
+            pair.copy_from_slice(&[e, o]);
+        }
+        total
     }
 }
 
