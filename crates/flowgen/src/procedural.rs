@@ -167,8 +167,9 @@ fn gradient(palette: &[[f32; 3]], s: f32) -> [f32; 3] {
 enum Pattern {
     /// Two octaves of value noise.
     Noise(ValueNoise, ValueNoise),
-    /// Smooth stripes across direction `dir` with `period` pixels.
-    Stripes { dir: [f32; 2], period: f32, phase: f32 },
+    /// Smooth stripes across direction `dir` with `period` pixels: `0.5 + 0.5 sin(a)` with the
+    /// angle `a = 2π u / period + phase` of the position `u` along `dir`.
+    Stripes(Stripes),
     /// Checkers of `cell` pixels, rotated to `dir`.
     Checkers { dir: [f32; 2], cell: f32 },
 }
@@ -182,11 +183,11 @@ impl Pattern {
                 let fine = ValueNoise::new(rng, size, coarse.cell / 2.3);
                 Pattern::Noise(coarse, fine)
             }
-            1 => Pattern::Stripes {
-                dir,
-                period: dist::uniform(rng, 4.0, 64.0) as f32,
-                phase: dist::uniform(rng, 0.0, std::f64::consts::TAU) as f32,
-            },
+            1 => {
+                let period = dist::uniform(rng, 4.0, 64.0);
+                let phase = dist::uniform(rng, 0.0, std::f64::consts::TAU);
+                Pattern::Stripes(Stripes::new(dir.map(f64::from), period, phase, size.w))
+            }
             _ => Pattern::Checkers { dir, cell: dist::uniform(rng, 6.0, 64.0) as f32 },
         }
     }
@@ -201,10 +202,7 @@ impl Pattern {
                 let (a, b) = (a.row(y, a_row), b.row(y, b_row));
                 out.extend(a.iter().zip(b).map(|(&a, &b)| 0.65 * a + 0.35 * b));
             }
-            Pattern::Stripes { dir, period, phase } => out.extend((0..width).map(|x| {
-                let u = (x as f32 + 0.5) * dir[0] + py * dir[1];
-                0.5 + 0.5 * (u / period * std::f32::consts::TAU + phase).sin()
-            })),
+            Pattern::Stripes(stripes) => stripes.row(y, out),
             Pattern::Checkers { dir, cell } => out.extend((0..width).map(|x| {
                 let px = x as f32 + 0.5;
                 let u = (px * dir[0] + py * dir[1]) / cell;
@@ -212,6 +210,36 @@ impl Pattern {
                 ((floor_i32(u) + floor_i32(v)) & 1) as f32
             })),
         }
+    }
+}
+
+/// The columns' part of the stripes' angle, as sine and cosine, so that a row needs one sine
+/// and cosine of its own part and then a product sum per pixel (the angle of a pixel is the
+/// sum of the two: `sin(a + b) = sin a cos b + cos a sin b`).
+struct Stripes {
+    /// The angle per pixel along y, and its offset (the phase).
+    per_row: f64,
+    phase: f64,
+    /// Per column, `[sin, cos]` of its angle.
+    columns: Vec<[f32; 2]>,
+}
+
+impl Stripes {
+    fn new(dir: [f64; 2], period: f64, phase: f64, width: usize) -> Stripes {
+        let per_pixel = dir.map(|d| d / period * std::f64::consts::TAU);
+        let columns = (0..width)
+            .map(|x| {
+                let (s, c) = ((x as f64 + 0.5) * per_pixel[0]).sin_cos();
+                [s as f32, c as f32]
+            })
+            .collect();
+        Stripes { per_row: per_pixel[1], phase, columns }
+    }
+
+    fn row(&self, y: usize, out: &mut Vec<f32>) {
+        let (s, c) = ((y as f64 + 0.5) * self.per_row + self.phase).sin_cos();
+        let (s, c) = (s as f32, c as f32);
+        out.extend(self.columns.iter().map(|&[sx, cx]| 0.5 + 0.5 * (sx * c + cx * s)));
     }
 }
 
