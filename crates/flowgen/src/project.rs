@@ -268,7 +268,7 @@ fn normalize_and_fill(
     fallback: impl FnOnce() -> [f32; 2],
 ) -> (Flow, bool) {
     let grid = rect_size(target);
-    let mut out = Flow::zeros(grid.len());
+    let mut out = Flow { x: Vec::with_capacity(grid.len()), y: Vec::with_capacity(grid.len()) };
     normalize(acc, grid.w, &mut out, known, &mut fill_scratch.holes);
     let from_known = fill_listed_holes(&mut out, acc, known, grid, fill, fill_scratch, fallback);
     (out, from_known)
@@ -333,9 +333,10 @@ fn grow([x0, y0, x1, y1]: Rect, [left, top, right, bottom]: [usize; 4], size: Si
 }
 
 /// The normalisation of one projection's accumulator `acc` (rows of width `w`), in one pass:
-/// `out` (zeros on entry) gets the weighted means where any weight landed and `known` marks
-/// those pixels; the others (holes, left 0) go to `holes` in raster order, and `acc` becomes
-/// the known values as the hole filling sums them ([`known_value`]).
+/// `out` (empty on entry: rows are appended, not zeroed first) gets the weighted means where
+/// any weight landed and `known` marks those pixels; the others (holes, set to 0) go to
+/// `holes` in raster order, and `acc` becomes the known values as the hole filling sums them
+/// ([`known_value`]).
 fn normalize(acc: &mut [[f32; 4]], w: usize, out: &mut Flow, known: &mut Vec<bool>, holes: &mut Vec<[u32; 2]>) {
     known.clear();
     known.resize(acc.len(), false);
@@ -343,9 +344,8 @@ fn normalize(acc: &mut [[f32; 4]], w: usize, out: &mut Flow, known: &mut Vec<boo
     if w == 0 {
         return;
     }
-    let rows = acc.chunks_exact_mut(w).zip(out.x.chunks_exact_mut(w)).zip(out.y.chunks_exact_mut(w));
-    for (y, (((acc, xs), ys), known)) in rows.zip(known.chunks_exact_mut(w)).enumerate() {
-        let mut row = NormalRow { acc, out: [xs, ys], known, y: y as u32 };
+    for (y, (acc, known)) in acc.chunks_exact_mut(w).zip(known.chunks_exact_mut(w)).enumerate() {
+        let mut row = NormalRow { acc, out: [&mut out.x, &mut out.y], known, y: y as u32 };
         let mut done = 0;
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -356,11 +356,11 @@ fn normalize(acc: &mut [[f32; 4]], w: usize, out: &mut Flow, known: &mut Vec<boo
     }
 }
 
-/// One row of [`normalize`]: the accumulator, the output planes (zeros on entry) and the
-/// known marks of row `y`.
+/// One row of [`normalize`]: the accumulator, the output planes (which the row is appended
+/// to) and the known marks of row `y`.
 struct NormalRow<'a> {
     acc: &'a mut [[f32; 4]],
-    out: [&'a mut [f32]; 2],
+    out: [&'a mut Vec<f32>; 2],
     known: &'a mut [bool],
     y: u32,
 }
@@ -373,10 +373,13 @@ impl NormalRow<'_> {
             let weight = a[2];
             if weight > 0.0 {
                 let (vx, vy) = (a[0] / weight, a[1] / weight);
-                (self.out[0][x], self.out[1][x]) = (vx, vy);
+                self.out[0].push(vx);
+                self.out[1].push(vy);
                 self.known[x] = true;
                 *a = known_value(vx, vy);
             } else {
+                self.out[0].push(0.0);
+                self.out[1].push(0.0);
                 holes.push([x as u32, self.y]);
                 *a = [0.0; 4];
             }
@@ -410,7 +413,9 @@ impl NormalRow<'_> {
             let vx = _mm256_and_ps(known, _mm256_div_ps(sum_x, weight));
             let vy = _mm256_and_ps(known, _mm256_div_ps(sum_y, weight));
             for (plane, v) in self.out.iter_mut().zip([vx, vy]) {
-                store8(plane, k, v);
+                let mut lanes = [0.0; 8];
+                store8(&mut lanes, 0, v);
+                plane.extend_from_slice(&lanes);
             }
             let values = transpose4x2([vx, vy, _mm256_and_ps(known, one), zero]);
             for (j, pair) in values.into_iter().enumerate() {
@@ -857,14 +862,13 @@ mod tests {
                 })
                 .collect();
             let (mut fast_acc, mut fast_out, mut fast_known, mut fast_holes) =
-                (acc.clone(), Flow::zeros(w * h), Vec::new(), Vec::new());
+                (acc.clone(), Flow::zeros(0), Vec::new(), Vec::new());
             normalize(&mut fast_acc, w, &mut fast_out, &mut fast_known, &mut fast_holes);
             let (mut plain_acc, mut plain_out, mut plain_known, mut plain_holes) =
-                (acc, Flow::zeros(w * h), vec![false; w * h], Vec::new());
-            let rows =
-                plain_acc.chunks_exact_mut(w).zip(plain_out.x.chunks_exact_mut(w)).zip(plain_out.y.chunks_exact_mut(w));
-            for (y, (((acc, xs), ys), known)) in rows.zip(plain_known.chunks_exact_mut(w)).enumerate() {
-                NormalRow { acc, out: [xs, ys], known, y: y as u32 }.normalize(0, &mut plain_holes);
+                (acc, Flow::zeros(0), vec![false; w * h], Vec::new());
+            for (y, (acc, known)) in plain_acc.chunks_exact_mut(w).zip(plain_known.chunks_exact_mut(w)).enumerate() {
+                let out = [&mut plain_out.x, &mut plain_out.y];
+                NormalRow { acc, out, known, y: y as u32 }.normalize(0, &mut plain_holes);
             }
             let bits = |v: &[f32]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(fast_acc.as_flattened()), bits(plain_acc.as_flattened()), "{w}×{h}");
