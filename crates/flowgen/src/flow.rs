@@ -93,7 +93,9 @@ impl FlowDraw {
         self.render_rows(size)
     }
 
-    /// [`FlowDraw::render`] for the features the code is compiled for.
+    /// [`FlowDraw::render`] for the features the code is compiled for. Each component's row
+    /// is computed into a row buffer by a plain loop over slices, which the compiler
+    /// vectorizes, and then appended to its plane (not zeroed first).
     #[inline(always)]
     fn render_rows(&self, size: Size) -> Flow {
         let (m, b) = self.affine();
@@ -103,14 +105,17 @@ impl FlowDraw {
         // Per component, per column, the grid interpolated along x on grid rows `node` and
         // `node + 1`.
         let (mut top, mut bottom, mut node) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()], usize::MAX);
+        let mut row = vec![0.0f32; size.w];
         for y in 0..size.h {
             let py = y as f64 + 0.5;
             let rows = [b[0] + m[0][1] * py, b[1] + m[1][1] * py];
-            // Each plane's row is appended as it is computed (not zeroed first).
             let planes = [&mut flow.x, &mut flow.y];
             let Some((grid, columns, grid_rows)) = &local else {
                 for (d, plane) in planes.into_iter().enumerate() {
-                    plane.extend(centres.iter().map(|&px| (rows[d] + m[d][0] * px) as f32));
+                    for (out, &px) in row.iter_mut().zip(&centres) {
+                        *out = (rows[d] + m[d][0] * px) as f32;
+                    }
+                    plane.extend_from_slice(&row);
                 }
                 continue;
             };
@@ -127,8 +132,10 @@ impl FlowDraw {
                 }
             }
             for (d, plane) in planes.into_iter().enumerate() {
-                let grid_x = top[d].iter().zip(&bottom[d]).map(|(&top, &bottom)| lerp(top, bottom, cy.frac));
-                plane.extend(centres.iter().zip(grid_x).map(|(&px, g)| (rows[d] + m[d][0] * px + g) as f32));
+                for (((out, &px), &top), &bottom) in row.iter_mut().zip(&centres).zip(&top[d]).zip(&bottom[d]) {
+                    *out = (rows[d] + m[d][0] * px + lerp(top, bottom, cy.frac)) as f32;
+                }
+                plane.extend_from_slice(&row);
             }
         }
         flow
