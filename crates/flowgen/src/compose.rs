@@ -46,8 +46,7 @@ pub fn draw_layer<'a>(rng: &mut SampleRng, recipe: &Recipe, size: Size, image: &
     let draw = flow::draw(rng, recipe, size);
     let x0 = dist::int(rng, 0, (image.size.w - size.w) as u32) as usize;
     let y0 = dist::int(rng, 0, (image.size.h - size.h) as u32) as usize;
-    let f_t_to_1 = draw.render(size);
-    let f_range = f_t_to_1.range();
+    let (f_t_to_1, f_range) = draw.render(size);
     LayerDraw { draw, image, window: image.window(x0, y0, size), f_t_to_1, f_range }
 }
 

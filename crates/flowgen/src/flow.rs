@@ -4,7 +4,7 @@
 //! the distributions can be checked on the parameters and the field is computed in one pass.
 
 use crate::dist::{self, SampleRng};
-use crate::grid::{Flow, Size};
+use crate::grid::{value_range, Flow, Size};
 use crate::recipe::Recipe;
 
 /// The parameters of one SampleRandomFlow() draw.
@@ -71,8 +71,9 @@ impl FlowDraw {
     /// affine map `b + M·p`; the local grid is added by bilinear interpolation, whose
     /// interpolation along x on the two grid rows around a pixel row is computed once per
     /// column for all the pixel rows between the same two grid rows. Each component is written
-    /// along a row in its own pass, which the compiler vectorizes.
-    pub fn render(&self, size: Size) -> Flow {
+    /// along a row in its own pass, which the compiler vectorizes. Returns the field and its
+    /// [`Flow::range`].
+    pub fn render(&self, size: Size) -> (Flow, [[f32; 2]; 2]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 is present.
@@ -89,15 +90,16 @@ impl FlowDraw {
     /// The CPU has AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn render_avx2(&self, size: Size) -> Flow {
+    unsafe fn render_avx2(&self, size: Size) -> (Flow, [[f32; 2]; 2]) {
         self.render_rows(size)
     }
 
     /// [`FlowDraw::render`] for the features the code is compiled for. Each component's row
     /// is computed into a row buffer by a plain loop over slices, which the compiler
-    /// vectorizes, and then appended to its plane (not zeroed first).
+    /// vectorizes, and then appended to its plane (not zeroed first) and taken into the
+    /// component's range while in cache.
     #[inline(always)]
-    fn render_rows(&self, size: Size) -> Flow {
+    fn render_rows(&self, size: Size) -> (Flow, [[f32; 2]; 2]) {
         let (m, b) = self.affine();
         let mut flow = Flow { x: Vec::with_capacity(size.len()), y: Vec::with_capacity(size.len()) };
         let centres: Vec<f64> = (0..size.w).map(|x| x as f64 + 0.5).collect();
@@ -106,6 +108,12 @@ impl FlowDraw {
         // `node + 1`.
         let (mut top, mut bottom, mut node) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()], usize::MAX);
         let mut row = vec![0.0f32; size.w];
+        let mut range = [[f32::INFINITY, f32::NEG_INFINITY]; 2];
+        let mut extend = |plane: &mut Vec<f32>, row: &[f32], d: usize| {
+            plane.extend_from_slice(row);
+            let [lo, hi] = value_range(row);
+            range[d] = [range[d][0].min(lo), range[d][1].max(hi)];
+        };
         for y in 0..size.h {
             let py = y as f64 + 0.5;
             let rows = [b[0] + m[0][1] * py, b[1] + m[1][1] * py];
@@ -115,7 +123,7 @@ impl FlowDraw {
                     for (out, &px) in row.iter_mut().zip(&centres) {
                         *out = (rows[d] + m[d][0] * px) as f32;
                     }
-                    plane.extend_from_slice(&row);
+                    extend(plane, &row, d);
                 }
                 continue;
             };
@@ -135,10 +143,10 @@ impl FlowDraw {
                 for (((out, &px), &top), &bottom) in row.iter_mut().zip(&centres).zip(&top[d]).zip(&bottom[d]) {
                     *out = (rows[d] + m[d][0] * px + lerp(top, bottom, cy.frac)) as f32;
                 }
-                plane.extend_from_slice(&row);
+                extend(plane, &row, d);
             }
         }
-        flow
+        (flow, range)
     }
 
     /// The affine part as `(M, b)` with flow `M·p + b` (M indexed `[out][in]`).
@@ -198,4 +206,23 @@ impl LocalGrid {
 
 fn lerp(a: f64, b: f64, t: f64) -> f64 {
     a + (b - a) * t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The range taken row by row while rendering is that of the whole field, for draws with
+    /// and without each term, at sizes down to one pixel.
+    #[test]
+    fn the_rendered_range_is_the_fields() {
+        let recipe = Recipe::default();
+        let mut rng = crate::dist::sample_rng(7, 3);
+        for size in [Size { w: 1, h: 1 }, Size { w: 13, h: 5 }, Size { w: 64, h: 48 }] {
+            for _ in 0..40 {
+                let (field, range) = draw(&mut rng, &recipe, size).render(size);
+                assert_eq!(range, field.range(), "{size:?}");
+            }
+        }
+    }
 }

@@ -212,7 +212,7 @@ fn sparse_mask_warp_equals_the_plain_warp() {
 /// The random flows of layers `0..n` of sample `index` at `size`, with the recipe `recipe`.
 fn drawn_flows(recipe: &Recipe, size: Size, index: u64, n: usize) -> Vec<Flow> {
     let mut rng = sample_rng(7, index);
-    (0..n).map(|_| quintet_flowgen::flow::draw(&mut rng, recipe, size).render(size)).collect()
+    (0..n).map(|_| quintet_flowgen::flow::draw(&mut rng, recipe, size).render(size).0).collect()
 }
 
 #[test]
