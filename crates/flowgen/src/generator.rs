@@ -20,6 +20,8 @@ thread_local! {
     /// The storage of the last sample's procedural images, for the next sample's, for the
     /// same reason ([`procedural::texture_in`] paints every value).
     static TEXTURE_BUFFERS: std::cell::Cell<Vec<Vec<f32>>> = std::cell::Cell::default();
+    /// The last sample's masks, cleared, for the next sample's (see [`Shape::place`]).
+    static MASK_BUFFERS: std::cell::Cell<Vec<Vec<f32>>> = std::cell::Cell::default();
 }
 
 /// Where static images come from.
@@ -142,6 +144,7 @@ impl Generator {
         let mut flows = vec![first.draw.clone()];
         let mut depth_offsets = Vec::new();
         let mut added = Vec::new();
+        let mut mask_buffers = MASK_BUFFERS.take();
         for id in 1..=added_layers {
             let clock = Instant::now();
             let pick_image = dist::index(&mut rng, images.len());
@@ -149,7 +152,8 @@ impl Generator {
             times.flows += clock.elapsed();
             let clock = Instant::now();
             let pick = dist::index(&mut rng, shapes.len());
-            let mask_t = Mask::new(shapes[pick].place(&mut rng, recipe, size), size);
+            let buffer = mask_buffers.pop().unwrap_or_default();
+            let mask_t = Mask::new(shapes[pick].place(&mut rng, recipe, size, buffer), size);
             times.outlines += clock.elapsed();
             // The projections come after the mask is placed (they draw nothing), so that they
             // are computed only where the layer's masks can be non-zero.
@@ -167,7 +171,9 @@ impl Generator {
         }
         SCRATCH.set(scratch);
         let result = finish(&first, &added, Report { added_layers, flows, depth_offsets, times });
-        drop((first, added));
+        mask_buffers.extend(added.into_iter().map(|layer| layer.mask_t.cleared(size)));
+        MASK_BUFFERS.set(mask_buffers);
+        drop(first);
         if let Textures::Procedural = self.textures {
             TEXTURE_BUFFERS.set(images.into_iter().map(|image| image.data).collect());
         }

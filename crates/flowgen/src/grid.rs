@@ -69,6 +69,16 @@ impl Mask {
         let bounds = nonzero_bounds(&alpha, size);
         Mask { alpha, bounds }
     }
+
+    /// The mask's storage with its non-zeros (those within `bounds`) set to zero, for the next
+    /// mask of a frame of `size` to be rasterized into.
+    pub fn cleared(self, size: Size) -> Vec<f32> {
+        let Mask { mut alpha, bounds: [x0, y0, x1, y1] } = self;
+        for y in y0..y1 {
+            alpha[y * size.w + x0..y * size.w + x1].fill(0.0);
+        }
+        alpha
+    }
 }
 
 /// A flow field known on a rectangle of a larger frame: `flow` holds the rectangle's rows.
@@ -648,6 +658,19 @@ pub fn nonzero_bounds(plane: &[f32], size: Size) -> Rect {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A cleared mask is all zero, whatever its bounds (empty, inside, at the frame's edges).
+    #[test]
+    fn a_cleared_mask_is_all_zero() {
+        let size = Size { w: 9, h: 7 };
+        for alpha in [
+            vec![0.0; size.len()],
+            (0..size.len()).map(|i| if i % 5 == 2 { 0.5 } else { 0.0 }).collect(),
+            vec![1.0; size.len()],
+        ] {
+            assert!(Mask::new(alpha, size).cleared(size).iter().all(|&v| v == 0.0));
+        }
+    }
 
     /// `sample_pixel` of `N`-channel pixels gives, per channel, what `sample` gives on that
     /// channel's plane, bit for bit.

@@ -33,15 +33,23 @@ impl Shape {
 
     /// Places the shape at a random scale (its longer side a `recipe.outline_size` fraction of
     /// the image's shorter side) and position (its centre uniform over the image), and
-    /// rasterizes it into a mask of `size`.
-    pub fn place(&self, rng: &mut SampleRng, recipe: &Recipe, size: Size) -> Vec<f32> {
+    /// rasterizes it into a mask of `size`, in the storage of `buffer`: an all-zero mask of
+    /// `size` kept from an earlier one ([`crate::grid::Mask::cleared`]), which saves zeroing
+    /// the whole frame again, or anything else, which is replaced by zeros.
+    pub fn place(&self, rng: &mut SampleRng, recipe: &Recipe, size: Size, buffer: Vec<f32>) -> Vec<f32> {
         let b = self.bounds();
         let extent = (b[2] - b[0]).max(b[3] - b[1]).max(1e-6);
         let [lo, hi] = recipe.outline_size;
         let scale = (dist::uniform(rng, lo, hi) * size.w.min(size.h) as f64) as f32 / extent;
         let centre = [dist::uniform(rng, 0.0, size.w as f64) as f32, dist::uniform(rng, 0.0, size.h as f64) as f32];
         let origin = [(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0];
-        let mut mask = vec![0.0f32; size.len()];
+        let mut mask = buffer;
+        if mask.len() == size.len() {
+            debug_assert!(mask.iter().all(|&v| v == 0.0), "a kept mask buffer is all zero");
+        } else {
+            mask.clear();
+            mask.resize(size.len(), 0.0);
+        }
         match self {
             Shape::Polygons(rings) => {
                 for ring in rings {

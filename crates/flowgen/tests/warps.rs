@@ -268,7 +268,7 @@ fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
         let image = quintet_flowgen::procedural::texture(&mut rng, size);
         let shape = quintet_flowgen::outline::procedural(&mut rng);
         let drawn = draw_layer(&mut rng, &recipe, size, &image);
-        let mask = Mask::new(shape.place(&mut rng, &recipe, size), size);
+        let mask = Mask::new(shape.place(&mut rng, &recipe, size, Vec::new()), size);
         let reach = drawn.reach(mask.bounds, &recipe.hole_fill);
         let layer = drawn.project([full_rect(size); 2], &recipe, &mut Default::default());
         for (flow, [x0, y0, x1, y1]) in layer.flows_to_t.iter().zip(reach) {
@@ -299,7 +299,7 @@ fn a_composite_built_band_by_band_and_culled_equals_adding_the_layers_one_by_one
         .map(|id| {
             let shape = quintet_flowgen::outline::procedural(&mut rng);
             let drawn = draw_layer(&mut rng, &recipe, size, &image);
-            let mask_t = Mask::new(shape.place(&mut rng, &recipe, size), size);
+            let mask_t = Mask::new(shape.place(&mut rng, &recipe, size, Vec::new()), size);
             let need = drawn.reach(mask_t.bounds, &recipe.hole_fill);
             let layer = drawn.project(need, &recipe, &mut Default::default());
             let depth_shift = DepthRuns::new(&image, size.w).window_max(&layer.window) + id as f32;
