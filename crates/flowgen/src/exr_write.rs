@@ -18,9 +18,10 @@ const LINES_PER_BLOCK: usize = 16;
 /// 4 and 8 saves 0.3 % of the output for a quarter more encoding time; see `deflate_bench`.)
 const SHORT_DISTANCES: [usize; 2] = [1, 2];
 
-/// Encodes samples into complete EXR files, one after another, reusing its buffers: a fresh
-/// file-sized buffer per sample would be faulted in (and zeroed by the kernel) every time,
-/// and so the file buffer only ever grows, and each file overwrites the one before it.
+/// Encodes samples into complete EXR files, one after another, in buffers kept from one file
+/// to the next: a fresh file-sized buffer per sample would be faulted in (and zeroed by the
+/// kernel) every time. The file buffer only grows, and each file overwrites the one before
+/// it, so it is not zeroed again either.
 #[derive(Default)]
 pub struct ExrEncoder {
     blocks: Option<BlockEncoder>,

@@ -33,9 +33,9 @@ impl Shape {
 
     /// Places the shape at a random scale (its longer side a `recipe.outline_size` fraction of
     /// the image's shorter side) and position (its centre uniform over the image), and
-    /// rasterizes it into a mask of `size`, in the storage of `buffer`: an all-zero mask of
-    /// `size` kept from an earlier one ([`crate::grid::Mask::cleared`]), which saves zeroing
-    /// the whole frame again, or anything else, which is replaced by zeros.
+    /// rasterizes it into a mask of `size`, in the storage of `buffer`: either an all-zero
+    /// mask of `size` kept from an earlier one ([`crate::grid::Mask::cleared`]), which saves
+    /// zeroing the whole frame again, or a buffer of any other length, replaced by zeros.
     pub fn place(&self, rng: &mut SampleRng, recipe: &Recipe, size: Size, buffer: Vec<f32>) -> Vec<f32> {
         let b = self.bounds();
         let extent = (b[2] - b[0]).max(b[3] - b[1]).max(1e-6);
