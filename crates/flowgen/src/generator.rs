@@ -5,7 +5,7 @@ use crate::coco::Coco;
 use crate::compose::{draw_layer, Added, Composite, Layer};
 use crate::dist::{self, sample_rng, SampleRng};
 use crate::flow::FlowDraw;
-use crate::grid::{full_rect, Mask, Size};
+use crate::grid::{full_rect, Size};
 use crate::outline::{self, Shape};
 use crate::procedural;
 use crate::project::Scratch;
@@ -153,7 +153,7 @@ impl Generator {
             let clock = Instant::now();
             let pick = dist::index(&mut rng, shapes.len());
             let buffer = mask_buffers.pop().unwrap_or_default();
-            let mask_t = Mask::new(shapes[pick].place(&mut rng, recipe, size, buffer), size);
+            let mask_t = shapes[pick].place(&mut rng, recipe, size, buffer);
             times.outlines += clock.elapsed();
             // The projections come after the mask is placed (they draw nothing), so that they
             // are computed only where the layer's masks can be non-zero.

@@ -66,7 +66,12 @@ pub struct Mask {
 impl Mask {
     /// The mask `alpha` of a frame of `size`.
     pub fn new(alpha: Vec<f32>, size: Size) -> Mask {
-        let bounds = nonzero_bounds(&alpha, size);
+        Mask::within(alpha, size, full_rect(size))
+    }
+
+    /// The mask `alpha` of a frame of `size` that is 0 outside `rect`.
+    pub fn within(alpha: Vec<f32>, size: Size, rect: Rect) -> Mask {
+        let bounds = nonzero_bounds(&alpha, size, rect);
         Mask { alpha, bounds }
     }
 
@@ -637,20 +642,22 @@ pub fn value_range(values: &[f32]) -> [f32; 2] {
     [lo.into_iter().fold(f32::INFINITY, f32::min), hi.into_iter().fold(f32::NEG_INFINITY, f32::max)]
 }
 
-/// The bounding rectangle `[x0, y0, x1, y1)` of the non-zero pixels of a plane of `size`.
-pub fn nonzero_bounds(plane: &[f32], size: Size) -> Rect {
+/// The bounding rectangle `[x0, y0, x1, y1)` of the non-zero pixels of a plane of `size`, all
+/// of which lie within the rectangle `within` (only that is scanned).
+pub fn nonzero_bounds(plane: &[f32], size: Size, within: Rect) -> Rect {
     const CHUNK: usize = 16;
     // Branch-free per chunk, so that all-zero stretches are skipped 16 pixels at a time.
     let any_nonzero = |chunk: &[f32]| chunk.iter().fold(false, |any, &v| any | (v != 0.0));
+    let [x0, y0, x1, y1] = within;
     let mut b = [size.w, size.h, 0, 0];
-    for y in 0..size.h {
-        let row = &plane[y * size.w..][..size.w];
+    for y in y0..y1.max(y0) {
+        let row = &plane[y * size.w + x0..y * size.w + x1.max(x0)];
         let Some(first_chunk) = row.chunks(CHUNK).position(any_nonzero) else { continue };
         let first =
             first_chunk * CHUNK + row[first_chunk * CHUNK..].iter().position(|&v| v != 0.0).expect("a non-zero");
         let last_chunk = row.rchunks(CHUNK).position(any_nonzero).expect("a non-zero");
         let last = row[..row.len() - last_chunk * CHUNK].iter().rposition(|&v| v != 0.0).expect("a non-zero");
-        b = [b[0].min(first), b[1].min(y), b[2].max(last + 1), b[3].max(y + 1)];
+        b = [b[0].min(x0 + first), b[1].min(y), b[2].max(x0 + last + 1), b[3].max(y + 1)];
     }
     b
 }

@@ -2,7 +2,7 @@
 //! and anti-aliased rasterization into a coverage mask in [0, 1].
 
 use crate::dist::{self, SampleRng};
-use crate::grid::{Size, Window};
+use crate::grid::{Mask, Rect, Size, Window};
 use crate::recipe::Recipe;
 
 /// Vertical sub-scanlines per pixel row of the polygon rasterizer (horizontal coverage is exact).
@@ -34,9 +34,10 @@ impl Shape {
     /// Places the shape at a random scale (its longer side a `recipe.outline_size` fraction of
     /// the image's shorter side) and position (its centre uniform over the image), and
     /// rasterizes it into a mask of `size`, in the storage of `buffer`: either an all-zero
-    /// mask of `size` kept from an earlier one ([`crate::grid::Mask::cleared`]), which saves
-    /// zeroing the whole frame again, or a buffer of any other length, replaced by zeros.
-    pub fn place(&self, rng: &mut SampleRng, recipe: &Recipe, size: Size, buffer: Vec<f32>) -> Vec<f32> {
+    /// mask of `size` kept from an earlier one ([`Mask::cleared`]), which saves zeroing the
+    /// whole frame again, or a buffer of any other length, replaced by zeros. The mask's bounds
+    /// are found within the rectangle the rasterization touched.
+    pub fn place(&self, rng: &mut SampleRng, recipe: &Recipe, size: Size, buffer: Vec<f32>) -> Mask {
         let b = self.bounds();
         let extent = (b[2] - b[0]).max(b[3] - b[1]).max(1e-6);
         let [lo, hi] = recipe.outline_size;
@@ -50,15 +51,19 @@ impl Shape {
             mask.clear();
             mask.resize(size.len(), 0.0);
         }
-        match self {
+        let touched = match self {
             Shape::Polygons(rings) => {
+                let mut touched = [size.w, size.h, 0, 0];
                 for ring in rings {
                     let placed: Vec<[f32; 2]> = ring
                         .iter()
                         .map(|p| [(p[0] - origin[0]) * scale + centre[0], (p[1] - origin[1]) * scale + centre[1]])
                         .collect();
-                    fill_ring(&placed, size, &mut mask);
+                    if let Some([x0, y0, x1, y1]) = fill_ring(&placed, size, &mut mask) {
+                        touched = [touched[0].min(x0), touched[1].min(y0), touched[2].max(x1), touched[3].max(y1)];
+                    }
                 }
+                touched
             }
             Shape::Bitmap { size: bitmap_size, coverage } => {
                 let window = Window::full(*bitmap_size);
@@ -67,16 +72,17 @@ impl Shape {
                     pixel_span(centre[0] - half[0], centre[0] + half[0], size.w),
                     pixel_span(centre[1] - half[1], centre[1] + half[1], size.h),
                 );
-                for y in y_range {
+                for y in y_range.clone() {
                     for x in x_range.clone() {
                         let u = (x as f32 + 0.5 - centre[0]) / scale + origin[0] - 0.5;
                         let v = (y as f32 + 0.5 - centre[1]) / scale + origin[1] - 0.5;
                         mask[y * size.w + x] = window.taps(u, v).sample(coverage);
                     }
                 }
+                [x_range.start, y_range.start, x_range.end, y_range.end]
             }
-        }
-        mask
+        };
+        Mask::within(mask, size, touched)
     }
 }
 
@@ -87,16 +93,23 @@ fn pixel_span(lo: f32, hi: f32, n: usize) -> std::ops::Range<usize> {
     start..end
 }
 
-/// Rasterizes one closed polygon (even-odd) with anti-aliasing and merges it into `mask` by max.
-fn fill_ring(ring: &[[f32; 2]], size: Size, mask: &mut [f32]) {
+/// Rasterizes one closed polygon (even-odd) with anti-aliasing and merges it into `mask` by max;
+/// returns the rectangle outside which it wrote nothing (none for a degenerate ring). Each row's
+/// coverage is computed and merged over the polygon's columns only (outside them it is 0).
+fn fill_ring(ring: &[[f32; 2]], size: Size, mask: &mut [f32]) -> Option<Rect> {
     if ring.len() < 3 {
-        return;
+        return None;
     }
-    let (y_min, y_max) = ring.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+    let [x_min, y_min, x_max, y_max] = ring
+        .iter()
+        .fold([f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY], |[x0, y0, x1, y1], p| {
+            [x0.min(p[0]), y0.min(p[1]), x1.max(p[0]), y1.max(p[1])]
+        });
+    let (columns, rows) = (pixel_span(x_min, x_max, size.w), pixel_span(y_min, y_max, size.h));
     let mut row = vec![0.0f32; size.w];
     let mut crossings: Vec<f32> = Vec::new();
-    for y in pixel_span(y_min, y_max, size.h) {
-        row.fill(0.0);
+    for y in rows.clone() {
+        row[columns.clone()].fill(0.0);
         for s in 0..SUBROWS {
             let ys = y as f32 + (s as f32 + 0.5) / SUBROWS as f32;
             crossings.clear();
@@ -110,10 +123,11 @@ fn fill_ring(ring: &[[f32; 2]], size: Size, mask: &mut [f32]) {
                 add_span(&mut row, span[0], span[1], 1.0 / SUBROWS as f32);
             }
         }
-        for (m, &c) in mask[y * size.w..][..size.w].iter_mut().zip(&row) {
+        for (m, &c) in mask[y * size.w..][columns.clone()].iter_mut().zip(&row[columns.clone()]) {
             *m = m.max(c.min(1.0));
         }
     }
+    Some([columns.start, rows.start, columns.end, rows.end])
 }
 
 /// Adds `weight` times the exact horizontal overlap of `[xa, xb]` with each pixel of `row`.
@@ -170,4 +184,31 @@ fn polar(n: usize, turn: f64, radius: impl Fn(usize) -> f64) -> Vec<[f32; 2]> {
             [(r * theta.cos()) as f32, (r * theta.sin()) as f32]
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{full_rect, nonzero_bounds};
+
+    /// The bounds of a placed mask, found within what the rasterization touched, are those of
+    /// its non-zeros over the whole frame: for polygons and bitmaps, placed anywhere (partly
+    /// outside the frame too), and into a kept buffer.
+    #[test]
+    fn placed_masks_have_the_whole_frames_bounds() {
+        let recipe = Recipe::default();
+        let mut rng = crate::dist::sample_rng(4, 7);
+        let size = Size { w: 61, h: 37 };
+        let coverage: Vec<f32> = (0..12 * 9)
+            .map(|i| if i % 12 == 0 || i % 12 == 11 || !(12..96).contains(&i) { 0.0 } else { 0.8 })
+            .collect();
+        let bitmap = Shape::Bitmap { size: Size { w: 12, h: 9 }, coverage };
+        let mut buffer = Vec::new();
+        for n in 0..60 {
+            let shape = if n % 3 == 0 { bitmap.clone() } else { procedural(&mut rng) };
+            let mask = shape.place(&mut rng, &recipe, size, buffer);
+            assert_eq!(mask.bounds, nonzero_bounds(&mask.alpha, size, full_rect(size)), "shape {n}");
+            buffer = mask.cleared(size);
+        }
+    }
 }

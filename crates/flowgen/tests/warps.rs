@@ -188,7 +188,7 @@ fn sparse_mask_warp_equals_the_plain_warp() {
     let mask: Vec<f32> = (0..size.len())
         .map(|i| if (10..20).contains(&(i % 50)) && (5..30).contains(&(i / 50)) { 0.5 } else { 0.0 })
         .collect();
-    let bounds = nonzero_bounds(&mask, size);
+    let bounds = nonzero_bounds(&mask, size, full_rect(size));
     assert_eq!(bounds, [10, 5, 20, 30]);
     for (fx, fy) in [(0.0, 0.0), (3.3, -2.7), (-60.0, 10.0), (0.5, 100.0)] {
         let flow = Flow {
@@ -259,7 +259,7 @@ fn projections_on_a_rectangle_equal_the_whole_frame_ones_there() {
 #[test]
 fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
     use quintet_flowgen::compose::draw_layer;
-    use quintet_flowgen::grid::{backwarp, Mask};
+    use quintet_flowgen::grid::backwarp;
     let size = Size { w: 128, h: 96 };
     let recipe = Recipe::default();
     let mut outside = 0;
@@ -268,7 +268,7 @@ fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
         let image = quintet_flowgen::procedural::texture(&mut rng, size);
         let shape = quintet_flowgen::outline::procedural(&mut rng);
         let drawn = draw_layer(&mut rng, &recipe, size, &image);
-        let mask = Mask::new(shape.place(&mut rng, &recipe, size, Vec::new()), size);
+        let mask = shape.place(&mut rng, &recipe, size, Vec::new());
         let reach = drawn.reach(mask.bounds, &recipe.hole_fill);
         let layer = drawn.project([full_rect(size); 2], &recipe, &mut Default::default());
         for (flow, [x0, y0, x1, y1]) in layer.flows_to_t.iter().zip(reach) {
@@ -288,7 +288,6 @@ fn a_layer_reach_holds_every_non_zero_of_its_warped_masks() {
 fn a_composite_built_band_by_band_and_culled_equals_adding_the_layers_one_by_one() {
     use quintet_flowgen::appearance::DepthRuns;
     use quintet_flowgen::compose::{draw_layer, Added};
-    use quintet_flowgen::grid::Mask;
     let size = Size { w: 100, h: 70 };
     let recipe = Recipe::default();
     let mut rng = sample_rng(9, 0);
@@ -299,7 +298,7 @@ fn a_composite_built_band_by_band_and_culled_equals_adding_the_layers_one_by_one
         .map(|id| {
             let shape = quintet_flowgen::outline::procedural(&mut rng);
             let drawn = draw_layer(&mut rng, &recipe, size, &image);
-            let mask_t = Mask::new(shape.place(&mut rng, &recipe, size, Vec::new()), size);
+            let mask_t = shape.place(&mut rng, &recipe, size, Vec::new());
             let need = drawn.reach(mask_t.bounds, &recipe.hole_fill);
             let layer = drawn.project(need, &recipe, &mut Default::default());
             let depth_shift = DepthRuns::new(&image, size.w).window_max(&layer.window) + id as f32;
