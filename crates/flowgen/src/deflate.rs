@@ -558,14 +558,18 @@ fn extra_bits(symbol: u8) -> u32 {
 /// complete prefix code even when a block uses a single symbol, which all inflaters accept.
 fn code_lengths(freq: &[u32], limit: usize, lengths: &mut [u8]) {
     lengths.fill(0);
-    let mut used: Vec<(u32, usize)> = freq.iter().enumerate().filter(|(_, &f)| f > 0).map(|(s, &f)| (f, s)).collect();
+    // The used symbols as `frequency << 32 | symbol`, so that they sort as plain integers
+    // (by frequency, then symbol).
+    let key = |f: u32, s: usize| (f as u64) << 32 | s as u64;
+    let symbol = |key: u64| key as u32 as usize;
+    let mut used: Vec<u64> = freq.iter().enumerate().filter(|(_, &f)| f > 0).map(|(s, &f)| key(f, s)).collect();
     for s in 0..2 {
-        if used.len() < 2 && !used.iter().any(|&(_, u)| u == s) {
-            used.push((1, s));
+        if used.len() < 2 && !used.iter().any(|&k| symbol(k) == s) {
+            used.push(key(1, s));
         }
     }
     used.sort_unstable();
-    let mut depth: Vec<u32> = used.iter().map(|&(f, _)| f).collect();
+    let mut depth: Vec<u32> = used.iter().map(|&k| (k >> 32) as u32).collect();
     minimum_redundancy(&mut depth);
 
     // Limit the lengths (as miniz does): clamp, then lengthen the shortest codes that can
@@ -585,8 +589,8 @@ fn code_lengths(freq: &[u32], limit: usize, lengths: &mut [u8]) {
     // The most frequent symbols (at the end of `used`) get the shortest codes.
     let mut symbols = used.iter().rev();
     for (l, &n) in count.iter().enumerate().take(limit + 1).skip(1) {
-        for &(_, s) in symbols.by_ref().take(n as usize) {
-            lengths[s] = l as u8;
+        for &k in symbols.by_ref().take(n as usize) {
+            lengths[symbol(k)] = l as u8;
         }
     }
 }
