@@ -305,21 +305,23 @@ fn fill_shortfall(need: Rect, target: Rect, size: Size, r: usize, fill: &FillScr
     shortfall
 }
 
-/// The part `rect` of a flow computed on `target` (which holds it).
-fn crop(flow: Flow, target: Rect, rect: Rect) -> FlowPatch {
+/// The part `rect` of a flow computed on `target` (which holds it), moved to the front of the
+/// flow's own planes: each row of the part starts no later in them than it did, so the rows
+/// move in order without overwriting any still to move.
+fn crop(mut flow: Flow, target: Rect, rect: Rect) -> FlowPatch {
     if rect == target {
         return FlowPatch { rect, flow };
     }
     let (w, [x0, y0, x1, y1]) = (rect_size(target).w, rect);
-    let rows = (y0..y1).map(|y| (y - target[1]) * w + x0 - target[0]..(y - target[1]) * w + x1 - target[0]);
-    let take = |plane: &[f32]| {
-        let mut part = Vec::with_capacity(rect_size(rect).len());
-        for row in rows.clone() {
-            part.extend_from_slice(&plane[row]);
+    let width = x1 - x0;
+    for plane in [&mut flow.x, &mut flow.y] {
+        for (k, y) in (y0..y1).enumerate() {
+            let from = (y - target[1]) * w + x0 - target[0];
+            plane.copy_within(from..from + width, k * width);
         }
-        part
-    };
-    FlowPatch { rect, flow: Flow { x: take(&flow.x), y: take(&flow.y) } }
+        plane.truncate(rect_size(rect).len());
+    }
+    FlowPatch { rect, flow }
 }
 
 /// `rect` grown by `margins` (left, top, right, bottom), within the frame of `size`.
