@@ -236,6 +236,9 @@ unsafe fn splat_row_avx2(
                 splat(acc, target, u, v, vx, vy);
                 continue;
             }
+            // `splat`'s four adds, with the value kept in a register: `add_weighted`, which
+            // reads it from memory, made this function 10 % more instructions (2 samples:
+            // 217 M against 237–249 M).
             let value = _mm256_castps256_ps128(values[j]);
             let add = |a: &mut [f32; 4], w: f32| {
                 // SAFETY: the loads read the four floats of `a`, the store writes them.
