@@ -13,6 +13,7 @@ use crate::stream;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
+use std::cell::RefCell;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -132,6 +133,13 @@ fn generator(args: &FlowgenArgs) -> anyhow::Result<Generator> {
     Ok(Generator { recipe, seed: args.seed, size: args.resolution, textures, outlines })
 }
 
+thread_local! {
+    /// A worker thread's EXR encoder, kept from one sample to the next so that its file-sized
+    /// buffers are faulted in once per thread. (Rayon's `for_each_init` would make one per
+    /// split of the index list: ten for 90 samples on 2 threads.)
+    static ENCODER: RefCell<ExrEncoder> = RefCell::default();
+}
+
 /// Generates the missing samples of `[start, end)` into `out`, in parallel, each written atomically.
 fn write_files(generator: &Generator, out: &Path, start: u64, end: u64, totals: &Mutex<Totals>) -> anyhow::Result<()> {
     let samples = out.join("samples");
@@ -141,14 +149,17 @@ fn write_files(generator: &Generator, out: &Path, start: u64, end: u64, totals: 
     let bar = progress(end - start);
     bar.inc(end - start - pending.len() as u64);
     let files = WriteBehind::default();
-    pending.par_iter().try_for_each_init(ExrEncoder::default, |encoder, &index| {
+    pending.par_iter().try_for_each(|&index| {
         let sample = generator.sample(index)?;
-        let clock = Instant::now();
-        let bytes = encoder.encode(generator.size, &channels(&sample.composite));
-        let encode = clock.elapsed();
-        let clock = Instant::now();
-        files.write(&sample_path(out, index), bytes)?;
-        totals.lock().expect("no panic while holding the lock").add(&sample.report.times, encode, clock.elapsed());
+        ENCODER.with_borrow_mut(|encoder| {
+            let clock = Instant::now();
+            let bytes = encoder.encode(generator.size, &channels(&sample.composite));
+            let encode = clock.elapsed();
+            let clock = Instant::now();
+            files.write(&sample_path(out, index), bytes)?;
+            totals.lock().expect("no panic while holding the lock").add(&sample.report.times, encode, clock.elapsed());
+            anyhow::Ok(())
+        })?;
         bar.inc(1);
         anyhow::Ok(())
     })?;
