@@ -104,10 +104,7 @@ pub fn run(args: &FlowgenArgs) -> anyhow::Result<()> {
     let totals = Mutex::new(Totals::default());
     let clock = Instant::now();
     match &args.out {
-        Some(out) => {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
-            pool.install(|| write_files(&generator, out, args.start, end, &totals))?
-        }
+        Some(out) => write_files(&generator, out, args.start, end, jobs, &totals)?,
         None => write_stream(&generator, args.start, end, jobs, &totals, std::io::stdout().lock())?,
     }
     if args.timings {
@@ -134,35 +131,73 @@ fn generator(args: &FlowgenArgs) -> anyhow::Result<Generator> {
 }
 
 thread_local! {
-    /// A worker thread's EXR encoder, kept from one sample to the next so that its file-sized
+    /// A worker thread's EXR encoder, kept from one sample to the next so that its block
     /// buffers are faulted in once per thread. (Rayon's `for_each_init` would make one per
     /// split of the index list: ten for 90 samples on 2 threads.)
     static ENCODER: RefCell<ExrEncoder> = RefCell::default();
 }
 
-/// Generates the missing samples of `[start, end)` into `out`, in parallel, each written atomically.
-fn write_files(generator: &Generator, out: &Path, start: u64, end: u64, totals: &Mutex<Totals>) -> anyhow::Result<()> {
+/// Generates the missing samples of `[start, end)` into `out`, each written atomically.
+/// `jobs` worker threads generate and encode the samples while this thread writes the files,
+/// so that a write that waits for the disk holds up no worker: in runs of 720 samples a write
+/// took 5.0–5.7 ms, of which about 3 ms are the copy into the page cache. Up to `2 × jobs`
+/// encoded files wait for the writer.
+fn write_files(
+    generator: &Generator,
+    out: &Path,
+    start: u64,
+    end: u64,
+    jobs: usize,
+    totals: &Mutex<Totals>,
+) -> anyhow::Result<()> {
     let samples = out.join("samples");
     std::fs::create_dir_all(&samples).with_context(|| format!("cannot create {}", samples.display()))?;
     Card::new(generator, start, end).write_merged(out)?;
     let pending: Vec<u64> = (start..end).filter(|&i| !sample_path(out, i).exists()).collect();
     let bar = progress(end - start);
     bar.inc(end - start - pending.len() as u64);
-    let files = WriteBehind::default();
-    pending.par_iter().try_for_each(|&index| {
-        let sample = generator.sample(index)?;
-        ENCODER.with_borrow_mut(|encoder| {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
+    // Written files' buffers, for later samples (each only grows; see `ExrEncoder::encode`).
+    let spare = Mutex::new(Vec::<Vec<u8>>::new());
+    let (sender, encoded) = std::sync::mpsc::sync_channel::<(u64, Vec<u8>, usize)>(2 * jobs);
+    let (written, generated) = std::thread::scope(|scope| {
+        let workers = scope.spawn(|| {
+            pool.install(|| {
+                pending.par_iter().try_for_each_with(sender, |sender, &index| {
+                    let sample = generator.sample(index)?;
+                    let mut file = spare.lock().expect("no panic while holding the lock").pop().unwrap_or_default();
+                    let clock = Instant::now();
+                    let length = ENCODER.with_borrow_mut(|encoder| {
+                        encoder.encode(generator.size, &channels(&sample.composite), &mut file)
+                    });
+                    let encode = clock.elapsed();
+                    totals.lock().expect("no panic while holding the lock").add(
+                        &sample.report.times,
+                        encode,
+                        Duration::ZERO,
+                    );
+                    // Fails only once the writer has stopped, on an error of its own.
+                    sender.send((index, file, length)).map_err(|_| anyhow::anyhow!("the file writer stopped"))
+                })
+            })
+        });
+        let files = WriteBehind::default();
+        let written = encoded.iter().try_for_each(|(index, file, length)| {
             let clock = Instant::now();
-            let bytes = encoder.encode(generator.size, &channels(&sample.composite));
-            let encode = clock.elapsed();
-            let clock = Instant::now();
-            files.write(&sample_path(out, index), bytes)?;
-            totals.lock().expect("no panic while holding the lock").add(&sample.report.times, encode, clock.elapsed());
+            files.write(&sample_path(out, index), &file[..length])?;
+            totals.lock().expect("no panic while holding the lock").write += clock.elapsed();
+            spare.lock().expect("no panic while holding the lock").push(file);
+            bar.inc(1);
             anyhow::Ok(())
-        })?;
-        bar.inc(1);
-        anyhow::Ok(())
-    })?;
+        });
+        // After a failed write the workers' next hand-over fails, which stops them.
+        drop(encoded);
+        let generated = workers.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (written, generated)
+    });
+    // A failed write is the cause of the workers' "writer stopped".
+    written?;
+    generated?;
     bar.finish();
     Ok(())
 }
@@ -390,6 +425,58 @@ mod tests {
             let mut out = Vec::new();
             stream(SMALL, jobs, &mut out).unwrap();
             assert!(out == expected, "{jobs} workers");
+        }
+    }
+
+    /// The EXR file of sample `index`, encoded on its own.
+    fn encoded(generator: &Generator, index: u64) -> Vec<u8> {
+        let mut file = Vec::new();
+        let length = ExrEncoder::default().encode(
+            generator.size,
+            &channels(&generator.sample(index).unwrap().composite),
+            &mut file,
+        );
+        file.truncate(length);
+        file
+    }
+
+    #[test]
+    fn the_files_are_the_samples_whatever_the_worker_count_and_a_rerun_redoes_only_missing_ones() {
+        let generator = generator(SMALL);
+        for jobs in [1, 3] {
+            let dir = tempfile::tempdir().unwrap();
+            write_files(&generator, dir.path(), 3, 12, jobs, &Mutex::default()).unwrap();
+            for index in 3..12 {
+                assert!(
+                    std::fs::read(sample_path(dir.path(), index)).unwrap() == encoded(&generator, index),
+                    "{jobs} workers, sample {index}"
+                );
+            }
+            std::fs::remove_file(sample_path(dir.path(), 7)).unwrap();
+            let totals = Mutex::default();
+            write_files(&generator, dir.path(), 3, 12, jobs, &totals).unwrap();
+            assert_eq!(totals.into_inner().unwrap().samples, 1, "only the missing sample is generated again");
+            assert!(std::fs::read(sample_path(dir.path(), 7)).unwrap() == encoded(&generator, 7));
+        }
+    }
+
+    #[test]
+    fn a_failed_write_stops_the_run_with_its_error_and_leaves_only_whole_files() {
+        let generator = generator(SMALL);
+        for jobs in [1, 3] {
+            let dir = tempfile::tempdir().unwrap();
+            // A directory where the writer puts sample 5 before renaming it (`files::write_atomic`).
+            let blocked = dir.path().join("samples").join(format!(".000005.exr.tmp-{}", std::process::id()));
+            std::fs::create_dir_all(&blocked).unwrap();
+            let error = write_files(&generator, dir.path(), 3, 40, jobs, &Mutex::default()).unwrap_err();
+            assert!(format!("{error:#}").contains(&blocked.display().to_string()), "{error:#}");
+            assert!(!sample_path(dir.path(), 5).exists());
+            for index in (3..40).filter(|&i| sample_path(dir.path(), i).exists()) {
+                assert!(
+                    std::fs::read(sample_path(dir.path(), index)).unwrap() == encoded(&generator, index),
+                    "sample {index}"
+                );
+            }
         }
     }
 

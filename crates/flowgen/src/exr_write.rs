@@ -18,21 +18,21 @@ const LINES_PER_BLOCK: usize = 16;
 /// 4 and 8 saves 0.3 % of the output for a quarter more encoding time; see `deflate_bench`.)
 const SHORT_DISTANCES: [usize; 2] = [1, 2];
 
-/// Encodes samples into complete EXR files, one after another, in buffers kept from one file
-/// to the next: a fresh file-sized buffer per sample would be faulted in (and zeroed by the
-/// kernel) every time. The file buffer only grows, and each file overwrites the one before
-/// it, so it is not zeroed again either.
+/// Encodes samples into complete EXR files, one after another, with block buffers kept from
+/// one file to the next: fresh buffers per sample would be faulted in (and zeroed by the
+/// kernel) every time.
 #[derive(Default)]
 pub struct ExrEncoder {
     blocks: Option<BlockEncoder>,
-    file: Vec<u8>,
 }
 
 impl ExrEncoder {
-    /// The EXR file of channels of `size`, values passed through [`Storage::sanitize`]. Each
-    /// block is compressed straight after the previous one in the file, and the offset table
-    /// filled in as they go.
-    pub fn encode(&mut self, size: Size, channels: &[Channel]) -> &[u8] {
+    /// Writes the EXR file of channels of `size`, values passed through [`Storage::sanitize`],
+    /// at the start of `file` and returns its length. Each block is compressed straight after
+    /// the previous one in the file, and the offset table filled in as they go. `file` only
+    /// grows, and what it held is overwritten, so a buffer kept from earlier files serves
+    /// without being zeroed again.
+    pub fn encode(&mut self, size: Size, channels: &[Channel], file: &mut Vec<u8>) -> usize {
         let mut sorted: Vec<&Channel> = channels.iter().collect();
         sorted.sort_by(|a, b| a.name.as_bytes().cmp(b.name.as_bytes()));
         let bytes_per_row: usize = sorted.iter().map(|c| size.w * sample_bytes(c.storage)).sum();
@@ -46,10 +46,10 @@ impl ExrEncoder {
         // Per block: its first line, its length and at most its bound.
         let block_bound = 8 + BlockEncoder::bound(bytes_per_row * LINES_PER_BLOCK.min(size.h));
         let bound = table + 8 * count + count * block_bound;
-        if self.file.len() < bound {
-            self.file.resize(bound, 0);
+        if file.len() < bound {
+            file.resize(bound, 0);
         }
-        let file = self.file.as_mut_slice();
+        let file = file.as_mut_slice();
         file[..table].copy_from_slice(&header);
         let mut length = table + 8 * count;
         for b in 0..count {
@@ -60,7 +60,7 @@ impl ExrEncoder {
             file[length + 4..][..4].copy_from_slice(&(data as i32).to_le_bytes());
             length += 8 + data;
         }
-        &self.file[..length]
+        length
     }
 }
 

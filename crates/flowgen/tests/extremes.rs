@@ -138,7 +138,9 @@ fn tiny_and_extreme_resolutions() {
         for index in 0..3 {
             let sample = g.sample(index).unwrap();
             finite(&sample.composite);
-            let bytes = ExrEncoder::default().encode(size, &channels(&sample.composite)).to_vec();
+            let mut bytes = Vec::new();
+            let length = ExrEncoder::default().encode(size, &channels(&sample.composite), &mut bytes);
+            bytes.truncate(length);
             use exr::prelude::*;
             let image = read()
                 .no_deep_data()
