@@ -4,9 +4,9 @@
 # system) ms per sample, with both cores and EXR files at 512x384 (or the stream to /dev/null
 # with STREAM=1, or read by the Python package's stream reader with STREAM=python and
 # PYTHON=a python with numpy; the CPU time then includes the reader's); then the medians and
-# how many pairs the second build won.
+# how many pairs the second build won. Use an even number of pairs.
 #
-#   BEFORE=/tmp/flowgen-before AFTER=target-flowgen/release/examples/flowgen PAIRS=7 COUNT=90 \
+#   BEFORE=/tmp/flowgen-before AFTER=target-flowgen/release/examples/flowgen PAIRS=8 COUNT=90 \
 #     bash benches/flowgen_pairs.sh
 #
 # Each run writes a new directory, and all of them are deleted only at the end: deleting a
@@ -16,7 +16,7 @@
 set -euo pipefail
 : "${BEFORE:?the first build (path of a flowgen binary)}"
 AFTER=${AFTER:-target-flowgen/release/examples/flowgen}
-PAIRS=${PAIRS:-7}
+PAIRS=${PAIRS:-8}
 COUNT=${COUNT:-90}
 JOBS=${JOBS:-$(nproc)}
 OUT=$(mktemp -d)
@@ -42,10 +42,20 @@ run() {
   echo "$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <(grep '^timings:' "$OUT/log")) $(awk -v n="$COUNT" '{printf "%.0f", ($1 + $2) * 1000 / n}' "$OUT/time")"
 }
 : >"$OUT/pairs"
+# The first run of a pair was the faster one by about 9 % with identical builds (the second
+# starts while the first one's files are still being written back), so the builds take turns
+# at going first.
 for pair in $(seq "$PAIRS"); do
-  read -r rate_before cpu_before < <(run "$BEFORE")
-  read -r rate_after cpu_after < <(run "$AFTER")
-  echo "pair $pair: before $rate_before samples/s ($cpu_before ms CPU), after $rate_after samples/s ($cpu_after ms CPU)"
+  if [ $((pair % 2)) = 1 ]; then
+    read -r rate_before cpu_before < <(run "$BEFORE")
+    read -r rate_after cpu_after < <(run "$AFTER")
+    first=before
+  else
+    read -r rate_after cpu_after < <(run "$AFTER")
+    read -r rate_before cpu_before < <(run "$BEFORE")
+    first=after
+  fi
+  echo "pair $pair ($first first): before $rate_before samples/s ($cpu_before ms CPU), after $rate_after samples/s ($cpu_after ms CPU)"
   echo "$rate_before $cpu_before $rate_after $cpu_after" >>"$OUT/pairs"
 done
 echo "before: median $(cut -d' ' -f1 "$OUT/pairs" | median) samples/s, $(cut -d' ' -f2 "$OUT/pairs" | median) ms CPU per sample"
