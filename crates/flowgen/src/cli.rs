@@ -140,8 +140,8 @@ thread_local! {
 /// Generates the missing samples of `[start, end)` into `out`, each written atomically.
 /// `jobs` worker threads generate and encode the samples while this thread writes the files,
 /// so that a write that waits for the disk holds up no worker: in runs of 720 samples a write
-/// took 5.0–5.7 ms, of which about 3 ms are the copy into the page cache. Up to `2 × jobs`
-/// encoded files wait for the writer.
+/// took 5.0–6.9 ms, of which about 3 ms are CPU time (the copy into the page cache). Up to
+/// `2 × jobs` encoded files wait for the writer.
 fn write_files(
     generator: &Generator,
     out: &Path,
