@@ -1,7 +1,7 @@
 //! `quintet flowgen`: the command-line surface of the flow-set generator.
 
 use crate::card::Card;
-use crate::channels::{channels, layout};
+use crate::channels::{channels, layout, Channel};
 use crate::coco::Coco;
 use crate::exr_write::ExrEncoder;
 use crate::files::{sample_path, WriteBehind};
@@ -12,7 +12,6 @@ use crate::source::Dataset;
 use crate::stream;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use std::cell::RefCell;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -132,16 +131,14 @@ fn generator(args: &FlowgenArgs) -> anyhow::Result<Generator> {
 
 thread_local! {
     /// A worker thread's EXR encoder, kept from one sample to the next so that its block
-    /// buffers are faulted in once per thread. (Rayon's `for_each_init` would make one per
-    /// split of the index list: ten for 90 samples on 2 threads.)
+    /// buffers are faulted in once per thread.
     static ENCODER: RefCell<ExrEncoder> = RefCell::default();
 }
 
-/// Generates the missing samples of `[start, end)` into `out`, each written atomically.
-/// `jobs` worker threads generate and encode the samples while this thread writes the files,
-/// so that a write that waits for the disk holds up no worker: in runs of 720 samples a write
-/// took 5.0–6.9 ms, of which about 3 ms are CPU time (the copy into the page cache). Up to
-/// `2 × jobs` encoded files wait for the writer.
+/// Generates the missing samples of `[start, end)` into `out`, each written atomically, with
+/// [`generate_in_order`]: the workers encode the samples and this thread writes the files, so
+/// that a write that waits for the disk holds up no worker (in runs of 720 samples a write
+/// took 5.0–6.9 ms, of which about 3 ms are CPU time, the copy into the page cache).
 fn write_files(
     generator: &Generator,
     out: &Path,
@@ -156,56 +153,24 @@ fn write_files(
     let pending: Vec<u64> = (start..end).filter(|&i| !sample_path(out, i).exists()).collect();
     let bar = progress(end - start);
     bar.inc(end - start - pending.len() as u64);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
-    // Written files' buffers, for later samples (each only grows; see `ExrEncoder::encode`).
-    let spare = Mutex::new(Vec::<Vec<u8>>::new());
-    let (sender, encoded) = std::sync::mpsc::sync_channel::<(u64, Vec<u8>, usize)>(2 * jobs);
-    let (written, generated) = std::thread::scope(|scope| {
-        let workers = scope.spawn(|| {
-            pool.install(|| {
-                pending.par_iter().try_for_each_with(sender, |sender, &index| {
-                    let sample = generator.sample(index)?;
-                    let mut file = spare.lock().expect("no panic while holding the lock").pop().unwrap_or_default();
-                    let clock = Instant::now();
-                    let length = ENCODER.with_borrow_mut(|encoder| {
-                        encoder.encode(generator.size, &channels(&sample.composite), &mut file)
-                    });
-                    let encode = clock.elapsed();
-                    totals.lock().expect("no panic while holding the lock").add(
-                        &sample.report.times,
-                        encode,
-                        Duration::ZERO,
-                    );
-                    // Fails only once the writer has stopped, on an error of its own.
-                    sender.send((index, file, length)).map_err(|_| anyhow::anyhow!("the file writer stopped"))
-                })
-            })
-        });
-        let files = WriteBehind::default();
-        let written = encoded.iter().try_for_each(|(index, file, length)| {
-            let clock = Instant::now();
-            files.write(&sample_path(out, index), &file[..length])?;
-            totals.lock().expect("no panic while holding the lock").write += clock.elapsed();
-            spare.lock().expect("no panic while holding the lock").push(file);
-            bar.inc(1);
-            anyhow::Ok(())
-        });
-        // After a failed write the workers' next hand-over fails, which stops them.
-        drop(encoded);
-        let generated = workers.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        (written, generated)
-    });
-    // A failed write is the cause of the workers' "writer stopped".
-    written?;
-    generated?;
+    let files = WriteBehind::default();
+    generate_in_order(
+        generator,
+        pending.len() as u64,
+        |k| pending[k as usize],
+        jobs,
+        totals,
+        &bar,
+        // The buffer only grows (see `ExrEncoder::encode`): the file is its first `length` bytes.
+        |_, channels, file| ENCODER.with_borrow_mut(|encoder| encoder.encode(generator.size, channels, file)),
+        |index, file| files.write(&sample_path(out, index), file),
+    )?;
     bar.finish();
     Ok(())
 }
 
-/// Streams `[start, end)` to `out` (stdout) in index order. `jobs` worker threads generate
-/// samples while this thread writes them, at most `2 × jobs` ahead of the writing; no worker
-/// waits for the others (a batch at a time left cores idle until its slowest sample was done).
-/// A closed pipe (the consumer stopped reading) ends the stream quietly.
+/// Streams `[start, end)` to `out` (stdout) in index order with [`generate_in_order`]. A
+/// closed pipe (the consumer stopped reading) ends the stream quietly.
 fn write_stream(
     generator: &Generator,
     start: u64,
@@ -216,44 +181,24 @@ fn write_stream(
 ) -> anyhow::Result<()> {
     let mut out = std::io::BufWriter::with_capacity(1 << 20, out);
     let bar = progress(end - start);
-    let ahead = 2 * jobs as u64;
-    let queue = StreamQueue::new(start, ahead);
-    let result = std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| {
-                while let Some((index, mut frame)) = queue.claim(end) {
-                    let make = || {
-                        let sample = generator.sample(index)?;
-                        let clock = Instant::now();
-                        stream::encode_sample(index, &channels(&sample.composite), &mut frame);
-                        let mut totals = totals.lock().expect("no panic while holding the lock");
-                        totals.add(&sample.report.times, clock.elapsed(), Duration::ZERO);
-                        Ok(frame)
-                    };
-                    // A panic becomes the sample's error, so that the writer does not wait for it forever.
-                    let made = std::panic::catch_unwind(std::panic::AssertUnwindSafe(make))
-                        .unwrap_or_else(|_| Err(anyhow::anyhow!("generating sample {index} panicked")));
-                    queue.finish(index, made);
-                }
-            });
-        }
-        let written = (|| -> anyhow::Result<()> {
-            stream::write_header(&mut out, generator.size, &layout(generator.has_normals()))?;
-            for index in start..end {
-                let frame = queue.take(index)?;
-                let clock = Instant::now();
-                out.write_all(&frame)?;
-                totals.lock().expect("no panic while holding the lock").write += clock.elapsed();
-                queue.recycle(frame);
-                bar.inc(1);
-            }
-            out.flush()?;
-            Ok(())
-        })();
-        // Stops the workers after an error, too (they finish the sample in hand).
-        queue.close();
-        written
-    });
+    let result = (|| -> anyhow::Result<()> {
+        stream::write_header(&mut out, generator.size, &layout(generator.has_normals()))?;
+        generate_in_order(
+            generator,
+            end - start,
+            |k| start + k,
+            jobs,
+            totals,
+            &bar,
+            |index, channels, frame| {
+                stream::encode_sample(index, channels, frame);
+                frame.len()
+            },
+            |_, frame| Ok(out.write_all(frame)?),
+        )?;
+        out.flush()?;
+        Ok(())
+    })();
     bar.finish();
     match result {
         Err(e) if e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) => {
@@ -263,80 +208,137 @@ fn write_stream(
     }
 }
 
-/// The hand-over between the stream's workers and its writer: which index is generated next,
-/// the samples done but not yet written, and frame buffers to reuse (a fresh 20 MB buffer per
-/// sample would be faulted in every time).
-struct StreamQueue {
-    state: Mutex<QueueState>,
+/// Generates the samples `index(0) .. index(count − 1)` on `jobs` worker threads and hands
+/// them to `write` on this thread in that order. A worker encodes its sample's channels
+/// with `encode` into a buffer (the bytes to write are its first `encode` returns), and
+/// takes the next sample as soon as it is done with one, at most `2 × jobs` ahead of the
+/// writing, so no worker waits for the others (a batch at a time left cores idle until its
+/// slowest sample was done) nor for the writing, unless it falls that far behind. The first
+/// error, a sample's or the writer's, stops the workers (they finish the sample in hand) and
+/// is returned.
+#[allow(clippy::too_many_arguments)]
+fn generate_in_order(
+    generator: &Generator,
+    count: u64,
+    index: impl Fn(u64) -> u64 + Sync,
+    jobs: usize,
+    totals: &Mutex<Totals>,
+    bar: &ProgressBar,
+    encode: impl Fn(u64, &[Channel], &mut Vec<u8>) -> usize + Sync,
+    mut write: impl FnMut(u64, &[u8]) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let queue = HandOver::new(2 * jobs as u64);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                while let Some((k, mut buffer)) = queue.claim(count) {
+                    let make = || {
+                        let index = index(k);
+                        let sample = generator.sample(index)?;
+                        let clock = Instant::now();
+                        let length = encode(index, &channels(&sample.composite), &mut buffer);
+                        let mut totals = totals.lock().expect("no panic while holding the lock");
+                        totals.add(&sample.report.times, clock.elapsed(), Duration::ZERO);
+                        Ok((buffer, length))
+                    };
+                    // A panic becomes the sample's error, so that the writer does not wait for it forever.
+                    let made = std::panic::catch_unwind(std::panic::AssertUnwindSafe(make))
+                        .unwrap_or_else(|_| Err(anyhow::anyhow!("generating sample {} panicked", index(k))));
+                    queue.finish(k, made);
+                }
+            });
+        }
+        let written = (0..count).try_for_each(|k| {
+            let (buffer, length) = queue.take(k)?;
+            let clock = Instant::now();
+            write(index(k), &buffer[..length])?;
+            totals.lock().expect("no panic while holding the lock").write += clock.elapsed();
+            queue.recycle(buffer);
+            bar.inc(1);
+            anyhow::Ok(())
+        });
+        // Stops the workers after an error, too.
+        queue.close();
+        written
+    })
+}
+
+/// The hand-over between the workers of [`generate_in_order`] and its writer: which position
+/// is generated next, the samples done but not yet written, and buffers to reuse (a fresh
+/// file- or frame-sized buffer per sample would be faulted in every time).
+struct HandOver {
+    state: Mutex<HandOverState>,
     changed: std::sync::Condvar,
     ahead: u64,
 }
 
-struct QueueState {
-    /// The next index a worker takes.
+/// A generated sample's buffer and the length of its bytes, or why it could not be made.
+type Made = anyhow::Result<(Vec<u8>, usize)>;
+
+struct HandOverState {
+    /// The next position a worker takes.
     next: u64,
-    /// The next index the writer takes.
+    /// The next position the writer takes.
     writing: u64,
-    /// The frames made and not yet taken by the writer (or why one could not be made).
-    done: std::collections::BTreeMap<u64, anyhow::Result<Vec<u8>>>,
-    /// Written frames' buffers, for the next samples.
+    /// The samples made and not yet taken by the writer.
+    done: std::collections::BTreeMap<u64, Made>,
+    /// Written samples' buffers, for the next samples.
     spare: Vec<Vec<u8>>,
-    /// Set when the writer is done or has failed: workers take no more indices.
+    /// Set when the writer is done or has failed: workers take no more positions.
     closed: bool,
 }
 
-impl StreamQueue {
-    fn new(start: u64, ahead: u64) -> StreamQueue {
-        let state =
-            QueueState { next: start, writing: start, done: Default::default(), spare: Vec::new(), closed: false };
-        StreamQueue { state: Mutex::new(state), changed: Default::default(), ahead }
+impl HandOver {
+    fn new(ahead: u64) -> HandOver {
+        let state = HandOverState { next: 0, writing: 0, done: Default::default(), spare: Vec::new(), closed: false };
+        HandOver { state: Mutex::new(state), changed: Default::default(), ahead }
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, QueueState> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HandOverState> {
         self.state.lock().expect("no panic while holding the lock")
     }
 
-    fn wait<'a>(&self, state: std::sync::MutexGuard<'a, QueueState>) -> std::sync::MutexGuard<'a, QueueState> {
+    fn wait<'a>(&self, state: std::sync::MutexGuard<'a, HandOverState>) -> std::sync::MutexGuard<'a, HandOverState> {
         self.changed.wait(state).expect("no panic while holding the lock")
     }
 
-    /// The next index to generate below `end` with a buffer for its frame, once it is fewer
-    /// than `ahead` past the writer; none when all are taken or the queue is closed.
-    fn claim(&self, end: u64) -> Option<(u64, Vec<u8>)> {
+    /// The next position to generate below `count` with a buffer for it, once it is fewer
+    /// than `ahead` past the writer; none when all are taken or the hand-over is closed.
+    fn claim(&self, count: u64) -> Option<(u64, Vec<u8>)> {
         let mut state = self.lock();
-        while !state.closed && state.next < end && state.next >= state.writing + self.ahead {
+        while !state.closed && state.next < count && state.next >= state.writing + self.ahead {
             state = self.wait(state);
         }
-        if state.closed || state.next >= end {
+        if state.closed || state.next >= count {
             return None;
         }
-        let index = state.next;
+        let k = state.next;
         state.next += 1;
-        Some((index, state.spare.pop().unwrap_or_default()))
+        Some((k, state.spare.pop().unwrap_or_default()))
     }
 
-    /// Hands over the frame of `index` (or why it could not be made).
-    fn finish(&self, index: u64, frame: anyhow::Result<Vec<u8>>) {
-        self.lock().done.insert(index, frame);
+    /// Hands over the sample at position `k` (or why it could not be made).
+    fn finish(&self, k: u64, made: Made) {
+        self.lock().done.insert(k, made);
         self.changed.notify_all();
     }
 
-    /// The frame of `index`, the writer's next, once it is done.
-    fn take(&self, index: u64) -> anyhow::Result<Vec<u8>> {
+    /// The sample at position `k`, the writer's next, once it is done.
+    fn take(&self, k: u64) -> Made {
         let mut state = self.lock();
         loop {
-            if let Some(frame) = state.done.remove(&index) {
-                state.writing = index + 1;
+            if let Some(made) = state.done.remove(&k) {
+                state.writing = k + 1;
                 self.changed.notify_all();
-                return frame;
+                return made;
             }
             state = self.wait(state);
         }
     }
 
-    /// Keeps a written frame's buffer for a later sample.
-    fn recycle(&self, frame: Vec<u8>) {
-        self.lock().spare.push(frame);
+    /// Keeps a written sample's buffer for a later sample.
+    fn recycle(&self, buffer: Vec<u8>) {
+        self.lock().spare.push(buffer);
     }
 
     /// Lets every worker stop.
