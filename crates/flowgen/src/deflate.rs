@@ -24,9 +24,13 @@
 //!
 //! The input is cut into deflate blocks of about `BLOCK_INPUT` (128 KiB) bytes; each gets dynamic
 //! Huffman codes built from its own symbol histogram (the statistics of the high-byte and
-//! low-byte planes differ a lot), limited to 15 bits (7 for the code-length code). The exact
-//! size of the dynamic block is known before it is written, so a block that would not shrink
-//! is stored instead, which bounds the output at the input size plus a few bytes per block.
+//! low-byte planes differ a lot), limited to 15 bits (7 for the code-length code). Past a
+//! block's first 4096 literals only every eighth literal position is counted, and every
+//! literal value then gets a count of at least one so that each has a code: counting was a
+//! sixth of the encoder's time, and on the real blocks the sampled codes make the output
+//! 0.25 % larger. A block whose estimated size would not shrink is stored instead, and so is
+//! one that turns out larger than stored once written, which bounds the output at the input
+//! size plus a few bytes per block.
 //! Bits go out through a 64-bit accumulator, flushed once per match or three literals; the
 //! checksum is libdeflate's Adler-32.
 
@@ -35,6 +39,11 @@
 /// real blocks 32 KiB gives ratio 0.5680, 64 KiB 0.5675, 128 KiB 0.5674 (5 % faster than
 /// 64 KiB), 512 KiB 0.5711 (measured with distances 1, 2, 4, 8 and a plane row).
 const BLOCK_INPUT: usize = 1 << 17;
+/// After the first [`EXACT_LITERALS`] of a block, one literal in this many is counted for the
+/// literal code.
+const LITERAL_SAMPLING: usize = 8;
+/// The literals of a block counted one by one before sampling starts.
+const EXACT_LITERALS: usize = 4096;
 /// The longest match deflate can express.
 const MAX_MATCH: usize = 258;
 /// The shortest match deflate can express.
@@ -128,10 +137,13 @@ impl<const N: usize> Compressor<N> {
     /// The largest zlib stream [`Compressor::zlib_compress`] writes for `length` input bytes.
     pub fn zlib_compress_bound(length: usize) -> usize {
         // Header and checksum; per stored piece (at most 65535 bytes, at most two per block)
-        // under 6 bytes of framing with the alignment; 8 bytes of slack for the bit writer.
+        // under 6 bytes of framing with the alignment; 8 bytes of slack for the bit writer;
+        // and room for a dynamic block that turns out larger than stored (at most 15 bits per
+        // byte and its header) before it is replaced.
         let blocks = length / BLOCK_INPUT + 1;
         let pieces = 2 * blocks + length / 0xffff;
-        2 + 4 + length + 6 * pieces + 8
+        let attempt = 2 * (BLOCK_INPUT + MAX_MATCH).min(length) + 320;
+        2 + 4 + length + 6 * pieces + 8 + attempt
     }
 
     /// Compresses `input` into a zlib stream at the start of `out`, which must hold
@@ -178,6 +190,8 @@ impl<const N: usize> Compressor<N> {
         let mut equal = [0u128; N];
         let mut starts = [0u64; N];
         let mut any = 0u64;
+        let mut sampled = false;
+        let mut exact_left = EXACT_LITERALS;
         let mut i = start;
         while i < limit {
             let base = i & !63;
@@ -199,8 +213,19 @@ impl<const N: usize> Compressor<N> {
             if ahead & 1 == 0 {
                 let run = if ahead == 0 { 64 - offset } else { ahead.trailing_zeros() } as usize;
                 let run = run.min(limit - i);
-                for &byte in &input[i..i + run] {
-                    self.litlen_freq[byte as usize] += 1;
+                if exact_left == 0 {
+                    // Only the literals at positions divisible by LITERAL_SAMPLING are counted,
+                    // each for LITERAL_SAMPLING.
+                    let first = i.next_multiple_of(LITERAL_SAMPLING).min(i + run);
+                    for &byte in input[first..i + run].iter().step_by(LITERAL_SAMPLING) {
+                        self.litlen_freq[byte as usize] += LITERAL_SAMPLING as u32;
+                    }
+                    sampled = true;
+                } else {
+                    for &byte in &input[i..i + run] {
+                        self.litlen_freq[byte as usize] += 1;
+                    }
+                    exact_left = exact_left.saturating_sub(run);
                 }
                 match self.symbols.last_mut() {
                     Some(last) if *last < MATCH_FLAG => *last += run as u32,
@@ -228,6 +253,12 @@ impl<const N: usize> Compressor<N> {
             self.litlen_freq[257 + LENGTH_CODE[length] as usize] += 1;
             self.dist_freq[self.candidates[k].code] += 1;
             i += length;
+        }
+        if sampled {
+            // A literal that no sample saw still needs a code.
+            for f in &mut self.litlen_freq[..END_OF_BLOCK] {
+                *f += 1;
+            }
         }
         i
     }
@@ -283,6 +314,7 @@ impl<const N: usize> Compressor<N> {
             return;
         }
 
+        let block_start = (bits.pos, bits.buf, bits.count);
         bits.bits(last as u64 | 2 << 1, 3); // BFINAL, BTYPE = 10 (dynamic)
         header.write(bits);
         // Per-block tables: a literal's code, and a match length's code with its extra bits.
@@ -335,6 +367,11 @@ impl<const N: usize> Compressor<N> {
         let (code, n) = litlen_codes[END_OF_BLOCK];
         bits.bits(code, n);
         bits.flush();
+        let written = 8 * (bits.pos - block_start.0) as u64 + bits.count as u64 - block_start.2 as u64;
+        if written > stored_bits {
+            (bits.pos, bits.buf, bits.count) = block_start;
+            write_stored(&input[range], last, bits);
+        }
     }
 }
 
@@ -723,6 +760,19 @@ mod tests {
             let len = round_trip(&noise(n, n as u64));
             assert!(len <= n + n / 1000 + 16, "{n} random bytes took {len}");
         }
+    }
+
+    #[test]
+    fn a_block_that_its_sampled_counts_misjudge_is_stored() {
+        // Noise with a zero at every eighth position: the samples see only zeros, so the code
+        // gives the noise long codes, and the block is stored once its size is known.
+        let n = 100_000;
+        let mut input = noise(n, 7);
+        for byte in input.iter_mut().step_by(LITERAL_SAMPLING) {
+            *byte = 0;
+        }
+        let len = round_trip(&input);
+        assert!(len <= n + 6 * (n / 0xffff + 2) + 6, "{n} bytes took {len}");
     }
 
     #[test]
