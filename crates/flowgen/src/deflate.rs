@@ -17,8 +17,8 @@
 //! one's distance code and extra bits are precomputed.
 //!
 //! On 96 real blocks (`examples/deflate_bench.rs`), with distances 1, 2 and the plane row,
-//! this is about 2.6 times as fast as libdeflate's level 1, for an output 13.6 % larger
-//! (ratio 0.569 against 0.501).
+//! this is about 3 times as fast as libdeflate's level 1, for an output 13.9 % larger
+//! (ratio 0.5705 against 0.5008).
 //!
 //! # Format
 //!

@@ -5,7 +5,7 @@
 //! dominates the cost of a sample: the preprocessing (byte-plane split and delta predictor) is
 //! the standard one, so any EXR reader decodes it, but the zlib stream comes from
 //! [`crate::deflate`], an encoder specialised for these blocks (over twice as fast as
-//! libdeflate's fastest level on them, for files about 13 % larger).
+//! libdeflate's fastest level on them, for files about 14 % larger).
 
 use crate::channels::{Channel, Storage};
 use crate::deflate::Compressor;
