@@ -4,7 +4,7 @@
 //! Written here rather than with the `exr` crate because ZIP compression of ~30 channels
 //! dominates the cost of a sample: the preprocessing (byte-plane split and delta predictor) is
 //! the standard one, so any EXR reader decodes it, but the zlib stream comes from
-//! [`crate::deflate`], an encoder specialised for these blocks (over twice as fast as
+//! [`crate::deflate`], an encoder specialised for these blocks (about three times as fast as
 //! libdeflate's fastest level on them, for files about 14 % larger).
 
 use crate::channels::{Channel, Storage};
