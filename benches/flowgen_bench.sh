@@ -20,7 +20,7 @@ date -u
 lscpu | grep -E '^(Model name|CPU\(s\))'
 uptime
 
-median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
+source "$(dirname "$0")/stats.sh"
 
 TIMEFORMAT='%U %S'
 for jobs in 1 $(nproc); do
@@ -28,9 +28,9 @@ for jobs in 1 $(nproc); do
   for run in $(seq "$RUNS"); do
     { time "$BIN" --out "$(mktemp -d "$OUT/set-XXXX")" --count "$COUNT" --jobs "$jobs" --timings 2>"$OUT/log"; } 2>"$OUT/time"
     line=$(grep '^timings:' "$OUT/log")
-    cpu=$(awk -v n="$COUNT" '{printf "%.0f", ($1 + $2) * 1000 / n}' "$OUT/time")
+    cpu=$(cpu_ms "$COUNT" "$OUT/time")
     echo "jobs $jobs run $run: $line; CPU $cpu ms/sample; load $(cut -d' ' -f1 /proc/loadavg)"
-    rates+=("$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <<<"$line")")
+    rates+=("$(rate <<<"$line")")
     cpus+=("$cpu")
   done
   echo "jobs $jobs: median $(printf '%s\n' "${rates[@]}" | median) samples/s, median CPU $(printf '%s\n' "${cpus[@]}" | median) ms/sample, over $RUNS runs of $COUNT samples"
@@ -41,7 +41,7 @@ rates=()
 for run in $(seq "$RUNS"); do
   line=$("$BIN" --stream --count "$COUNT" --timings 2>&1 >/dev/null | grep '^timings:')
   echo "stream run $run: $line"
-  rates+=("$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <<<"$line")")
+  rates+=("$(rate <<<"$line")")
 done
 echo "stream: median $(printf '%s\n' "${rates[@]}" | median) samples/s over $RUNS runs of $COUNT samples"
 

@@ -19,8 +19,7 @@ OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 gcc -O2 -o "$OUT/core_probe" "$(dirname "$0")/core_probe.c"
 
-median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
-rate() { sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/'; }
+source "$(dirname "$0")/stats.sh"
 
 sessions=() longs=()
 for block in $(seq "$BLOCKS"); do
@@ -33,8 +32,8 @@ for block in $(seq "$BLOCKS"); do
     sync
     line=$("$BIN" --out "$OUT/long" --count "$LONG_COUNT" --timings 2>&1 | grep '^timings:')
     rm -rf "$OUT/long"
-    echo "long run $run: $(rate <<<"$line") samples/s"
     longs+=("$(rate <<<"$line")")
+    echo "long run $run: ${longs[-1]} samples/s"
   done
   [ "$block" -lt "$BLOCKS" ] && sleep "$GAP"
 done

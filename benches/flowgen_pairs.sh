@@ -30,7 +30,7 @@ for _ in read_samples(f, read_header(f)): pass"
 
 date -u
 TIMEFORMAT='%U %S'
-median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
+source "$(dirname "$0")/stats.sh"
 run() {
   if [ "${STREAM:-}" = python ]; then
     { time "$1" --stream --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log" | "${PYTHON:?a python with numpy}" -c "$READER"; } 2>"$OUT/time"
@@ -39,7 +39,7 @@ run() {
   else
     { time "$1" --out "$(mktemp -d "$OUT/set-XXXX")" --count "$COUNT" --jobs "$JOBS" --timings 2>"$OUT/log"; } 2>"$OUT/time"
   fi
-  echo "$(sed -E 's/.* = ([0-9.]+) samples\/s.*/\1/' <(grep '^timings:' "$OUT/log")) $(awk -v n="$COUNT" '{printf "%.0f", ($1 + $2) * 1000 / n}' "$OUT/time")"
+  echo "$(grep '^timings:' "$OUT/log" | rate) $(cpu_ms "$COUNT" "$OUT/time")"
 }
 : >"$OUT/pairs"
 # The first run of a pair was the faster one by about 9 % with identical builds (the second
