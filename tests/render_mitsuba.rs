@@ -57,3 +57,41 @@ fn zero_and_huge_emission() {
 fn textures_are_the_right_way_up() {
     contract::textures_are_the_right_way_up(&mut render);
 }
+
+/// Mitsuba's C++ logger writes its warnings to file descriptor 1, the worker's original
+/// stdout: they must reach the renderer's messages, not the reply channel. A smooth mesh whose
+/// vertex normals cancel makes the scalar variants (the fallback without libLLVM) warn
+/// "computed vertex normals (… invalid vertices!)"; the LLVM variant computes them silently.
+#[test]
+fn native_warnings_do_not_break_the_worker() {
+    let (dir, path) = common::write_scene(&common::quad_scene(1.0, (16, 12), 60.0, 1.0).replacen(
+        r#""primitives": ["#,
+        r#""primitives": [{"type": "mesh", "file": "degenerate.obj", "smooth": true, "bsdf": "paint"},"#,
+        1,
+    ));
+    // A proper triangle, and one twice with opposite windings: the normals at its vertices
+    // cancel, and Mitsuba counts those vertices invalid.
+    std::fs::write(
+        dir.path().join("degenerate.obj"),
+        "v -1 -1 0.5\nv 1 -1 0.5\nv 0 1 0.5\nv 3 3 0.5\nv 4 3 0.5\nv 3 4 0.5\nf 1 2 3\nf 4 5 6\nf 4 6 5\n",
+    )
+    .unwrap();
+    let scene = quintet::scene::load(&path).unwrap();
+    let scalar = quintet::render::variant::Variant { name: "scalar_rgb".into(), libllvm: None, note: String::new() };
+    let mut mitsuba = quintet::render::Mitsuba::start_variant(scalar).unwrap();
+    mitsuba.label = "the degenerate mesh".into();
+    for _ in 0..2 {
+        let rendered = mitsuba.render(&scene, contract::BOTH).expect("a warning is not a failure");
+        contract::assert_finite(&rendered.buffers, "degenerate mesh");
+        assert!(
+            rendered.messages.iter().any(|m| m.contains("invalid vertices")),
+            "Mitsuba's warning is among the frame's messages: {:?}",
+            rendered.messages
+        );
+        assert!(
+            rendered.messages.iter().all(|m| !m.contains('\u{1b}')),
+            "no terminal colours: {:?}",
+            rendered.messages
+        );
+    }
+}

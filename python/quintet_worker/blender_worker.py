@@ -596,17 +596,15 @@ def choose_device(bpy):
 
 
 def main():
+    from job_loop import claim_protocol, serve
+
     # Anything Blender or Python prints (Cycles writes progress to the C-level stdout) must not
-    # corrupt the protocol channel: keep the real stdout for replies, point fd 1 at stderr.
-    protocol = os.fdopen(os.dup(1), "w")
-    os.dup2(2, 1)
-    sys.stdout = sys.stderr
+    # corrupt the replies.
+    protocol = claim_protocol()
 
     import bpy
     import mathutils
     import numpy as np
-
-    from job_loop import serve
 
     if os.environ.get("QUINTET_BLENDER_DEVICE", "").upper() == "CPU":
         device = "CPU"

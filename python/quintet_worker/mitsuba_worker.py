@@ -151,16 +151,15 @@ def render(mi, dr, np, job):
 
 
 def main():
+    from job_loop import claim_protocol, serve
+
     variant = sys.argv[1]
-    protocol = sys.stdout
-    # Anything Mitsuba or numpy prints must not corrupt the protocol channel.
-    sys.stdout = sys.stderr
+    # Anything Mitsuba, Dr.Jit or numpy prints (on fd 1 too) must not corrupt the replies.
+    protocol = claim_protocol()
 
     import drjit as dr
     import mitsuba as mi
     import numpy as np
-
-    from job_loop import serve
 
     mi.set_variant(variant)
     hello = {"ready": True, "variant": variant, "mitsuba": mi.__version__}

@@ -77,6 +77,8 @@ pub struct Rendered {
     pub seconds: PassSeconds,
     /// Pixels whose raw colour had a NaN or infinite channel.
     pub non_finite_pixels: u64,
+    /// What the renderer printed while it worked on this frame (its warnings), line by line.
+    pub messages: Vec<String>,
 }
 
 /// From this many samples per pixel the filtered denoising guides count as noise-free for OIDN
@@ -165,6 +167,15 @@ impl Renderer {
         }
     }
 
+    /// What the renderer's messages of the next requests are labelled with on stderr (a sample
+    /// id and frame, say).
+    pub fn set_label(&mut self, label: impl Into<String>) {
+        match self {
+            Renderer::Mitsuba(m) => m.label = label.into(),
+            Renderer::Blender(b) => b.label = label.into(),
+        }
+    }
+
     /// The renderer's version, as its worker reported it.
     pub fn version(&self) -> String {
         match self {
@@ -189,7 +200,7 @@ impl Renderer {
 /// the buffers it wrote back; `seconds.total` counts from `start`.
 fn run_job(
     worker: &mut worker::Worker,
-    (job_id, timeout, start): (u64, Duration, Instant),
+    (job_id, timeout, start, label): (u64, Duration, Instant, &str),
     scene_description: serde_json::Value,
     extra: serde_json::Value,
     scene: &Scene,
@@ -218,7 +229,7 @@ fn run_job(
     if let (Some(job), Some(extra)) = (job.as_object_mut(), extra.as_object()) {
         job.extend(extra.clone());
     }
-    let reply = worker.request(&job, timeout)?;
+    let worker::Reply { body: reply, messages } = worker.request(&job, timeout, label)?;
     let (width, height) = camera.resolution;
     if reply["width"] != json!(width) || reply["height"] != json!(height) {
         bail!("the worker rendered {}×{} instead of {width}×{height}", reply["width"], reply["height"]);
@@ -231,7 +242,8 @@ fn run_job(
         denoise: reply["seconds"]["denoise"].as_f64(),
         total: start.elapsed().as_secs_f64(),
     };
-    let rendered = Rendered { buffers, seconds, non_finite_pixels: reply["non_finite_pixels"].as_u64().unwrap_or(0) };
+    let non_finite_pixels = reply["non_finite_pixels"].as_u64().unwrap_or(0);
+    let rendered = Rendered { buffers, seconds, non_finite_pixels, messages };
     Ok((rendered, out_dir))
 }
 
@@ -242,6 +254,8 @@ pub struct Blender {
     next_job: u64,
     /// Per-request time limit; a worker that exceeds it is stopped.
     pub timeout: Duration,
+    /// What the renderer's messages are labelled with on stderr.
+    pub label: String,
 }
 
 impl Blender {
@@ -254,7 +268,7 @@ impl Blender {
         command.arg(&script);
         let worker = worker::Worker::start(command, "Blender", Duration::from_secs(300))?;
         let asset_dir = python_env::home().join("assets");
-        Ok(Blender { worker, asset_dir, next_job: 0, timeout: Duration::from_secs(3600) })
+        Ok(Blender { worker, asset_dir, next_job: 0, timeout: Duration::from_secs(3600), label: String::new() })
     }
 
     /// Blender's version, as the worker reported it.
@@ -311,8 +325,14 @@ impl Blender {
         }
         self.next_job += 1;
         let extra = json!({"vector": motion.is_some()});
-        let (rendered, out_dir) =
-            run_job(&mut self.worker, (self.next_job, self.timeout, start), description, extra, scene, request)?;
+        let (rendered, out_dir) = run_job(
+            &mut self.worker,
+            (self.next_job, self.timeout, start, &self.label),
+            description,
+            extra,
+            scene,
+            request,
+        )?;
         let vector = match motion {
             None => None,
             Some(_) => {
@@ -335,6 +355,8 @@ pub struct Mitsuba {
     next_job: u64,
     /// Per-request time limit; a worker that exceeds it is stopped.
     pub timeout: Duration,
+    /// What the renderer's messages are labelled with on stderr.
+    pub label: String,
 }
 
 impl Mitsuba {
@@ -356,7 +378,14 @@ impl Mitsuba {
         }
         let worker = worker::Worker::start(command, "Mitsuba", Duration::from_secs(300))?;
         let asset_dir = python_env::home().join("assets");
-        Ok(Mitsuba { worker, variant, asset_dir, next_job: 0, timeout: Duration::from_secs(3600) })
+        Ok(Mitsuba {
+            worker,
+            variant,
+            asset_dir,
+            next_job: 0,
+            timeout: Duration::from_secs(3600),
+            label: String::new(),
+        })
     }
 
     /// Mitsuba's version, as the worker reported it.
@@ -376,8 +405,14 @@ impl Mitsuba {
         }
         self.next_job += 1;
         let extra = json!({"primitive_of_shape": translation.primitive_of_shape});
-        let (rendered, _out_dir) =
-            run_job(&mut self.worker, (self.next_job, self.timeout, start), translation.dict, extra, scene, request)?;
+        let (rendered, _out_dir) = run_job(
+            &mut self.worker,
+            (self.next_job, self.timeout, start, &self.label),
+            translation.dict,
+            extra,
+            scene,
+            request,
+        )?;
         Ok(rendered)
     }
 }
