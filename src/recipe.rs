@@ -123,6 +123,10 @@ pub struct MotionRecipe {
     pub object_translation: [f64; 2],
     /// Standard deviation of an added object's rotation about the vertical, in degrees.
     pub object_rotation_deg: f64,
+    /// Redraws of a drawn motion that fails a pre-render filter: an added object's motion
+    /// through other geometry (after the last, the object stays still), the camera's path
+    /// (after the last, the variant is rejected with the last failure's reason).
+    pub redraws: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -213,6 +217,7 @@ impl Default for MotionRecipe {
             camera_displacement: [0.01, 0.06],
             object_translation: [0.0, 0.03],
             object_rotation_deg: 10.0,
+            redraws: 20,
         }
     }
 }

@@ -47,6 +47,15 @@ impl CameraPath {
         }
     }
 
+    /// The camera's last position and look-at point after `displacement`.
+    fn end(self, camera: &Camera, displacement: DVec3) -> (DVec3, DVec3) {
+        match self {
+            CameraPath::MoveCamera => (camera.position + displacement, camera.look_at),
+            CameraPath::MoveLookAt => (camera.position, camera.look_at + displacement),
+            CameraPath::MoveBoth => (camera.position + displacement, camera.look_at + displacement),
+        }
+    }
+
     fn parse(name: &str) -> CameraPath {
         match name {
             "move_camera" => CameraPath::MoveCamera,
@@ -243,19 +252,13 @@ impl Drawer<'_> {
         let triangles = geometry::scene_triangles(&scene);
         let bvh = Bvh::for_scene(&scene);
         let (camera, target) = self.camera(&scene, &triangles, &bvh)?;
-        let path = CameraPath::parse(&self.pick(&self.recipe.motion.camera_paths.clone()));
-        let look_distance = (camera.look_at - camera.position).length();
-        let displacement = self.unit_vector() * self.uniform(self.recipe.motion.camera_displacement) * look_distance;
-        let (end_position, end_look_at) = match path {
-            CameraPath::MoveCamera => (camera.position + displacement, camera.look_at),
-            CameraPath::MoveLookAt => (camera.position, camera.look_at + displacement),
-            CameraPath::MoveBoth => (camera.position + displacement, camera.look_at + displacement),
-        };
-        let moves = self.move_objects(&added);
+        let (moves, object_redraws) = self.move_objects(&scene, &added, &bvh);
         for object in &moves {
             objects[object.primitive].moving =
                 object.start.translation != object.end.translation || object.start.angle_deg != object.end.angle_deg;
         }
+        let (path, displacement, camera_redraws) = self.camera_motion(&scene, &bvh, &camera, target, &moves)?;
+        let (end_position, end_look_at) = path.end(&camera, displacement);
         self.record.insert(
             "motion".into(),
             json!({
@@ -270,6 +273,7 @@ impl Drawer<'_> {
                 })).collect::<Vec<_>>(),
             }),
         );
+        self.record.insert("redraws".into(), json!({"object_motion": object_redraws, "camera_motion": camera_redraws}));
 
         let frame_count = self.recipe.frames as usize;
         let frames: Vec<FramePose> = (0..frame_count)
@@ -277,10 +281,7 @@ impl Drawer<'_> {
                 let t = k as f64 / (frame_count - 1) as f64;
                 let position = camera.position.lerp(end_position, t);
                 let look_at = camera.look_at.lerp(end_look_at, t);
-                let mut object_to_world: Vec<DMat4> = scene.primitives.iter().map(|p| p.to_world).collect();
-                for m in &moves {
-                    object_to_world[m.primitive] = m.start.lerp(&m.end, t).matrix();
-                }
+                let object_to_world = (0..scene.primitives.len()).map(|i| pose_at(&scene, &moves, i, t)).collect();
                 FramePose {
                     time: t,
                     camera: Camera { position, look_at, up: camera_up(position, look_at), ..camera },
@@ -288,15 +289,13 @@ impl Drawer<'_> {
                 }
             })
             .collect();
-        let variant = Variant {
+        Ok(Variant {
             scene: Scene { camera, ..scene },
             camera_path: path,
             frames,
             objects,
-            randomization: Value::Null,
-        };
-        self.check_motion(&variant, &bvh, &moves, target)?;
-        Ok(Variant { randomization: Value::Object(self.record), ..variant })
+            randomization: Value::Object(self.record),
+        })
     }
 
     fn pick(&mut self, options: &[String]) -> String {
@@ -582,41 +581,94 @@ impl Drawer<'_> {
         ))
     }
 
-    fn move_objects(&mut self, added: &[(usize, ObjectPose)]) -> Vec<AddedObject> {
-        let size = self.base.size;
-        added
-            .iter()
-            .map(|&(primitive, start)| {
-                let heading = self.rng.random_range(0.0..std::f64::consts::TAU);
-                let distance = self.uniform(self.recipe.motion.object_translation) * size;
-                let turn = self.normal() * self.recipe.motion.object_rotation_deg;
-                let end = ObjectPose {
-                    translation: start.translation + DVec3::new(heading.cos(), 0.0, heading.sin()) * distance,
-                    angle_deg: start.angle_deg + turn,
-                    ..start
-                };
-                AddedObject { primitive, start, end }
-            })
-            .collect()
+    /// Draws each added object's motion; a motion that takes the object through other
+    /// geometry (the scene, or another added object where it stands) is drawn again, up to
+    /// `motion.redraws` times, and after that the object stays still: the generator does not
+    /// reject a variant for its own dice. Returns the motions and the number of redraws.
+    fn move_objects(&mut self, scene: &Scene, added: &[(usize, ObjectPose)], bvh: &Bvh) -> (Vec<AddedObject>, u32) {
+        let mut redraws = 0;
+        let mut moves = Vec::with_capacity(added.len());
+        for &(primitive, start) in added {
+            let mut chosen = AddedObject { primitive, start, end: start };
+            for attempt in 0..=self.recipe.motion.redraws {
+                let candidate = AddedObject { primitive, start, end: self.object_end_pose(start) };
+                if !self.interpenetrates(scene, bvh, &candidate) {
+                    chosen = candidate;
+                    break;
+                }
+                redraws += u32::from(attempt < self.recipe.motion.redraws);
+            }
+            moves.push(chosen);
+        }
+        (moves, redraws)
     }
 
-    /// The pre-render filters: camera path, clearance, look-at visibility, interpenetration.
-    fn check_motion(
-        &self,
-        variant: &Variant,
+    fn object_end_pose(&mut self, start: ObjectPose) -> ObjectPose {
+        let heading = self.rng.random_range(0.0..std::f64::consts::TAU);
+        let distance = self.uniform(self.recipe.motion.object_translation) * self.base.size;
+        let turn = self.normal() * self.recipe.motion.object_rotation_deg;
+        ObjectPose {
+            translation: start.translation + DVec3::new(heading.cos(), 0.0, heading.sin()) * distance,
+            angle_deg: start.angle_deg + turn,
+            ..start
+        }
+    }
+
+    /// Whether the object passes through other geometry at any frame of its motion.
+    fn interpenetrates(&self, scene: &Scene, bvh: &Bvh, object: &AddedObject) -> bool {
+        let frames = self.recipe.frames.max(2);
+        let own = object.primitive as u32;
+        (0..frames).any(|k| {
+            let t = f64::from(k) / f64::from(frames - 1);
+            let to_world = object.start.lerp(&object.end, t).matrix();
+            bvh.overlaps(&geometry::primitive_triangles(scene, object.primitive, to_world), |p| p == own)
+        })
+    }
+
+    /// Draws the camera path and its displacement; one that fails a pre-render filter is drawn
+    /// again, up to `motion.redraws` times, before the variant is rejected with the last
+    /// failure. Returns the path, the displacement and the number of redraws.
+    fn camera_motion(
+        &mut self,
+        scene: &Scene,
         bvh: &Bvh,
-        moves: &[AddedObject],
+        camera: &Camera,
         target: (usize, DVec3),
+        moves: &[AddedObject],
+    ) -> Result<(CameraPath, DVec3, u32), Rejection> {
+        let look_distance = (camera.look_at - camera.position).length();
+        let mut failure = None;
+        for redraws in 0..=self.recipe.motion.redraws {
+            let path = CameraPath::parse(&self.pick(&self.recipe.motion.camera_paths.clone()));
+            let displacement =
+                self.unit_vector() * self.uniform(self.recipe.motion.camera_displacement) * look_distance;
+            match self.check_camera_motion(scene, bvh, camera, path.end(camera, displacement).0, target, moves) {
+                Ok(()) => return Ok((path, displacement, redraws)),
+                Err(rejection) => failure = Some(rejection),
+            }
+        }
+        Err(failure.expect("at least one draw"))
+    }
+
+    /// The pre-render filters of a camera motion: the path, its clearance, and the look-at
+    /// point's visibility at the first and last frame.
+    fn check_camera_motion(
+        &self,
+        scene: &Scene,
+        bvh: &Bvh,
+        camera: &Camera,
+        end_position: DVec3,
+        (object, point): (usize, DVec3),
+        moves: &[AddedObject],
     ) -> Result<(), Rejection> {
-        let first = &variant.frames[0];
-        let last = variant.frames.last().expect("at least two frames");
-        if first.camera.position != last.camera.position && bvh.occluded(first.camera.position, last.camera.position) {
+        let start = camera.position;
+        if start != end_position && bvh.occluded(start, end_position) {
             return Err(reject("camera_path_crosses_surface", "the camera's path passes through a surface"));
         }
         let clearance = self.recipe.camera.clearance * self.base.size;
         let checks = self.recipe.filters.path_checks.max(1);
         for i in 0..=checks {
-            let p = first.camera.position.lerp(last.camera.position, i as f64 / checks as f64);
+            let p = start.lerp(end_position, f64::from(i) / f64::from(checks));
             if let Some(d) = bvh.nearest_distance(p, clearance) {
                 return Err(reject(
                     "camera_clearance",
@@ -624,34 +676,25 @@ impl Drawer<'_> {
                 ));
             }
         }
-        let (object, point) = target;
-        for pose in [first, last] {
-            let local = variant.scene.primitives[object].to_world.inverse().transform_point3(point);
-            let seen = pose.object_to_world[object].transform_point3(local);
-            if bvh.occluded(pose.camera.position, seen) {
+        let local = scene.primitives[object].to_world.inverse().transform_point3(point);
+        for (t, position) in [(0.0, start), (1.0, end_position)] {
+            let seen = pose_at(scene, moves, object, t).transform_point3(local);
+            if bvh.occluded(position, seen) {
                 return Err(reject(
                     "look_at_hidden",
-                    format!("the look-at object `{}` is hidden at t = {}", variant.objects[object].name, pose.time),
+                    format!("the look-at object `{}` is hidden at t = {t}", scene.primitives[object].name),
                 ));
             }
         }
-        for m in moves {
-            for pose in &variant.frames {
-                let triangles =
-                    geometry::primitive_triangles(&variant.scene, m.primitive, pose.object_to_world[m.primitive]);
-                let own = m.primitive as u32;
-                if bvh.overlaps(&triangles, |p| p == own) {
-                    return Err(reject(
-                        "object_interpenetration",
-                        format!(
-                            "`{}` passes through other geometry at t = {}",
-                            variant.objects[m.primitive].name, pose.time
-                        ),
-                    ));
-                }
-            }
-        }
         Ok(())
+    }
+}
+
+/// Primitive `index`'s object to world at time `t` of the motion.
+fn pose_at(scene: &Scene, moves: &[AddedObject], index: usize, t: f64) -> DMat4 {
+    match moves.iter().find(|m| m.primitive == index) {
+        Some(m) => m.start.lerp(&m.end, t).matrix(),
+        None => scene.primitives[index].to_world,
     }
 }
 
