@@ -16,6 +16,7 @@ use serde_json::{json, Value};
 use crate::frame::{FlowBuffer, FrameBuffers, NO_ID};
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::package::{self, Summary};
+use crate::progress::Progress;
 use crate::recipe::{LoadedRecipe, Recipe, Split};
 use crate::render::{self, Backend, ColorPass, Denoise, Fault, Renderer, Request};
 use crate::variant::{self, BaseScene, Rejection, Variant};
@@ -52,6 +53,8 @@ struct RenderedVariant {
     frames: Vec<FrameBuffers>,
     seconds_per_frame: Vec<f64>,
     non_finite_pixels: u64,
+    /// What the renderer printed, as (frame, line).
+    renderer_messages: Vec<(usize, String)>,
 }
 
 /// Where a finished variant went.
@@ -230,13 +233,7 @@ fn injected_faults() -> Vec<(String, Fault)> {
 fn run(shared: Arc<Shared>, queue: VecDeque<Planned>, jobs: usize) -> Result<()> {
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     runtime.block_on(async move {
-        let total = queue.len() as u64;
-        let progress = indicatif::ProgressBar::new(total).with_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:30}] {pos}/{len} variants, {per_sec}, ETA {eta} {msg}",
-            )
-            .expect("valid template"),
-        );
+        let progress = Progress::start(queue.len() as u64);
         let queue = Arc::new(Mutex::new(queue));
         let (to_packager, mut packaging) = tokio::sync::mpsc::channel::<RenderedVariant>(jobs);
         let mut workers = tokio::task::JoinSet::new();
@@ -254,12 +251,17 @@ fn run(shared: Arc<Shared>, queue: VecDeque<Planned>, jobs: usize) -> Result<()>
                     let shared = shared.clone();
                     let id = rendered.planned.id.clone();
                     match tokio::task::spawn_blocking(move || finish(&shared, rendered)).await {
-                        Ok(Ok(Outcome::Accepted)) => progress.set_message(format!("{id} kept")),
-                        Ok(Ok(Outcome::Rejected(reason))) => progress.set_message(format!("{id} rejected: {reason}")),
-                        Ok(Err(error)) => failures.push(format!("{id}: {error:#}")),
-                        Err(panic) => failures.push(format!("{id}: {panic}")),
+                        Ok(Ok(Outcome::Accepted)) => progress.finished(&id, None),
+                        Ok(Ok(Outcome::Rejected(reason))) => progress.finished(&id, Some(reason)),
+                        Ok(Err(error)) => {
+                            progress.finished(&id, Some("failed"));
+                            failures.push(format!("{id}: {error:#}"));
+                        }
+                        Err(panic) => {
+                            progress.finished(&id, Some("failed"));
+                            failures.push(format!("{id}: {panic}"));
+                        }
                     }
-                    progress.inc(1);
                 }
                 failures
             })
@@ -314,7 +316,7 @@ async fn render_loop(
     queue: Arc<Mutex<VecDeque<Planned>>>,
     shared: Arc<Shared>,
     to_packager: tokio::sync::mpsc::Sender<RenderedVariant>,
-    progress: indicatif::ProgressBar,
+    progress: Progress,
 ) -> Result<()> {
     let mut backend: Option<Renderer> = None;
     loop {
@@ -338,8 +340,7 @@ async fn render_loop(
             }
             (planned, Err(rejection)) => {
                 write_rejection(&shared, &planned, &rejection)?;
-                progress.set_message(format!("{} rejected: {}", planned.id, rejection.reason));
-                progress.inc(1);
+                progress.finished(&planned.id, Some(rejection.reason));
             }
         }
     }
@@ -376,15 +377,16 @@ fn draw_and_render(
             *backend = Some(renderer);
         }
         let renderer = backend.as_mut().expect("started above");
-        match render_frames(renderer, recipe, &variant, planned.seed, fault, &shared.renderer_seconds) {
-            Ok((frames, seconds_per_frame, non_finite_pixels)) => {
+        match render_frames(renderer, recipe, planned, &variant, fault, &shared.renderer_seconds) {
+            Ok(frames) => {
                 return Ok(Ok(RenderedVariant {
                     planned: planned.clone(),
                     variant,
-                    frames,
-                    seconds_per_frame,
-                    non_finite_pixels,
-                }));
+                    frames: frames.buffers,
+                    seconds_per_frame: frames.seconds,
+                    non_finite_pixels: frames.non_finite_pixels,
+                    renderer_messages: frames.messages,
+                }))
             }
             Err(error) => {
                 last_error = format!("{error:#}");
@@ -395,34 +397,43 @@ fn draw_and_render(
     Ok(Err(Rejection { reason: "render_failed", details: last_error }))
 }
 
+/// A variant's frames as the renderer gave them.
+struct Frames {
+    buffers: Vec<FrameBuffers>,
+    seconds: Vec<f64>,
+    non_finite_pixels: u64,
+    /// What the renderer printed, as (frame, line).
+    messages: Vec<(usize, String)>,
+}
+
 fn render_frames(
     renderer: &mut Renderer,
     recipe: &Recipe,
+    planned: &Planned,
     variant: &Variant,
-    seed: u64,
     fault: Option<Fault>,
     renderer_seconds: &Mutex<f64>,
-) -> Result<(Vec<FrameBuffers>, Vec<f64>, u64)> {
+) -> Result<Frames> {
     let denoise = recipe
         .denoise
         .then(|| Denoise { quality: quality_name(&recipe.denoise_quality), keep_noisy: recipe.keep_noisy });
-    let mut frames = Vec::new();
-    let mut seconds = Vec::new();
-    let mut non_finite = 0;
+    let mut frames = Frames { buffers: Vec::new(), seconds: Vec::new(), non_finite_pixels: 0, messages: Vec::new() };
     for k in 0..variant.frames.len() {
         let start = Instant::now();
-        let frame_seed = (seed as u32).wrapping_add(k as u32 * 7919);
+        let frame_seed = (planned.seed as u32).wrapping_add(k as u32 * 7919);
         let request =
             Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
+        renderer.set_label(format!("{} frame {k}", planned.id));
         let rendered = renderer.render(&variant.frame_scene(k), request)?;
-        non_finite += rendered.non_finite_pixels;
+        frames.non_finite_pixels += rendered.non_finite_pixels;
+        frames.messages.extend(rendered.messages.into_iter().map(|line| (k, line)));
         let s = rendered.seconds;
         *renderer_seconds.lock().expect("timing lock") +=
             s.load + s.color.unwrap_or(0.0) + s.auxiliary.unwrap_or(0.0) + s.denoise.unwrap_or(0.0);
-        frames.push(rendered.buffers);
-        seconds.push(start.elapsed().as_secs_f64());
+        frames.buffers.push(rendered.buffers);
+        frames.seconds.push(start.elapsed().as_secs_f64());
     }
-    Ok((frames, seconds, non_finite))
+    Ok(frames)
 }
 
 fn quality_name(name: &str) -> &'static str {
@@ -566,6 +577,9 @@ fn sample_meta(
             "spp": recipe.spp,
             "denoiser": if recipe.denoise { json!(format!("oidn 2.5.1 ({})", recipe.denoise_quality)) } else { Value::Null },
             "seconds_per_frame": rendered.seconds_per_frame,
+            "renderer_messages": rendered.renderer_messages.iter()
+                .map(|(frame, message)| json!({"frame": frame, "message": message}))
+                .collect::<Vec<_>>(),
         },
         "stats": {
             "environment_fraction": environment.iter().sum::<f64>() / environment.len().max(1) as f64,

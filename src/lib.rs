@@ -13,6 +13,7 @@ pub mod inspect;
 pub mod motion;
 pub mod objects;
 pub mod package;
+pub mod progress;
 pub mod recipe;
 pub mod render;
 pub mod scene;

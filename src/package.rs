@@ -167,6 +167,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     ids.sort();
     let mut manifest = String::new();
     let mut accepted = 0;
+    let mut messages = RendererMessages::default();
     for dir in &ids {
         if !sample_is_complete(dir) {
             bail!(
@@ -183,6 +184,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         manifest.push_str(&serde_json::to_string(&line)?);
         manifest.push('\n');
         accepted += 1;
+        messages.add_sample(&meta);
     }
     let mut rejected_lines = String::new();
     let mut by_reason: BTreeMap<String, u64> = BTreeMap::new();
@@ -209,6 +211,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         "renderer": plan["renderer"],
         "split": plan["split"],
         "counts": summary,
+        "renderer_messages": messages.card(),
         "conventions": {
             "flow": "pixels, x right, y down, from this frame to frame J",
             "depth": "camera z",
@@ -220,6 +223,40 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     });
     write_atomic(&out.join("dataset.json"), &serde_json::to_vec_pretty(&card)?)?;
     Ok(summary)
+}
+
+/// The renderer's messages over a dataset, once per distinct message: messages that differ
+/// only in their numbers (a count, a time stamp) count as one.
+#[derive(Default)]
+struct RendererMessages {
+    /// By the message with its digits folded: an example, how many samples, the first of them.
+    distinct: BTreeMap<String, (String, u64, String)>,
+}
+
+impl RendererMessages {
+    fn add_sample(&mut self, meta: &Value) {
+        let id = meta["id"].as_str().unwrap_or_default();
+        let mut seen = std::collections::BTreeSet::new();
+        for entry in meta["render"]["renderer_messages"].as_array().into_iter().flatten() {
+            let Some(message) = entry["message"].as_str() else { continue };
+            let key: String = message.chars().filter(|c| !c.is_ascii_digit()).collect();
+            if !seen.insert(key.clone()) {
+                continue;
+            }
+            let slot = self.distinct.entry(key).or_insert_with(|| (message.to_string(), 0, id.to_string()));
+            slot.1 += 1;
+        }
+    }
+
+    /// Most frequent first.
+    fn card(&self) -> Value {
+        let mut rows: Vec<&(String, u64, String)> = self.distinct.values().collect();
+        rows.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+        json!(rows
+            .iter()
+            .map(|(message, samples, first)| json!({"message": message, "samples": samples, "first_sample": first}))
+            .collect::<Vec<_>>())
+    }
 }
 
 /// The preview: the colour frames, then the middle frame's albedo, depth and its flow to

@@ -424,3 +424,70 @@ fn a_crashing_or_hanging_worker_does_not_stop_the_run() {
     let others = card["counts"]["accepted"].as_u64().unwrap() + card["counts"]["rejected"].as_u64().unwrap();
     assert_eq!(others, 4, "the other variants were still made");
 }
+
+/// The scalar fallback that a machine without libLLVM renders with, end to end: the same
+/// accepted samples, rejections and flows as the variant this machine would choose
+/// (`llvm_ad_rgb` in CI, which installs libLLVM), with Mitsuba's warnings on its stderr (not
+/// in the reply channel), and the plain progress lines of a run whose stderr is not a
+/// terminal.
+#[test]
+fn the_scalar_variant_gives_the_same_samples_and_plain_progress() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = common::recipe_file(dir.path(), 2, (48, 30), 8, r#", "denoise_quality": "fast""#);
+    let best = quintet::render::variant::choose().name;
+    let mut outputs = Vec::new();
+    for variant in ["scalar_rgb", best.as_str()] {
+        let out = dir.path().join(variant);
+        let output = Command::new(env!("CARGO_BIN_EXE_quintet"))
+            .args(["generate", "--recipe"])
+            .arg(&recipe)
+            .arg("--out")
+            .arg(&out)
+            .env("QUINTET_MITSUBA_VARIANT", variant)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert!(output.status.success(), "{variant}: {stderr}");
+        let rejected = lines(&out.join("rejected.jsonl"));
+        assert!(rejected.iter().all(|r| r["reason"] != "render_failed"), "{variant}: {rejected:?}");
+        let progress: Vec<&str> = stderr.lines().filter(|l| l.contains(" done (") && l.contains("ETA")).collect();
+        assert!(progress.len() >= 4, "{variant}: a progress line per finished sample:\n{stderr}");
+        assert!(progress.last().unwrap().starts_with("quintet: 4/4 done"), "{stderr}");
+        outputs.push(out);
+    }
+    let ids = |out: &Path| lines(&out.join("manifest.jsonl")).iter().map(|l| l["id"].clone()).collect::<Vec<_>>();
+    let reasons = |out: &Path| {
+        lines(&out.join("rejected.jsonl")).iter().map(|r| (r["id"].clone(), r["reason"].clone())).collect::<Vec<_>>()
+    };
+    eprintln!("scalar_rgb and {best}: accepted {:?}, rejected {:?}", ids(&outputs[0]), reasons(&outputs[0]));
+    assert_eq!(ids(&outputs[0]), ids(&outputs[1]), "the same accepted samples");
+    assert_eq!(reasons(&outputs[0]), reasons(&outputs[1]), "the same rejections");
+    let (mut largest, mut differing, mut pixels) = (0.0f32, 0usize, 0usize);
+    for (scalar, other) in sample_dirs(&outputs[0]).iter().zip(sample_dirs(&outputs[1])) {
+        for k in 0..5 {
+            let name = format!("frame_{k}.exr");
+            let (a, b) = (channels(&scalar.join(&name)), channels(&other.join(&name)));
+            for j in (0..5).filter(|&j| j != k) {
+                let channel =
+                    |frame: &BTreeMap<String, FlatSamples>, c: &str| floats(&frame[&format!("flow_to_{j}.{c}")]);
+                let (va, vb) = (channel(&a, "V"), channel(&b, "V"));
+                let both: Vec<bool> = va.iter().zip(&vb).map(|(x, y)| *x > 0.5 && *y > 0.5).collect();
+                differing += va.iter().zip(&vb).filter(|(x, y)| x != y).count();
+                pixels += va.len();
+                for c in ["X", "Y"] {
+                    for ((x, y), both) in channel(&a, c).iter().zip(channel(&b, c)).zip(&both) {
+                        if *both {
+                            largest = largest.max((x - y).abs());
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "flows: largest difference {largest} px where both are visible; visibility differs at {differing} of {pixels}"
+    );
+    assert!(pixels > 0, "some samples were kept");
+    assert!(largest < 1e-2, "flows agree: {largest} px");
+    assert!((differing as f64) < 0.002 * pixels as f64, "visibility agrees: {differing} of {pixels}");
+}
