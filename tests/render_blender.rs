@@ -280,7 +280,7 @@ fn lights_have_the_same_radiance() {
                 {"type": "infinite_sphere", "emission": 0.25}
             ],
             "camera": {"fov": 60, "resolution": [32, 32], "transform": {"position": [0, 0, 5], "look_at": [0, 0, 0]}},
-            "integrator": {"type": "path_tracer", "max_bounces": 1}}"#,
+            "integrator": {"type": "path_tracer", "max_bounces": 2}}"#,
     );
     let request = Request { color: Some(ColorPass { spp: 64, seed: 0 }), auxiliary: true, ..Request::default() };
     let frame = blender.render(&scene, request).unwrap().buffers;

@@ -453,8 +453,8 @@ def build(bpy, np, mathutils, description, job):
     cycles = scene.cycles
     cycles.device = DEVICE
     cycles.use_adaptive_sampling = False
-    cycles.pixel_filter_type = "BOX"
-    cycles.filter_width = 1.0
+    cycles.pixel_filter_type = description["pixel_filter"]["type"]
+    cycles.filter_width = description["pixel_filter"]["width"]
     cycles.sample_clamp_direct = 0.0
     cycles.sample_clamp_indirect = 0.0
     cycles.blur_glossy = 0.0

@@ -23,7 +23,8 @@ use super::mitsuba::{
 };
 use crate::scene::mesh::Mesh;
 use crate::scene::{
-    Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, PrimitiveKind, Scene, Shape, Texture,
+    Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, PixelFilter, PrimitiveKind, Scene, Shape,
+    Texture,
 };
 
 /// Segments of a disk's rim and around a sphere (twice the sphere's rings): a 256-gon's radius
@@ -88,17 +89,22 @@ pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
             }
         }
     }
+    // Tungsten's `max_bounces` counts the camera segment (2 is direct lighting); Cycles counts
+    // bounces after the first hit (0 is direct lighting).
     let max_bounces = match scene.render.max_bounces {
-        Some(0) => {
-            t.approximate("renderer", "0 bounces (emission only) is rendered with direct lighting: Cycles' minimum");
+        Some(bounces @ (0 | 1)) => {
+            t.approximate(
+                "renderer",
+                format!("max_bounces {bounces} (Tungsten: emitters seen directly only) is rendered with direct lighting: Cycles' minimum"),
+            );
             json!(0)
         }
-        // Tungsten counts the bounce that reaches a light; Cycles' 0 is direct lighting.
-        Some(bounces) => json!(bounces - 1),
+        Some(bounces) => json!(bounces - 2),
         None => Value::Null,
     };
     let description = json!({
         "camera": t.camera(&scene.camera),
+        "pixel_filter": t.pixel_filter(),
         "max_bounces": max_bounces,
         "world": world,
         "materials": t.materials,
@@ -290,6 +296,46 @@ fn sphere() -> RawMesh {
 }
 
 impl Translator<'_> {
+    /// Cycles' pixel filter for the scene's: its Gaussian over a width w is exp(−72x²/w²), so
+    /// Tungsten's exp(−2x²) is a width of 6; Cycles has no tent or negative-lobed filters.
+    fn pixel_filter(&mut self) -> Value {
+        let (kind, width) = match self.scene.render.filter {
+            PixelFilter::Box => ("BOX", 1.0),
+            PixelFilter::Gaussian => ("GAUSSIAN", 6.0),
+            PixelFilter::Dirac => {
+                self.approximate(
+                    "camera",
+                    "the `dirac` filter is rendered with a box 0.01 pixel wide: Cycles' narrowest",
+                );
+                ("BOX", 0.01)
+            }
+            PixelFilter::Tent => {
+                self.approximate(
+                    "camera",
+                    "the `tent` filter is rendered with Cycles' Gaussian of the same variance (⅙ px²)",
+                );
+                ("GAUSSIAN", 12.0 / 6f64.sqrt())
+            }
+            other => {
+                self.approximate(
+                    "camera",
+                    format!(
+                        "the `{}` filter is rendered with Cycles' Blackman–Harris of the same width (4 px)",
+                        other.name()
+                    ),
+                );
+                ("BLACKMAN_HARRIS", 4.0)
+            }
+        };
+        if !self.scene.render.stratified {
+            self.approximate(
+                "renderer",
+                "`stratified_sampler: false` is rendered with Cycles' own stratified (Sobol) samples",
+            );
+        }
+        json!({"type": kind, "width": width})
+    }
+
     fn approximate(&mut self, object: &str, message: impl std::fmt::Display) {
         let line = format!("{object}: {message}");
         if !self.approximations.contains(&line) {
@@ -522,7 +568,7 @@ impl Translator<'_> {
                 let r = self.roughness(name, roughness);
                 json!({"type": "glass", "color": self.texture(albedo), "ior": ior, "roughness": r, "distribution": d})
             }
-            Bsdf::Null => json!({"type": "transparent"}),
+            Bsdf::Forward => json!({"type": "transparent"}),
             Bsdf::Transparency { base, alpha } => {
                 // Mix Shader: (1 − fac)·first + fac·second; alpha 1 is the base.
                 json!({"type": "mix", "factor": self.texture(alpha), "first": {"type": "transparent"}, "second": self.bsdf(object, base)})

@@ -17,7 +17,7 @@ use serde_json::{json, Map, Value};
 pub use super::asset::Asset;
 use crate::scene::mesh::Mesh;
 use crate::scene::{
-    metals, Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Metal,
+    metals, Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Metal, PixelFilter,
     PrimitiveKind, Scene, Shape, Texture,
 };
 
@@ -83,6 +83,24 @@ pub fn add_denoising_guides(dict: &mut Value) {
     }
 }
 
+/// Mitsuba's sampler for `spp` samples per pixel. Tungsten's default (`stratified_sampler`) is
+/// a stratified Sobol sampler; Mitsuba's stratified ones take only some counts and round any
+/// other up (a warning and more samples than asked), so: `multijitter` where spp is a grid
+/// a × b with a = ⌊√spp⌋, else the low-discrepancy `ldsampler` where spp is a power of two, else
+/// independent samples. Without `stratified`, independent samples.
+pub fn sampler(stratified: bool, spp: u32) -> &'static str {
+    let columns = spp.isqrt().max(1);
+    if !stratified {
+        "independent"
+    } else if columns * spp.div_ceil(columns) == spp {
+        "multijitter"
+    } else if spp.is_power_of_two() {
+        "ldsampler"
+    } else {
+        "independent"
+    }
+}
+
 /// Mitsuba's `look_at` matrix: columns left, up, forward, origin (image-left is local +x).
 pub fn camera_to_world(camera: &Camera) -> DMat4 {
     let forward = (camera.look_at - camera.position).normalize();
@@ -125,8 +143,10 @@ impl Translator<'_> {
         let uses_media = !self.scene.media.is_empty();
         let kind = if uses_media { "volpath" } else { "path" };
         match self.scene.render.max_bounces {
-            // Tungsten's bounce count excludes the camera ray; Mitsuba's depth includes it.
-            Some(bounces) => json!({"type": kind, "max_depth": i64::from(bounces) + 1}),
+            // Tungsten's `max_bounces` counts the camera segment, as Mitsuba's depth does: with 1
+            // only emitters seen directly, with 2 direct lighting (its PathTracer samples light
+            // while bounce < max_bounces − 1; `../shared/references/bounces/`).
+            Some(bounces) => json!({"type": kind, "max_depth": bounces}),
             None => json!({"type": kind, "max_depth": -1}),
         }
     }
@@ -140,7 +160,7 @@ impl Translator<'_> {
             "far_clip": far_clip,
             "fov_axis": "x",
             "to_world": matrix(camera_to_world(camera)),
-            "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb", "rfilter": {"type": "box"}},
+            "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb", "rfilter": self.rfilter()},
         });
         match camera.lens {
             Lens::Pinhole => sensor["type"] = json!("perspective"),
@@ -154,6 +174,26 @@ impl Translator<'_> {
             sensor["medium"] = medium_dict(&self.scene.media[medium]);
         }
         sensor
+    }
+
+    /// The scene's pixel filter; Mitsuba's equal Tungsten's but for the Dirac.
+    fn rfilter(&mut self) -> Value {
+        match self.scene.render.filter {
+            PixelFilter::Dirac => {
+                self.approximate(
+                    "camera",
+                    "the `dirac` filter (every sample at the pixel centre) is rendered with `box`",
+                );
+                json!({"type": "box"})
+            }
+            PixelFilter::Box => json!({"type": "box"}),
+            PixelFilter::Tent => json!({"type": "tent"}),
+            // Mitsuba's Gaussian is exp(−x²/2σ²) less its value at 4σ: Tungsten's at σ = ½.
+            PixelFilter::Gaussian => json!({"type": "gaussian", "stddev": 0.5}),
+            PixelFilter::MitchellNetravali => json!({"type": "mitchell", "B": 1.0 / 3.0, "C": 1.0 / 3.0}),
+            PixelFilter::CatmullRom => json!({"type": "catmullrom"}),
+            PixelFilter::Lanczos => json!({"type": "lanczos", "lobes": 2}),
+        }
     }
 
     /// One or more Mitsuba shapes for a surface (a mesh with per-triangle materials splits).
@@ -396,7 +436,7 @@ impl Translator<'_> {
                 });
                 (dielectric, false)
             }
-            Bsdf::Null => (json!({"type": "null"}), false),
+            Bsdf::Forward => (json!({"type": "null"}), false),
             Bsdf::Transparency { base, alpha } => {
                 let opacity = self.color_texture(alpha);
                 (json!({"type": "mask", "opacity": opacity, "bsdf": self.bsdf(object, base)}), false)

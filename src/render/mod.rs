@@ -400,6 +400,10 @@ impl Mitsuba {
         if request.denoise.is_some() && request.color.is_some() {
             mitsuba::add_denoising_guides(&mut translation.dict);
         }
+        if let Some(color) = request.color {
+            let kind = mitsuba::sampler(scene.render.stratified, color.spp);
+            translation.dict["sensor"]["sampler"] = json!({"type": kind, "sample_count": color.spp});
+        }
         for asset in &translation.assets {
             asset.write().with_context(|| format!("cannot write {}", asset.path.display()))?;
         }

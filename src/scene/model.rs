@@ -53,8 +53,59 @@ pub struct Approximation {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderSettings {
     pub spp: u32,
-    /// Longest light path, in bounces; `None` means unlimited.
+    /// Longest light path as Tungsten counts it: segments from the camera, so 1 shows only
+    /// emitters seen directly and 2 is direct lighting; `None` means unlimited.
     pub max_bounces: Option<u32>,
+    /// The pixel filter (`camera.reconstruction_filter`).
+    pub filter: PixelFilter,
+    /// Stratified (low-discrepancy) samples rather than independent ones
+    /// (`renderer.stratified_sampler`, Tungsten's Sobol sampler).
+    pub stratified: bool,
+}
+
+/// Tungsten's reconstruction filters (`ReconstructionFilter.hpp`); its default is `Tent`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PixelFilter {
+    /// Every sample at the pixel centre.
+    Dirac,
+    /// Radius ½.
+    Box,
+    /// 1 − |x|, radius 1.
+    Tent,
+    /// exp(−2x²) − exp(−8), radius 2.
+    Gaussian,
+    /// B = C = ⅓, radius 2.
+    MitchellNetravali,
+    /// B = 0, C = ½, radius 2.
+    CatmullRom,
+    /// sinc(x)·sinc(x/2), radius 2.
+    Lanczos,
+}
+
+impl PixelFilter {
+    /// Tungsten's name for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            PixelFilter::Dirac => "dirac",
+            PixelFilter::Box => "box",
+            PixelFilter::Tent => "tent",
+            PixelFilter::Gaussian => "gaussian",
+            PixelFilter::MitchellNetravali => "mitchell_netravali",
+            PixelFilter::CatmullRom => "catmull_rom",
+            PixelFilter::Lanczos => "lanczos",
+        }
+    }
+
+    /// Every filter, for reading a name.
+    pub const ALL: [PixelFilter; 7] = [
+        PixelFilter::Dirac,
+        PixelFilter::Box,
+        PixelFilter::Tent,
+        PixelFilter::Gaussian,
+        PixelFilter::MitchellNetravali,
+        PixelFilter::CatmullRom,
+        PixelFilter::Lanczos,
+    ];
 }
 
 /// A pinhole or thin-lens camera, aimed by position, look-at point and up vector.
@@ -226,9 +277,10 @@ pub enum Bsdf {
     Mirror {
         albedo: Texture,
     },
-    /// Lets light pass unchanged (Tungsten's `null`).
-    Null,
-    /// Stops every path: what Tungsten does where a primitive names no known BSDF.
+    /// Lets light pass unchanged (Tungsten's `forward`).
+    Forward,
+    /// Tungsten's `null`: no lobes, so a path that hits it ends; a black absorber that
+    /// occludes (an emitter with it still emits).
     Absorber,
     /// `base` where `alpha` is 1, nothing where it is 0.
     Transparency {

@@ -124,6 +124,10 @@ impl Loader {
         let render = RenderSettings {
             spp: root.with("renderer", |r| r.get_or("spp", 32, |n| whole_number(n, 1)))?.unwrap_or(32),
             max_bounces: root.with("integrator", |i| self.integrator(i))?.unwrap_or(Some(64)),
+            filter: root
+                .with("camera", |c| c.get_or("reconstruction_filter", PixelFilter::Tent, pixel_filter))?
+                .unwrap_or(PixelFilter::Tent),
+            stratified: root.with("renderer", |r| r.bool_or("stratified_sampler", true))?.unwrap_or(true),
         };
         let media = std::mem::take(&mut self.media);
         Ok(Scene {
@@ -161,7 +165,10 @@ impl Loader {
                     self.approximate(
                         &node,
                         object,
-                        format!("bsdf `{name}` names no entry of `bsdfs`: a black absorber, as Tungsten renders it"),
+                        format!(
+                            "bsdf `{name}` names no entry of `bsdfs`: Tungsten refuses such a file (\"Unable to find an \
+                             object with name '{name}'\"); quintet renders it as Tungsten's `null` type, a black absorber"
+                        ),
                     );
                     Ok(self.push_material(Material { name: name.clone(), bsdf: Bsdf::Absorber, bump: None }))
                 }
@@ -226,7 +233,8 @@ impl Loader {
                 enable_refraction: node.bool_or("enable_refraction", true)?,
             },
             "mirror" => Bsdf::Mirror { albedo },
-            "null" => Bsdf::Null,
+            "null" => Bsdf::Absorber,
+            "forward" => Bsdf::Forward,
             "transparency" => Bsdf::Transparency {
                 base: self.nested_bsdf(node, "base", default_lambert)?,
                 alpha: self.texture_or(node, "alpha", 1.0)?,
@@ -271,8 +279,8 @@ impl Loader {
                     "type",
                     format!(
                         "unknown BSDF type `{other}` (quintet reads lambert, oren_nayar, plastic, rough_plastic, conductor, \
-                         rough_conductor, dielectric, rough_dielectric, mirror, null, transparency, mixed, thinsheet, \
-                         smooth_coat, rough_coat, phong)"
+                         rough_conductor, dielectric, rough_dielectric, mirror, null, forward, transparency, mixed, \
+                         thinsheet, smooth_coat, rough_coat, phong)"
                     ),
                 ))
             }
@@ -660,6 +668,17 @@ fn default_camera() -> Result<Camera, Error> {
         fov_x_deg: 60.0,
         resolution: (1000, 563),
         lens: Lens::Pinhole,
+    })
+}
+
+/// `camera.reconstruction_filter`, by Tungsten's names.
+fn pixel_filter(node: Node<'_>) -> Result<PixelFilter, Error> {
+    let name = node.as_str()?;
+    PixelFilter::ALL.into_iter().find(|f| f.name() == name).ok_or_else(|| {
+        node.error(
+            "unknown reconstruction filter (Tungsten's are dirac, box, tent, gaussian, mitchell_netravali, \
+             catmull_rom, lanczos)",
+        )
     })
 }
 

@@ -1,0 +1,139 @@
+//! quintet's Mitsuba backend against Tungsten's own renders (`../shared/references/`): each
+//! reference scene rendered at the reference's resolution, compared the way the references'
+//! README says (a 4×4 box downsample of both images, the sRGB curve clamped to [0, 1], PSNR; and
+//! the mean radiance per channel of the full images).
+//!
+//! The default run is the Cornell box alone at 64 spp (the figure the issue tracks); set
+//! `QUINTET_REFERENCES=all` for every reference and `QUINTET_REFERENCE_SPP=N` for another spp.
+//! The figures are printed as one table row per scene; `docs/benchmarks.md` holds them.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use common::{channels, floats};
+use quintet::render::{ColorPass, Request};
+
+/// A reference: its folder under `references/`, and the scene file it renders.
+struct Reference {
+    name: String,
+    scene: PathBuf,
+    image: PathBuf,
+}
+
+fn shared() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared")
+}
+
+fn references(all: bool) -> Vec<Reference> {
+    let root = shared().join("references");
+    let mut list = vec![
+        ("cornell-box", shared().join("scenes/cornell-box/scene.json")),
+        ("spaceship", shared().join("scenes/spaceship/scene.json")),
+        ("materialtest", shared().join("scenes/materialtest/materialtest.json")),
+    ];
+    if !all {
+        list.truncate(1);
+    }
+    let mut found: Vec<Reference> = list
+        .into_iter()
+        .map(|(name, scene)| Reference { name: name.into(), scene, image: root.join(name).join("tungsten.exr") })
+        .collect();
+    if all {
+        for group in ["bounces", "plastic", "bsdfs", "skydome"] {
+            let mut folders: Vec<PathBuf> =
+                std::fs::read_dir(root.join(group)).into_iter().flatten().flatten().map(|e| e.path()).collect();
+            folders.sort();
+            for folder in folders {
+                let name = format!("{group}/{}", folder.file_name().unwrap().to_string_lossy());
+                found.push(Reference { name, scene: folder.join("scene.json"), image: folder.join("tungsten.exr") });
+            }
+        }
+    }
+    found.retain(|r| r.scene.is_file() && r.image.is_file());
+    found
+}
+
+/// RGB of an EXR, row by row.
+fn read_rgb(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
+    let meta = exr::meta::MetaData::read_from_file(path, false).unwrap();
+    let size = meta.headers[0].layer_size;
+    let frame = channels(path);
+    let [r, g, b] = ["R", "G", "B"].map(|c| floats(&frame[c]));
+    (size.0, size.1, (0..r.len()).map(|i| [r[i], g[i], b[i]]).collect())
+}
+
+fn srgb(v: f64) -> f64 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.0031308 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// PSNR after a 4×4 box downsample and the sRGB curve.
+fn psnr(width: usize, height: usize, a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let (w, h) = (width / 4, height / 4);
+    let mut squared = 0.0;
+    for y in 0..h {
+        for x in 0..w {
+            for c in 0..3 {
+                let mean = |image: &[[f32; 3]]| {
+                    let sum: f64 = (0..16).map(|i| f64::from(image[(4 * y + i / 4) * width + 4 * x + i % 4][c])).sum();
+                    srgb(sum / 16.0)
+                };
+                squared += (mean(a) - mean(b)).powi(2);
+            }
+        }
+    }
+    -10.0 * (squared / (w * h * 3) as f64).log10()
+}
+
+fn mean_radiance(image: &[[f32; 3]]) -> [f64; 3] {
+    std::array::from_fn(|c| image.iter().map(|p| f64::from(p[c])).sum::<f64>() / image.len() as f64)
+}
+
+/// Renders every reference and prints its row; returns (name, PSNR, radiance ratios).
+fn compare(all: bool, spp: u32) -> Vec<(String, f64, [f64; 3])> {
+    let mut rows = Vec::new();
+    println!("| reference | resolution | spp | PSNR (dB) | mean radiance / Tungsten's (R, G, B) | colour pass, s |");
+    for reference in references(all) {
+        let (width, height, tungsten) = read_rgb(&reference.image);
+        let mut scene = quintet::scene::load(&reference.scene).unwrap();
+        scene.camera.resolution = (width as u32, height as u32);
+        let request = Request { color: Some(ColorPass { spp, seed: 1 }), ..Request::default() };
+        let start = Instant::now();
+        let rendered = common::mitsuba().render(&scene, request).unwrap();
+        let seconds = rendered.seconds.color.unwrap_or(start.elapsed().as_secs_f64());
+        let ours = rendered.buffers.color.unwrap();
+        let db = psnr(width, height, &ours, &tungsten);
+        let (m, t) = (mean_radiance(&ours), mean_radiance(&tungsten));
+        let ratio: [f64; 3] = std::array::from_fn(|c| m[c] / t[c].max(1e-12));
+        println!(
+            "| {} | {width}×{height} | {spp} | {db:.2} | {:.3}, {:.3}, {:.3} | {seconds:.1} |",
+            reference.name, ratio[0], ratio[1], ratio[2]
+        );
+        rows.push((reference.name, db, ratio));
+    }
+    rows
+}
+
+/// The Cornell box (whose light quad is Tungsten's `null` BSDF, and whose file asks for the
+/// `tent` filter and stratified samples) at 64 spp is within Tungsten's own noise: ≥ 46 dB
+/// (Tungsten's own 64-spp render is 50.4 dB from its reference) and its mean radiance within 2 %.
+#[test]
+fn renders_as_tungsten_renders() {
+    let all = std::env::var("QUINTET_REFERENCES").is_ok_and(|v| v == "all");
+    let spp = std::env::var("QUINTET_REFERENCE_SPP").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
+    let rows = compare(all, spp);
+    let Some((_, db, ratio)) = rows.iter().find(|(name, ..)| name == "cornell-box") else {
+        eprintln!("note: ../shared/references/cornell-box is not here; nothing to compare");
+        return;
+    };
+    if spp >= 64 {
+        assert!(*db >= 46.0, "Cornell box: {db:.2} dB");
+        assert!(ratio.iter().all(|r| (r - 1.0).abs() < 0.02), "Cornell box mean radiance: {ratio:?}");
+    }
+}
