@@ -425,23 +425,20 @@ fn a_crashing_or_hanging_worker_does_not_stop_the_run() {
     assert_eq!(others, 4, "the other variants were still made");
 }
 
-/// The scalar fallback that a machine without libLLVM renders with, end to end: the same
-/// accepted samples, rejections and flows as the variant this machine would choose
-/// (`llvm_ad_rgb` in CI, which installs libLLVM), with Mitsuba's warnings on its stderr (not
-/// in the reply channel), and the plain progress lines of a run whose stderr is not a
-/// terminal.
+/// The scalar fallback that a machine without libLLVM renders with, end to end on the embedded
+/// quick recipe (one variant of each of its three scenes, small): the same accepted samples,
+/// rejections and flows as the variant this machine would choose (`llvm_ad_rgb` in CI, which
+/// installs libLLVM), with Mitsuba's warnings on its stderr (not in the reply channel), and
+/// the plain progress lines of a run whose stderr is not a terminal.
 #[test]
 fn the_scalar_variant_gives_the_same_samples_and_plain_progress() {
     let dir = tempfile::tempdir().unwrap();
-    let recipe = common::recipe_file(dir.path(), 2, (48, 30), 8, r#", "denoise_quality": "fast""#);
     let best = quintet::render::variant::choose().name;
     let mut outputs = Vec::new();
     for variant in ["scalar_rgb", best.as_str()] {
         let out = dir.path().join(variant);
         let output = Command::new(env!("CARGO_BIN_EXE_quintet"))
-            .args(["generate", "--recipe"])
-            .arg(&recipe)
-            .arg("--out")
+            .args(["generate", "--variants", "1", "--resolution", "48x30", "--spp", "8", "--out"])
             .arg(&out)
             .env("QUINTET_MITSUBA_VARIANT", variant)
             .output()
@@ -451,8 +448,8 @@ fn the_scalar_variant_gives_the_same_samples_and_plain_progress() {
         let rejected = lines(&out.join("rejected.jsonl"));
         assert!(rejected.iter().all(|r| r["reason"] != "render_failed"), "{variant}: {rejected:?}");
         let progress: Vec<&str> = stderr.lines().filter(|l| l.contains(" done (") && l.contains("ETA")).collect();
-        assert!(progress.len() >= 4, "{variant}: a progress line per finished sample:\n{stderr}");
-        assert!(progress.last().unwrap().starts_with("quintet: 4/4 done"), "{stderr}");
+        assert!(progress.len() >= 3, "{variant}: a progress line per finished sample:\n{stderr}");
+        assert!(progress.last().unwrap().starts_with("quintet: 3/3 done"), "{stderr}");
         outputs.push(out);
     }
     let ids = |out: &Path| lines(&out.join("manifest.jsonl")).iter().map(|l| l["id"].clone()).collect::<Vec<_>>();
