@@ -39,8 +39,22 @@ pub fn taper(curves: &mut Curves) {
 }
 
 fn u64_at(bytes: &[u8], at: usize) -> Result<u64> {
-    let chunk = bytes.get(at..at + 8).context("file ends inside a header")?;
+    let chunk = span(bytes, at, 8).context("file ends inside a header")?;
     Ok(u64::from_le_bytes(chunk.try_into().expect("8 bytes")))
+}
+
+/// `len` bytes from `start`, if the file has them (no offset or length can overflow).
+fn span(bytes: &[u8], start: usize, len: usize) -> Option<&[u8]> {
+    bytes.get(start..start.checked_add(len)?)
+}
+
+/// A header count or length as a `usize` no larger than the file, which bounds every
+/// allocation and loop by the bytes actually present.
+fn bounded(value: u64, bytes: &[u8], what: &str) -> Result<usize> {
+    usize::try_from(value)
+        .ok()
+        .filter(|&v| v <= bytes.len())
+        .with_context(|| format!("the header's {what} is {value}, but the file has only {} bytes", bytes.len()))
 }
 
 pub fn parse(bytes: &[u8]) -> Result<Curves> {
@@ -48,29 +62,28 @@ pub fn parse(bytes: &[u8]) -> Result<Curves> {
     let major = u16::from_le_bytes([bytes[8], bytes[9]]);
     let content = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes"));
     ensure!(major == 1 && content == 0, "version {major} / content type {content}: only version 1, type 0 is known");
-    let header_length = u64_at(bytes, 16)? as usize;
-    let vertex_count = u64_at(bytes, 24)? as usize;
-    let curve_count = u64_at(bytes, 32)? as usize;
+    let header_length = bounded(u64_at(bytes, 16)?, bytes, "header length")?;
+    let vertex_count = bounded(u64_at(bytes, 24)?, bytes, "vertex count")?;
+    let curve_count = bounded(u64_at(bytes, 32)?, bytes, "curve count")?;
 
     let mut counts: Option<Vec<u16>> = None;
     let mut positions: Option<Vec<f32>> = None;
     let mut widths: Option<Vec<f32>> = None;
     let mut at = header_length;
     loop {
-        let descriptor_length = u64_at(bytes, at)? as usize;
+        let descriptor_length = bounded(u64_at(bytes, at)?, bytes, "attribute descriptor length")?;
         if descriptor_length == 0 {
             break;
         }
-        let data_length = u64_at(bytes, at + 8)? as usize;
-        let fixed = bytes.get(at + 16..at + 20).context("file ends inside an attribute descriptor")?;
+        ensure!(descriptor_length >= 20, "an attribute descriptor of {descriptor_length} bytes (at least 20 needed)");
+        let data_length = bounded(u64_at(bytes, at + 8)?, bytes, "attribute data length")?;
+        let fixed = span(bytes, at + 16, 4).context("file ends inside an attribute descriptor")?;
         let per_curve = fixed[0] & 1 == 1;
         let (value_type, per_element) = (fixed[2], fixed[3] as usize);
-        let name_bytes = bytes.get(at + 20..at + descriptor_length).context("file ends inside an attribute name")?;
+        let name_bytes = span(bytes, at + 20, descriptor_length - 20).context("file ends inside an attribute name")?;
         let name = String::from_utf8_lossy(name_bytes.split(|&b| b == 0).next().unwrap_or_default()).into_owned();
         let data_start = at + descriptor_length;
-        let data = bytes
-            .get(data_start..data_start + data_length)
-            .with_context(|| format!("attribute `{name}` is cut short"))?;
+        let data = span(bytes, data_start, data_length).with_context(|| format!("attribute `{name}` is cut short"))?;
         match (name.as_str(), per_curve, value_type, per_element) {
             ("num_vertices", true, 3, 1) => {
                 counts = Some(data.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect())
@@ -83,18 +96,23 @@ pub fn parse(bytes: &[u8]) -> Result<Curves> {
     }
 
     let positions = positions.context("no `position` attribute")?;
-    ensure!(positions.len() >= vertex_count * 3, "{} positions for {vertex_count} vertices", positions.len() / 3);
+    ensure!(positions.len() / 3 >= vertex_count, "{} positions for {vertex_count} vertices", positions.len() / 3);
     let counts = counts.context("no `num_vertices` attribute")?;
     ensure!(!counts.is_empty() || curve_count == 0, "no curve lengths");
+    // Curves of no vertices are all Tungsten's repetition of a short attribute could add.
+    ensure!(
+        curve_count <= counts.len().max(vertex_count),
+        "the header says {curve_count} curves, but there are only {vertex_count} vertices"
+    );
     let mut curve_ends = Vec::with_capacity(curve_count);
-    let mut end = 0u32;
+    let mut end = 0usize;
     for i in 0..curve_count {
         // Tungsten repeats the last element of a short attribute.
-        end += u32::from(*counts.get(i).or(counts.last()).unwrap_or(&0));
-        curve_ends.push(end);
-    }
-    if end as usize > vertex_count {
-        bail!("the curves' lengths add up to {end} vertices, but the file has {vertex_count}");
+        end += usize::from(*counts.get(i).or(counts.last()).unwrap_or(&0));
+        if end > vertex_count {
+            bail!("the curves' lengths add up to more than the file's {vertex_count} vertices");
+        }
+        curve_ends.push(u32::try_from(end).context("more than 2³² vertices")?);
     }
     let widths = widths.unwrap_or_else(|| vec![0.01]);
     let points = (0..vertex_count)
@@ -161,6 +179,36 @@ pub(crate) mod tests {
         let mut cut = fiber_file(&[vec![[0.0; 4]; 3]]);
         cut.truncate(cut.len() - 20);
         assert!(parse(&cut).is_err());
+    }
+
+    /// Found by `tests/fuzz_readers.rs`: header counts and lengths near `u64::MAX` overflowed
+    /// offset arithmetic (a panic), and a huge curve count of zero-length curves would have
+    /// allocated and looped for every one.
+    #[test]
+    fn hostile_header_counts_are_errors() {
+        let good = fiber_file(&[vec![[0.0; 4]; 2]]);
+        let set = |at: usize, value: u64| {
+            let mut bytes = good.clone();
+            bytes[at..at + 8].copy_from_slice(&value.to_le_bytes());
+            bytes
+        };
+        for (what, at) in [("header length", 16), ("vertex count", 24), ("curve count", 32)] {
+            for value in [u64::MAX, u64::MAX / 3 + 1, 1 << 63, 1_000_000_000] {
+                let err = parse(&set(at, value)).unwrap_err().to_string();
+                assert!(err.contains(what) && err.contains(&value.to_string()), "{what} {value}: {err}");
+            }
+        }
+        // The first attribute's descriptor and data lengths.
+        for at in [40, 48] {
+            for value in [u64::MAX, u64::MAX - 39, 1 << 63, 19, 1] {
+                assert!(parse(&set(at, value)).is_err(), "{at}: {value}");
+            }
+        }
+        // Many curves of no vertices, more than the file has vertices.
+        let empty = fiber_file(&[vec![]]);
+        let mut many = empty.clone();
+        many[32..40].copy_from_slice(&((empty.len() - 1) as u64).to_le_bytes());
+        assert!(parse(&many).unwrap_err().to_string().contains("curves, but there are only 0 vertices"));
     }
 
     #[test]
