@@ -5,6 +5,7 @@
 //! (optionally signed). `serde_json` rejects all of those, hence this small parser. Objects
 //! keep their keys in file order so that everything built from them is deterministic.
 
+use std::collections::HashMap;
 use std::fmt;
 
 /// A parsed JSON value. Numbers are `f64`, which may be NaN or infinite.
@@ -94,6 +95,9 @@ pub fn parse(text: &str) -> Result<Value, SyntaxError> {
 
 /// Nesting deeper than this is rejected instead of overflowing the stack.
 const MAX_DEPTH: usize = 512;
+
+/// Objects with more keys than this find repeated keys through a hash map.
+const INDEXED_KEYS: usize = 32;
 
 struct Parser<'a> {
     bytes: &'a [u8],
@@ -287,6 +291,9 @@ impl Parser<'_> {
     fn object(&mut self, depth: usize) -> Result<Value, SyntaxError> {
         self.pos += 1;
         let mut members: Vec<(String, Value)> = Vec::new();
+        // Where each key is, once there are enough keys that a linear search for repeats
+        // would make a large object quadratic.
+        let mut index: HashMap<String, usize> = HashMap::new();
         loop {
             self.skip_blank()?;
             match self.peek() {
@@ -305,9 +312,19 @@ impl Parser<'_> {
             self.pos += 1;
             self.skip_blank()?;
             let value = self.value(depth + 1)?;
-            match members.iter_mut().find(|(k, _)| *k == key) {
-                Some(slot) => slot.1 = value,
-                None => members.push((key, value)),
+            if members.len() == INDEXED_KEYS && index.is_empty() {
+                index.extend(members.iter().enumerate().map(|(i, (k, _))| (k.clone(), i)));
+            }
+            let existing =
+                if index.is_empty() { members.iter().position(|(k, _)| *k == key) } else { index.get(&key).copied() };
+            match existing {
+                Some(i) => members[i].1 = value,
+                None => {
+                    if !index.is_empty() {
+                        index.insert(key.clone(), members.len());
+                    }
+                    members.push((key, value));
+                }
             }
             self.skip_blank()?;
             match self.peek() {
@@ -349,6 +366,23 @@ mod tests {
         let Value::Object(members) = parse(r#"{"z": 1, "a": 2, "m": 3}"#).unwrap() else { panic!() };
         let keys: Vec<&str> = members.iter().map(|(k, _)| k.as_str()).collect();
         assert_eq!(keys, ["z", "a", "m"]);
+    }
+
+    /// Found by review while writing `tests/fuzz_readers.rs`: repeated keys were looked up
+    /// linearly, so an object of n keys took n²/2 comparisons (this 3.6 MB object: 74 s).
+    /// The text is `{"k0": 0, "k1": 1, …, "k7": -1, "k199999": -2}`.
+    #[test]
+    fn large_objects_parse_in_linear_time() {
+        let n = 200_000;
+        let mut text: String = (0..n).map(|i| format!("\"k{i}\": {i},")).collect();
+        text = format!("{{{text} \"k7\": -1, \"k{}\": -2}}", n - 1);
+        let start = std::time::Instant::now();
+        let Value::Object(members) = parse(&text).unwrap() else { panic!() };
+        assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+        assert_eq!(members.len(), n);
+        assert_eq!(members[7], ("k7".to_string(), Value::Number(-1.0)), "a repeated key keeps its last value");
+        assert_eq!(members[n - 1].1, Value::Number(-2.0));
+        assert_eq!(members[8].1, Value::Number(8.0));
     }
 
     #[test]
