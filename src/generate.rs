@@ -456,6 +456,21 @@ fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<Outcome> {
     if rendered.non_finite_pixels > 0 {
         return reject("non_finite_color", format!("{} pixels had NaN or infinite colour", rendered.non_finite_pixels));
     }
+    if let Some((k, luminance)) = rendered
+        .frames
+        .iter()
+        .map(|f| f.color.as_deref().map_or(0.0, mean_luminance))
+        .enumerate()
+        .find(|(_, l)| *l < recipe.filters.min_mean_luminance)
+    {
+        return reject(
+            "black_frame",
+            format!(
+                "frame {k} has mean luminance {luminance:.3e} (filters.min_mean_luminance {:e})",
+                recipe.filters.min_mean_luminance
+            ),
+        );
+    }
     let (w, h) = (recipe.resolution[0], recipe.resolution[1]);
     let cameras: Vec<CameraModel> = rendered
         .variant
@@ -517,6 +532,13 @@ fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<Outcome> {
     let meta = sample_meta(shared, &rendered, &cameras, &environment, max_flow);
     package::write_sample(&shared.out, &planned.id, &rendered.frames, meta)?;
     Ok(Outcome::Accepted)
+}
+
+/// Rec. 709 luminance of linear RGB, averaged over the image.
+fn mean_luminance(color: &[[f32; 3]]) -> f64 {
+    let sum: f64 =
+        color.iter().map(|[r, g, b]| 0.2126 * f64::from(*r) + 0.7152 * f64::from(*g) + 0.0722 * f64::from(*b)).sum();
+    sum / color.len().max(1) as f64
 }
 
 fn matrix_rows(m: &DMat4) -> Value {

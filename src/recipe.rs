@@ -138,6 +138,8 @@ pub struct FilterRecipe {
     pub min_motion_px: f64,
     /// Camera positions along the path checked for clearance.
     pub path_checks: u32,
+    /// Reject a sample with a frame whose mean luminance (Rec. 709, linear) is below this.
+    pub min_mean_luminance: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -224,7 +226,7 @@ impl Default for MotionRecipe {
 
 impl Default for FilterRecipe {
     fn default() -> Self {
-        FilterRecipe { max_environment_fraction: 0.9, min_motion_px: 0.5, path_checks: 8 }
+        FilterRecipe { max_environment_fraction: 0.9, min_motion_px: 0.5, path_checks: 8, min_mean_luminance: 1e-3 }
     }
 }
 

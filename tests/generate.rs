@@ -488,3 +488,18 @@ fn the_scalar_variant_gives_the_same_samples_and_plain_progress() {
     assert!(largest < 1e-2, "flows agree: {largest} px");
     assert!((differing as f64) < 0.002 * pixels as f64, "visibility agrees: {differing} of {pixels}");
 }
+
+/// A variant that renders black (every light and the environment scaled to zero) is rejected
+/// as `black_frame`, never packaged.
+#[test]
+fn black_frames_are_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let unlit = r#", "lights": {"emission_scale": [0, 0], "added": [0, 0]}, "environment": {"intensity": [0, 0]}"#;
+    let recipe = common::recipe_file(dir.path(), 1, (24, 16), 4, unlit);
+    let out = dir.path().join("out");
+    generate(&out, &recipe, &[]);
+    let rejected = lines(&out.join("rejected.jsonl"));
+    assert_eq!(rejected.len(), 2, "{rejected:?}");
+    assert!(rejected.iter().all(|r| r["reason"] == "black_frame"), "{rejected:?}");
+    assert_eq!(json(&out.join("dataset.json"))["counts"]["rejected_by_reason"]["black_frame"], 2);
+}

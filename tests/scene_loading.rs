@@ -152,3 +152,40 @@ fn degenerate_cameras() {
     assert!(camera.up.is_finite() && (camera.up.length() - 1.0).abs() < 1e-12);
     assert!(forward.dot(camera.up).abs() < 1e-12, "up is made perpendicular to the view");
 }
+
+/// What the loader does not read is said, by JSON path, once per key (a key repeated over an
+/// array's elements once, with its count); what Tungsten means is what quintet reads: `null`
+/// an absorber, `forward` the pass-through, the `tent` filter and stratified samples by default;
+/// and a scene without any light says it will render black.
+#[test]
+fn unread_keys_tungstens_defaults_and_unlit_scenes_are_said() {
+    let scene = common::contract::load(
+        r#"{"bsdfs": [{"name": "a", "type": "null"}, {"name": "b", "type": "forward"}, {"name": "c", "type": "lambert", "glow": 1}],
+            "primitives": [
+                {"type": "quad", "bsdf": "a", "backface_culling": true},
+                {"type": "quad", "bsdf": "b", "backface_culling": false},
+                {"type": "quad", "bsdf": "c", "transform": {"position": [0, 0, -1]}}
+            ],
+            "camera": {"tonemap": "filmic", "transform": {"position": [0, 0, 5], "look_at": [0, 0, 0]}},
+            "renderer": {"spp": 8, "output_file": "x.png"},
+            "lights": [{"type": "sun"}]}"#,
+    );
+    let said: Vec<String> = scene.approximations.iter().map(|a| format!("{}: {}", a.object, a.message)).collect();
+    for expected in [
+        "`bsdfs[2].glow`: quintet does not read this key",
+        "`primitives[…].backface_culling` (2 places, first `primitives[0].backface_culling`)",
+        "`camera.tonemap`: quintet does not read",
+        "`renderer.output_file`: quintet does not read",
+        "`lights`: quintet does not read",
+        "scene: no emitter and no environment: every frame renders black",
+    ] {
+        assert!(said.iter().any(|s| s.contains(expected)), "`{expected}` is said: {said:#?}");
+    }
+    assert!(!said.iter().any(|s| s.contains("renderer.spp") || s.contains("camera.transform")), "{said:#?}");
+    assert!(matches!(scene.materials[0].bsdf, scene::Bsdf::Absorber));
+    assert!(matches!(scene.materials[1].bsdf, scene::Bsdf::Forward));
+    assert_eq!(scene.render.filter, scene::PixelFilter::Tent);
+    assert!(scene.render.stratified);
+    let lit = common::contract::load(&common::quad_scene(1.0, (8, 8), 60.0, 1.0));
+    assert!(!lit.approximations.iter().any(|a| a.message.contains("renders black")), "{:?}", lit.approximations);
+}

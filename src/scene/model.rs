@@ -144,7 +144,7 @@ pub struct Primitive {
 
 #[derive(Debug, Clone)]
 pub enum PrimitiveKind {
-    /// Geometry that rays hit.
+    /// Geometry that rays hit; it emits where `emission` is set.
     Surface(Surface),
     /// Light from infinitely far away.
     Environment(Environment),
@@ -436,6 +436,16 @@ impl Surface {
                     [c - DVec3::splat(p[3] as f64), c + DVec3::splat(p[3] as f64)]
                 })
                 .collect(),
+        }
+    }
+}
+
+impl Primitive {
+    /// Whether it gives light: an emitting surface, a point light, or an environment.
+    pub fn emits(&self) -> bool {
+        match &self.kind {
+            PrimitiveKind::Surface(surface) => surface.emission.is_some(),
+            PrimitiveKind::Environment(_) | PrimitiveKind::PointLight { .. } => true,
         }
     }
 }

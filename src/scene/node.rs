@@ -1,6 +1,10 @@
 //! Typed reading of a parsed scene file: every value knows its JSON path, so an error can
-//! name the file, the path and the offending value, and say what was expected.
+//! name the file, the path and the offending value, and say what was expected. Every member
+//! read is recorded, so that what the loader never read can be named afterwards
+//! ([`ReadKeys::unread`]): a key quintet does not know is said, never dropped in silence.
 
+use std::cell::RefCell;
+use std::collections::HashSet;
 use std::path::Path;
 
 use glam::DVec3;
@@ -13,6 +17,48 @@ pub struct Node<'a> {
     pub value: &'a Value,
     path: &'a PathSegment<'a>,
     pub file: &'a Path,
+    read: &'a ReadKeys,
+}
+
+/// The object members of one document that were read, by address.
+#[derive(Default)]
+pub struct ReadKeys(RefCell<HashSet<*const Value>>);
+
+impl ReadKeys {
+    fn mark(&self, value: &Value) {
+        self.0.borrow_mut().insert(value as *const Value);
+    }
+
+    /// The JSON paths of the members of `root` (at any depth) that were never read; the
+    /// members of an unread object are not listed again.
+    pub fn unread(&self, root: &Value) -> Vec<String> {
+        let mut out = Vec::new();
+        self.collect_unread(root, &PathSegment::Root, &mut out);
+        out
+    }
+
+    fn collect_unread(&self, value: &Value, path: &PathSegment<'_>, out: &mut Vec<String>) {
+        match value {
+            Value::Object(members) => {
+                for (key, member) in members {
+                    let segment = PathSegment::Key(path, key);
+                    if self.0.borrow().contains(&(member as *const Value)) {
+                        self.collect_unread(member, &segment, out);
+                    } else {
+                        let mut text = String::new();
+                        segment.render(&mut text);
+                        out.push(text);
+                    }
+                }
+            }
+            Value::Array(items) => {
+                for (i, item) in items.iter().enumerate() {
+                    self.collect_unread(item, &PathSegment::Index(path, i), out);
+                }
+            }
+            _ => {}
+        }
+    }
 }
 
 /// A JSON path as a linked list of segments, so that descending costs no allocation.
@@ -45,9 +91,9 @@ impl PathSegment<'_> {
 pub type Error = anyhow::Error;
 
 impl<'a> Node<'a> {
-    /// The document root.
-    pub fn root(value: &'a Value, file: &'a Path) -> Self {
-        Node { value, path: &PathSegment::Root, file }
+    /// The document root; the members read through it are recorded in `read`.
+    pub fn root(value: &'a Value, file: &'a Path, read: &'a ReadKeys) -> Self {
+        Node { value, path: &PathSegment::Root, file, read }
     }
 
     /// The JSON path of this value, e.g. `primitives[3].transform.rotation`.
@@ -86,8 +132,9 @@ impl<'a> Node<'a> {
         match members.iter().find(|(k, _)| k == key) {
             None => Ok(None),
             Some((k, value)) => {
+                self.read.mark(value);
                 let segment = PathSegment::Key(self.path, k);
-                f(Node { value, path: &segment, file: self.file }).map(Some)
+                f(Node { value, path: &segment, file: self.file, read: self.read }).map(Some)
             }
         }
     }
@@ -115,7 +162,7 @@ impl<'a> Node<'a> {
             .enumerate()
             .map(|(i, value)| {
                 let segment = PathSegment::Index(self.path, i);
-                f(Node { value, path: &segment, file: self.file })
+                f(Node { value, path: &segment, file: self.file, read: self.read })
             })
             .collect()
     }
@@ -204,7 +251,8 @@ mod tests {
     #[test]
     fn errors_name_file_path_and_value() {
         let value = parse(r#"{"primitives": [{"type": "quad"}, {"transform": {"scale": "big"}}]}"#).unwrap();
-        let root = Node::root(&value, Path::new("scene.json"));
+        let read = ReadKeys::default();
+        let root = Node::root(&value, Path::new("scene.json"), &read);
         let err = root
             .with("primitives", |p| {
                 p.each(|prim| prim.get_or("transform", (), |t| t.vec3_or("scale", DVec3::ONE).map(|_| ())))
@@ -217,9 +265,22 @@ mod tests {
     }
 
     #[test]
+    fn unread_members_are_named_by_path() {
+        let value =
+            parse(r#"{"camera": {"fov": 60, "tonemap": "filmic"}, "extra": {"a": 1}, "list": [{"x": 1, "y": 2}]}"#)
+                .unwrap();
+        let read = ReadKeys::default();
+        let root = Node::root(&value, Path::new("s.json"), &read);
+        root.with("camera", |c| c.f64_or("fov", 1.0)).unwrap();
+        root.with("list", |l| l.each(|item| item.f64_or("x", 0.0))).unwrap();
+        assert_eq!(read.unread(&value), ["camera.tonemap", "extra", "list[0].y"]);
+    }
+
+    #[test]
     fn scalar_stands_for_vector() {
         let value = parse(r#"{"a": 2.5, "b": [1, 2, 3], "c": [1, 2]}"#).unwrap();
-        let root = Node::root(&value, Path::new("s.json"));
+        let read = ReadKeys::default();
+        let root = Node::root(&value, Path::new("s.json"), &read);
         assert_eq!(root.vec3_or("a", DVec3::ZERO).unwrap(), DVec3::splat(2.5));
         assert_eq!(root.vec3_or("b", DVec3::ZERO).unwrap(), DVec3::new(1.0, 2.0, 3.0));
         assert!(root.vec3_or("c", DVec3::ZERO).unwrap_err().to_string().contains("expected 3 numbers, found 2"));

@@ -120,7 +120,7 @@ mod tests {
 
     fn transform(text: &str) -> Result<DMat4, Error> {
         let value = json::parse(text).unwrap();
-        parse(Node::root(&value, Path::new("t.json")))
+        parse(Node::root(&value, Path::new("t.json"), &super::super::node::ReadKeys::default()))
     }
 
     fn close(a: DVec3, b: DVec3) -> bool {

@@ -5,7 +5,7 @@
 //! Every missing mesh or texture is collected and reported at once, before anything loads
 //! further downstream.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -16,7 +16,7 @@ use super::fiber;
 use super::json::{self, Value};
 use super::mesh::Mesh;
 use super::model::*;
-use super::node::{Error, Node};
+use super::node::{Error, Node, ReadKeys};
 use super::transform;
 
 /// Loads a Tungsten scene file and everything it references.
@@ -24,7 +24,15 @@ pub fn load(file: &Path) -> Result<Scene> {
     let text = std::fs::read_to_string(file).with_context(|| format!("cannot read scene file {}", file.display()))?;
     let value = json::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     let mut loader = Loader::new(file);
-    let scene = loader.scene(Node::root(&value, file))?;
+    let read = ReadKeys::default();
+    let mut scene = loader.scene(Node::root(&value, file, &read))?;
+    scene.approximations.extend(unread_keys(read.unread(&value)));
+    if !scene.primitives.iter().any(|p| p.emits()) {
+        scene.approximations.push(Approximation {
+            object: "scene".into(),
+            message: "no emitter and no environment: every frame renders black".into(),
+        });
+    }
     if !loader.missing.is_empty() {
         let list: Vec<String> =
             loader.missing.iter().map(|(path, at)| format!("  {} (at `{at}`)", path.display())).collect();
@@ -669,6 +677,41 @@ fn default_camera() -> Result<Camera, Error> {
         resolution: (1000, 563),
         lens: Lens::Pinhole,
     })
+}
+
+/// One warning per key the loader did not read; the same key in many elements of an array
+/// (`primitives[0].backface_culling`, `primitives[1].…`) is one warning with its count.
+fn unread_keys(paths: Vec<String>) -> Vec<Approximation> {
+    let mut groups: Vec<(String, String, usize)> = Vec::new();
+    let mut group_of: HashMap<String, usize> = HashMap::new();
+    for path in paths {
+        let pattern: String = path
+            .split('[')
+            .enumerate()
+            .map(|(i, part)| match i {
+                0 => part.to_string(),
+                _ => format!("[…{}", part.trim_start_matches(|c: char| c.is_ascii_digit())),
+            })
+            .collect();
+        match group_of.get(&pattern) {
+            Some(&g) => groups[g].2 += 1,
+            None => {
+                group_of.insert(pattern.clone(), groups.len());
+                groups.push((pattern, path, 1));
+            }
+        }
+    }
+    let object = |(pattern, first, count): (String, String, usize)| match count {
+        1 => format!("`{first}`"),
+        _ => format!("`{pattern}` ({count} places, first `{first}`)"),
+    };
+    groups
+        .into_iter()
+        .map(|group| Approximation {
+            object: object(group),
+            message: "quintet does not read this key: it is ignored".into(),
+        })
+        .collect()
 }
 
 /// `camera.reconstruction_filter`, by Tungsten's names.
