@@ -238,7 +238,10 @@ class QuintupletDataset:
     with +inf (no surface) replaced by 0, always with ``depth_valid`` (F, H, W) bool; ``id``
     (F, H, W) uint32; for "flow", ``flow_K_to_J`` (H, W, 2) and ``visible_K_to_J`` (H, W) bool
     between every two chosen frames. Also ``sample`` (its id), ``frames`` (F,) int64 and ``time``
-    (F,) float32 from sample.json. ``transform`` gets the item and returns the item to use.
+    (F,) float32 from sample.json, and each chosen frame's camera: ``intrinsics`` (F, 3, 3) and
+    ``world_to_camera`` (F, 4, 4) float32 (the contract's conventions: pixel centres at x + 0.5,
+    camera x right, y down, z forward). ``transform`` gets the item and returns the item to use
+    (``quintet.transforms`` has ones that keep all of this consistent).
     Plain Python (``__len__``/``__getitem__``); ``as_torch()`` gives a torch Dataset of tensors laid
     out by ``to_chw``.
     """
@@ -280,10 +283,13 @@ class QuintupletDataset:
 
     def _item(self, sample_id: str, meta, loaded) -> Dict[str, object]:
         """Assembles the item dict from the loaded frames (see the class docstring)."""
+        cameras = [meta["frames"][k]["camera"] for k in self.frames]
         item: Dict[str, object] = {
             "sample": sample_id,
             "frames": np.array(self.frames, dtype=np.int64),
             "time": np.array([meta["frames"][k]["time"] for k in self.frames], dtype=np.float32),
+            "intrinsics": np.array([c["intrinsics"] for c in cameras], dtype=np.float32),
+            "world_to_camera": np.array([c["world_to_camera"] for c in cameras], dtype=np.float32),
         }
         for key in self.keys:
             if key == "flow":
@@ -350,6 +356,25 @@ def to_chw(item: Dict[str, object]) -> Dict[str, object]:
     return out
 
 
+def from_chw(item: Dict[str, object]) -> Dict[str, object]:
+    """The inverse of ``to_chw``: CHW arrays (or torch tensors, moved to numpy) back to the
+    loader's layout, int64 ids back to uint32. Lets numpy transforms run on torch items."""
+    out = {}
+    for key, value in item.items():
+        if hasattr(value, "detach") and hasattr(value, "numpy"):  # a torch tensor
+            value = value.detach().cpu().numpy()
+        if isinstance(value, np.ndarray):
+            if key.startswith(_CHANNELS_LAST):
+                value = np.moveaxis(value, -3, -1)
+            elif key.startswith(_SCALAR_IMAGES):
+                value = value[..., 0, :, :]
+            if key == "id":
+                value = value.astype(np.uint32)
+            value = np.ascontiguousarray(value)
+        out[key] = value
+    return out
+
+
 @lru_cache(maxsize=None)
 def _torch_class():
     """Builds the torch Dataset subclass on first use, so importing this module never loads torch.
@@ -383,3 +408,97 @@ def __getattr__(name: str):
     if name == "TorchQuintupletDataset":
         return _torch_class()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _frame_channels(path: Path) -> List[str]:
+    """The channel names of one EXR, in the file's (sorted) order."""
+    import OpenEXR
+
+    return sorted(OpenEXR.File(str(path), separate_channels=True).channels())
+
+
+def summarize(root) -> Dict[str, object]:
+    """A dataset's summary as plain data: samples per split and scene, resolutions, frames,
+    the channels of the first sample's frame_0.exr, and the counts (planned, accepted,
+    rejected by reason) from dataset.json, or from rejected.jsonl when there is no card."""
+    root = Path(root)
+    entries = read_manifest(root)
+    card = _read_card(root) or {}
+    per_split: Dict[str, Dict[str, int]] = {}
+    for entry in entries:
+        scenes = per_split.setdefault(entry["split"], {})
+        scenes[entry["scene"]] = scenes.get(entry["scene"], 0) + 1
+    resolutions: Dict[str, int] = {}
+    times = None
+    for entry in entries:
+        meta = read_meta(root / entry["path"])
+        width, height = meta["resolution"]
+        resolutions[f"{width}x{height}"] = resolutions.get(f"{width}x{height}", 0) + 1
+        if times is None:
+            times = [frame["time"] for frame in meta["frames"]]
+    channels = _frame_channels(root / entries[0]["path"] / "frame_0.exr") if entries else []
+    counts = dict(card.get("counts", {}))
+    if not counts:
+        rejected_path = root / "rejected.jsonl"
+        lines = rejected_path.read_text().splitlines() if rejected_path.is_file() else []
+        reasons: Dict[str, int] = {}
+        for line in filter(str.strip, lines):
+            reason = json.loads(line).get("reason", "unknown")
+            reasons[reason] = reasons.get(reason, 0) + 1
+        counts = {"accepted": len(entries), "rejected": sum(reasons.values()), "rejected_by_reason": reasons}
+    return {
+        "root": str(root),
+        "format": FORMAT,
+        "samples": len(entries),
+        "splits": {split: {"samples": sum(s.values()), "scenes": dict(sorted(s.items()))}
+                   for split, s in sorted(per_split.items())},
+        "resolutions": resolutions,
+        "frames": FRAME_COUNT,
+        "frame_times": times,
+        "channels": channels,
+        "counts": counts,
+        "renderer": card.get("renderer"),
+    }
+
+
+def format_summary(summary: Dict[str, object]) -> str:
+    """``summarize``'s result as the lines ``python -m quintet.dataset`` prints."""
+    lines = [f"{summary['root']}: {summary['samples']} samples ({summary['format']})"]
+    for split, info in summary["splits"].items():
+        scenes = ", ".join(f"{scene} {n}" for scene, n in info["scenes"].items())
+        lines.append(f"  {split}: {info['samples']} samples ({scenes})")
+    lines.append("  resolution: " + (", ".join(
+        f"{res} ({n} samples)" if len(summary["resolutions"]) > 1 else res
+        for res, n in summary["resolutions"].items()) or "-"))
+    times = summary["frame_times"]
+    lines.append(f"  frames: {summary['frames']}" + (f" at times {times}" if times else ""))
+    channels = summary["channels"]
+    flows = sorted({c.split(".")[0] for c in channels if c.startswith("flow_to_")})
+    plain = [c for c in channels if not c.startswith("flow_to_")]
+    lines.append(f"  channels ({len(channels)}): {' '.join(plain)}" + (f" + {'/'.join(flows)}.X/Y/V" if flows else ""))
+    counts = summary["counts"]
+    known = [f"{key} {counts[key]}" for key in ("planned", "accepted", "rejected") if key in counts]
+    lines.append("  counts: " + (", ".join(known) or "-"))
+    for reason, n in sorted(counts.get("rejected_by_reason", {}).items()):
+        lines.append(f"    rejected {reason}: {n}")
+    renderer = summary.get("renderer")
+    if renderer:
+        lines.append("  renderer: " + " ".join(str(renderer[k]) for k in ("backend", "backend_version", "variant") if k in renderer))
+    return "\n".join(lines)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """``python -m quintet.dataset DIR [--json]``: prints a summary of a dataset."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m quintet.dataset", description="Summarize a quintet dataset.")
+    parser.add_argument("root", help="dataset directory (with manifest.jsonl)")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    args = parser.parse_args(argv)
+    summary = summarize(args.root)
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -2,7 +2,8 @@
 
 Two 8x6 samples: kitchen-0000 (train, keeps noisy.*) and attic-0001 (eval, no noisy.*). Every
 buffer is a known function of (sample, frame, pixel), so the tests check values, not just shapes.
-Needs OpenEXR (python/requirements-loader.txt), else skipped; the torch test also needs torch.
+Needs OpenEXR and, for the torch tests, torch (python/requirements-test.txt): without them the
+tests fail rather than skip, so that CI cannot pass without running them.
 """
 
 import hashlib
@@ -13,13 +14,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import OpenEXR
 import pytest
 
-OpenEXR = pytest.importorskip("OpenEXR")
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-
-from quintet.dataset import (  # noqa: E402
+from quintet.dataset import (
     NO_ID,
     ChecksumError,
     FormatError,
@@ -251,7 +249,8 @@ def test_split_filtering_follows_the_manifest(root):
 
 def test_dataset_item_stacks_the_chosen_frames_with_depth_zeroed_and_masked(root):
     item = QuintupletDataset(root, split="train")[0]
-    assert set(item) == {"sample", "frames", "time", "color", "albedo", "normal", "depth", "depth_valid"}
+    assert set(item) == {"sample", "frames", "time", "intrinsics", "world_to_camera", "color", "albedo", "normal",
+                         "depth", "depth_valid"}
     assert item["sample"] == "kitchen-0000"
     np.testing.assert_array_equal(item["frames"], [0, 2, 4])
     np.testing.assert_array_equal(item["time"], np.array([0, 0.5, 1], np.float32))
@@ -286,9 +285,10 @@ def test_bad_frames_or_keys_are_rejected_up_front(root):
 
 
 def test_importing_the_loader_loads_neither_torch_nor_openexr():
-    code = "import sys, quintet.dataset; print('torch' in sys.modules, 'OpenEXR' in sys.modules)"
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    code = ("import sys, quintet, quintet.dataset, quintet.transforms; "
+            "print('torch' in sys.modules, 'OpenEXR' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), capture_output=True, text=True,
+                         check=True)
     assert out.stdout.split() == ["False", "False"]
 
 
@@ -305,7 +305,8 @@ def test_to_chw_moves_channels_first_and_widens_ids(root):
 
 
 def test_torch_wrapper_gives_chw_tensors(root):
-    torch = pytest.importorskip("torch")
+    import torch
+
     data = QuintupletDataset(root, keys=("color", "depth", "id", "flow")).as_torch()
     assert isinstance(data, torch.utils.data.Dataset) and len(data) == 2
     item = data[0]
@@ -315,3 +316,52 @@ def test_torch_wrapper_gives_chw_tensors(root):
     assert item["flow_0_to_2"].shape == (2, H, W) and item["visible_0_to_2"].shape == (1, H, W)
     batch = next(iter(torch.utils.data.DataLoader(data, batch_size=2)))
     assert batch["color"].shape == (2, 3, 3, H, W) and batch["sample"] == ["kitchen-0000", "attic-0001"]
+
+
+def test_items_carry_each_chosen_frames_camera(root):
+    item = QuintupletDataset(root, frames=(1, 4))[0]
+    meta = json.loads((root / "samples" / "kitchen-0000" / "sample.json").read_text())
+    assert item["intrinsics"].shape == (2, 3, 3) and item["intrinsics"].dtype == np.float32
+    assert item["world_to_camera"].shape == (2, 4, 4) and item["world_to_camera"].dtype == np.float32
+    np.testing.assert_allclose(item["intrinsics"][1], meta["frames"][4]["camera"]["intrinsics"], rtol=1e-6)
+    np.testing.assert_array_equal(item["world_to_camera"][0], meta["frames"][1]["camera"]["world_to_camera"])
+
+
+def test_from_chw_undoes_to_chw(root):
+    from quintet.dataset import from_chw
+
+    item = QuintupletDataset(root, keys=("color", "depth", "id", "flow", "normal"))[0]
+    back = from_chw(to_chw(item))
+    assert set(back) == set(item)
+    for key, value in item.items():
+        if isinstance(value, np.ndarray):
+            assert back[key].dtype == value.dtype and back[key].shape == value.shape, key
+            np.testing.assert_array_equal(back[key], value, err_msg=key)
+
+
+def test_torch_dataloader_with_two_workers_gives_finite_batches_and_masked_depth(root):
+    import torch
+    import torch.utils.data
+
+    data = QuintupletDataset(root, keys=("color", "albedo", "normal", "depth", "id", "flow")).as_torch()
+    loader = torch.utils.data.DataLoader(data, batch_size=2, num_workers=2)
+    batches = list(loader)
+    assert len(batches) == 1
+    batch = batches[0]
+    assert batch["sample"] == ["kitchen-0000", "attic-0001"]
+    for key in ("color", "albedo", "normal"):
+        assert batch[key].shape == (2, 3, 3, H, W) and batch[key].dtype == torch.float32, key
+    assert batch["depth"].shape == batch["depth_valid"].shape == (2, 3, 1, H, W)
+    assert batch["depth"].dtype == torch.float32 and batch["depth_valid"].dtype == torch.bool
+    assert batch["id"].dtype == torch.int64 and batch["flow_2_to_4"].shape == (2, 2, H, W)
+    assert batch["visible_2_to_4"].dtype == torch.bool and batch["visible_2_to_4"].shape == (2, 1, H, W)
+    assert batch["intrinsics"].shape == (2, 3, 3, 3) and batch["world_to_camera"].shape == (2, 3, 4, 4)
+    for key, value in batch.items():
+        if isinstance(value, torch.Tensor) and value.is_floating_point():
+            assert torch.isfinite(value).all(), key  # no NaN, no inf: the environment's +inf is masked
+    env = torch.from_numpy(ENV)
+    # Environment pixels: depth 0 and masked out, their ids NO_ID; surfaces keep their depth.
+    assert (batch["depth"][:, :, 0][:, :, env] == 0).all()
+    assert not batch["depth_valid"][:, :, 0][:, :, env].any() and batch["depth_valid"][:, :, 0][:, :, ~env].all()
+    assert (batch["id"][:, :, 0][:, :, env] == NO_ID).all()
+    np.testing.assert_array_equal(batch["depth"][1, 2, 0].numpy()[~ENV], expected(1, 4)["depth"][~ENV])

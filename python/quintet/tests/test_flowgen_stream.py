@@ -1,15 +1,12 @@
 """Reads a few live samples from `quintet flowgen --stream` (needs $QUINTET_BIN, else skipped)."""
 
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-
-from quintet.flowgen_stream import FlowgenStream, group  # noqa: E402
+from quintet.flowgen_stream import FlowgenStream, group
 
 BIN = os.environ.get("QUINTET_BIN")
 pytestmark = pytest.mark.skipif(not BIN or not Path(BIN).exists(), reason="set QUINTET_BIN to a built quintet binary")
