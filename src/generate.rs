@@ -140,7 +140,18 @@ fn generate_shard(
         "eval": scenes.iter().filter(|(_, s)| *s == Split::Eval).map(|(b, _)| b.scene.name.clone()).collect::<Vec<_>>(),
     });
     let planned_total = scenes.len() as u64 * u64::from(recipe.recipe.variants_per_scene);
-    let plan = json!({"recipe": recipe.recipe, "planned": planned_total, "renderer": renderer, "split": split});
+    // What each scene asks for that quintet or the backend ignores or approximates.
+    let scene_warnings: serde_json::Map<String, Value> = scenes
+        .iter()
+        .map(|(base, _)| {
+            let scene = &base.scene;
+            let loader = scene.approximations.iter().map(|a| format!("{}: {}", a.object, a.message));
+            let lines: Vec<String> = loader.chain(backend.approximations(scene)).collect();
+            (scene.name.clone(), json!(lines))
+        })
+        .collect();
+    let plan = json!({"recipe": recipe.recipe, "planned": planned_total, "renderer": renderer, "split": split,
+                      "scene_warnings": scene_warnings});
     package::write_atomic(&package::plan_file(&options.out), &serde_json::to_vec_pretty(&plan)?)?;
 
     let mut queue = VecDeque::new();

@@ -210,6 +210,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         "seed": plan["recipe"]["seed"],
         "renderer": plan["renderer"],
         "split": plan["split"],
+        "scene_warnings": plan["scene_warnings"],
         "counts": summary,
         "renderer_messages": messages.card(),
         "conventions": {

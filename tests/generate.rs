@@ -87,6 +87,10 @@ fn check_dataset(out: &Path, backend: &str, version: &str) {
     assert_eq!(card["split"]["eval"][0], SCENES[1]);
     assert_eq!(card["conventions"]["flow"], "pixels, x right, y down, from this frame to frame J");
     assert_eq!(card["conventions"]["depth"], "camera z");
+    for scene in SCENES {
+        let warnings = card["scene_warnings"][scene].as_array().unwrap_or_else(|| panic!("scene_warnings.{scene}"));
+        assert!(warnings.iter().any(|w| w.as_str().unwrap().contains("renderer.output_file")), "{warnings:?}");
+    }
     for record in &rejected {
         assert!(record["reason"].is_string() && record["id"].is_string() && record["details"].is_string());
     }
