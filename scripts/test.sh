@@ -45,5 +45,5 @@ mkdir -p "$cache"
 "$venv/bin/python" -m pip install --disable-pip-version-check -q --no-build-isolation "./python[torch]"
 rm -rf target/python-tests && mkdir -p target/python-tests && cp python/quintet/tests/*.py target/python-tests/
 cargo build --release --bin quintet
-QUINTET_BIN="$PWD/target/release/quintet" QUINTET_TEST_INSTALLED=1 "$venv/bin/python" -P -m pytest -q \
+QUINTET_BIN="$PWD/target/release/quintet" QUINTET_TEST_INSTALLED=1 "$venv/bin/python" -P -m pytest -v \
   --import-mode=importlib -p no:cacheprovider -rs target/python-tests python/quintet_metrics/tests

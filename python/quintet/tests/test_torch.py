@@ -2,7 +2,6 @@
 transforms in the workers, the tensor adapter. torch must be installed: no skip."""
 
 import numpy as np
-import pytest
 import torch
 import torch.utils.data
 
