@@ -36,3 +36,17 @@ def test_stream_is_deterministic_and_can_stop_early():
     for name, value in a.items():
         if name != "index":
             assert np.array_equal(value, b[name]), name
+
+
+def test_torch_dataset_shares_indices_over_two_workers():
+    import torch
+    import torch.utils.data
+
+    from quintet.flowgen_stream import torch_dataset
+
+    data = torch_dataset(4, seed=3, resolution=(32, 24), jobs=1)
+    batches = list(torch.utils.data.DataLoader(data, batch_size=1, num_workers=2))
+    assert sorted(int(b["index"]) for b in batches) == [0, 1, 2, 3]
+    for b in batches:
+        assert b["I0"].shape == (1, 3, 24, 32) and b["I0"].dtype == torch.float32
+        assert torch.isfinite(b["flow_0_to_t"]).all()
