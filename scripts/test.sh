@@ -41,9 +41,12 @@ mkdir -p "$cache"
 # never the source tree. They run from a copy of python/quintet/tests outside python/ (pytest
 # would otherwise import their parent package, the source quintet/, by its path) with -P, which
 # keeps the working directory off sys.path; test_package.py checks where quintet came from.
-"$venv/bin/python" -m pip uninstall --disable-pip-version-check -q -y quintet 2>/dev/null || true
-"$venv/bin/python" -m pip install --disable-pip-version-check -q --no-build-isolation "./python[torch]"
+(
+  flock 9
+  "$venv/bin/python" -m pip uninstall --disable-pip-version-check -q -y quintet 2>/dev/null || true
+  "$venv/bin/python" -m pip install --disable-pip-version-check -q --no-build-isolation "./python[torch]"
+) 9>"$cache/test-venv.lock"
 rm -rf target/python-tests && mkdir -p target/python-tests && cp python/quintet/tests/*.py target/python-tests/
 cargo build --release --bin quintet
 QUINTET_BIN="$PWD/target/release/quintet" QUINTET_TEST_INSTALLED=1 "$venv/bin/python" -P -m pytest -v \
-  --import-mode=importlib -p no:cacheprovider -rs target/python-tests python/quintet_metrics/tests
+  --rootdir="$PWD" --import-mode=importlib -p no:cacheprovider -rs target/python-tests python/quintet_metrics/tests
