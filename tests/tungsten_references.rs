@@ -3,8 +3,9 @@
 //! README says (a 4×4 box downsample of both images, the sRGB curve clamped to [0, 1], PSNR; and
 //! the mean radiance per channel of the full images).
 //!
-//! The default run is the Cornell box alone at 64 spp (the figure the issue tracks); set
-//! `QUINTET_REFERENCES=all` for every reference and `QUINTET_REFERENCE_SPP=N` for another spp.
+//! The default run is the Cornell box and the three skydomes at 64 spp; set
+//! `QUINTET_REFERENCES=all` for every reference (or a part of their names, e.g. `skydome`) and
+//! `QUINTET_REFERENCE_SPP=N` for another spp.
 //! The figures are printed as one table row per scene; `docs/benchmarks.md` holds them.
 
 mod common;
@@ -26,34 +27,36 @@ fn shared() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared")
 }
 
-fn references(all: bool) -> Vec<Reference> {
+fn references(filter: Option<&str>) -> Vec<Reference> {
     let root = shared().join("references");
-    let mut list = vec![
+    let mut found: Vec<Reference> = [
         ("cornell-box", shared().join("scenes/cornell-box/scene.json")),
         ("spaceship", shared().join("scenes/spaceship/scene.json")),
         ("materialtest", shared().join("scenes/materialtest/materialtest.json")),
-    ];
-    if !all {
-        list.truncate(1);
-    }
-    let mut found: Vec<Reference> = list
-        .into_iter()
-        .map(|(name, scene)| Reference { name: name.into(), scene, image: root.join(name).join("tungsten.exr") })
-        .collect();
-    if all {
-        for group in ["bounces", "plastic", "bsdfs", "skydome"] {
-            let mut folders: Vec<PathBuf> =
-                std::fs::read_dir(root.join(group)).into_iter().flatten().flatten().map(|e| e.path()).collect();
-            folders.sort();
-            for folder in folders {
-                let name = format!("{group}/{}", folder.file_name().unwrap().to_string_lossy());
-                found.push(Reference { name, scene: folder.join("scene.json"), image: folder.join("tungsten.exr") });
-            }
+    ]
+    .into_iter()
+    .map(|(name, scene)| Reference { name: name.into(), scene, image: root.join(name).join("tungsten.exr") })
+    .collect();
+    for group in ["bounces", "plastic", "bsdfs", "skydome"] {
+        let mut folders: Vec<PathBuf> =
+            std::fs::read_dir(root.join(group)).into_iter().flatten().flatten().map(|e| e.path()).collect();
+        folders.sort();
+        for folder in folders {
+            let name = format!("{group}/{}", folder.file_name().unwrap().to_string_lossy());
+            found.push(Reference { name, scene: folder.join("scene.json"), image: folder.join("tungsten.exr") });
         }
     }
     found.retain(|r| r.scene.is_file() && r.image.is_file());
+    match filter {
+        Some("all") => {}
+        Some(part) => found.retain(|r| r.name.contains(part)),
+        None => found.retain(|r| DEFAULT.iter().any(|d| r.name.starts_with(d))),
+    }
     found
 }
+
+/// The references of the default run.
+const DEFAULT: [&str; 2] = ["cornell-box", "skydome/"];
 
 /// RGB of an EXR, row by row.
 fn read_rgb(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
@@ -96,10 +99,10 @@ fn mean_radiance(image: &[[f32; 3]]) -> [f64; 3] {
 }
 
 /// Renders every reference and prints its row; returns (name, PSNR, radiance ratios).
-fn compare(all: bool, spp: u32) -> Vec<(String, f64, [f64; 3])> {
+fn compare(filter: Option<&str>, spp: u32) -> Vec<(String, f64, [f64; 3])> {
     let mut rows = Vec::new();
     println!("| reference | resolution | spp | PSNR (dB) | mean radiance / Tungsten's (R, G, B) | colour pass, s |");
-    for reference in references(all) {
+    for reference in references(filter) {
         let (width, height, tungsten) = read_rgb(&reference.image);
         let mut scene = quintet::scene::load(&reference.scene).unwrap();
         scene.camera.resolution = (width as u32, height as u32);
@@ -122,18 +125,23 @@ fn compare(all: bool, spp: u32) -> Vec<(String, f64, [f64; 3])> {
 
 /// The Cornell box (whose light quad is Tungsten's `null` BSDF, and whose file asks for the
 /// `tent` filter and stratified samples) at 64 spp is within Tungsten's own noise: ≥ 46 dB
-/// (Tungsten's own 64-spp render is 50.4 dB from its reference) and its mean radiance within 2 %.
+/// (Tungsten's own 64-spp render is 50.4 dB from its reference) and its mean radiance within 2 %;
+/// the skydomes (Hosek–Wilkie skies without a solar disc) ≥ 28 dB and within 15 %.
 #[test]
 fn renders_as_tungsten_renders() {
-    let all = std::env::var("QUINTET_REFERENCES").is_ok_and(|v| v == "all");
+    let filter = std::env::var("QUINTET_REFERENCES").ok();
     let spp = std::env::var("QUINTET_REFERENCE_SPP").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
-    let rows = compare(all, spp);
-    let Some((_, db, ratio)) = rows.iter().find(|(name, ..)| name == "cornell-box") else {
-        eprintln!("note: ../shared/references/cornell-box is not here; nothing to compare");
-        return;
-    };
-    if spp >= 64 {
-        assert!(*db >= 46.0, "Cornell box: {db:.2} dB");
-        assert!(ratio.iter().all(|r| (r - 1.0).abs() < 0.02), "Cornell box mean radiance: {ratio:?}");
+    let rows = compare(filter.as_deref(), spp);
+    if rows.is_empty() {
+        eprintln!("note: ../shared/references/ is not here; nothing to compare");
+    }
+    for (name, db, ratio) in rows.iter().filter(|_| spp >= 64) {
+        let (least_db, radiance) = match name.as_str() {
+            "cornell-box" => (46.0, 0.02),
+            sky if sky.starts_with("skydome/") => (28.0, 0.15),
+            _ => continue,
+        };
+        assert!(*db >= least_db, "{name}: {db:.2} dB");
+        assert!(ratio.iter().all(|r| (r - 1.0).abs() < radiance), "{name}: mean radiance {ratio:?}");
     }
 }
