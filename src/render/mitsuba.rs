@@ -307,7 +307,13 @@ impl Translator<'_> {
                 let towards_light = to_world.transform_vector3(DVec3::Y).normalize();
                 json!({"type": "directional", "direction": (-towards_light).to_array(), "irradiance": rgb(*radiance * solid_angle)})
             }
-            Environment::Sky { turbidity, intensity, .. } => {
+            Environment::Sky { turbidity, intensity, temperature, .. } => {
+                if *temperature != 5777.0 {
+                    self.approximate(
+                        name,
+                        format!("the sun's `temperature` {temperature} K is not rendered: Mitsuba's sky is the Sun's (5777 K)"),
+                    );
+                }
                 self.approximate(name, "Tungsten's `skydome` is rendered with Mitsuba's Hosek–Wilkie `sunsky`");
                 // Tungsten's sun is the transform's +Y; Mitsuba's sky is Z-up in its own frame,
                 // turned here to the scene's Y-up. No solar disc: Tungsten's sky has none.
