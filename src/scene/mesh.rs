@@ -50,7 +50,7 @@ impl Mesh {
 /// u64 triangle count; per triangle u32 v0, v1, v2 and i32 material index (little endian).
 pub fn parse_wo3(bytes: &[u8]) -> Result<Mesh> {
     let mut reader = Reader { bytes, pos: 0 };
-    let vertex_count = reader.count(32, "vertex")?;
+    let vertex_count = reader.count(32, "vertices")?;
     let mut positions = Vec::with_capacity(vertex_count);
     let mut normals = Vec::with_capacity(vertex_count);
     let mut uvs = Vec::with_capacity(vertex_count);
@@ -59,7 +59,7 @@ pub fn parse_wo3(bytes: &[u8]) -> Result<Mesh> {
         normals.push([reader.f32()?, reader.f32()?, reader.f32()?]);
         uvs.push([reader.f32()?, reader.f32()?]);
     }
-    let triangle_count = reader.count(16, "triangle")?;
+    let triangle_count = reader.count(16, "triangles")?;
     let mut triangles = Vec::with_capacity(triangle_count);
     let mut materials = Vec::with_capacity(triangle_count);
     for i in 0..triangle_count {
@@ -111,7 +111,7 @@ impl Reader<'_> {
         let n = u64::from_le_bytes(self.take()?);
         let remaining = (self.bytes.len() - self.pos) as u64;
         if n.checked_mul(size as u64).is_none_or(|b| b > remaining) {
-            bail!("header says {n} {what}s, but only {remaining} bytes follow");
+            bail!("header says {n} {what}, but only {remaining} bytes follow");
         }
         Ok(n as usize)
     }

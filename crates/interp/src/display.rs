@@ -2,11 +2,21 @@
 
 use std::path::Path;
 
+use std::io::BufReader;
+
 use anyhow::{bail, Context, Result};
+use image::codecs::png::PngDecoder;
+use image::{DynamicImage, ImageDecoder, Limits};
 
 use crate::exr_io::ExrChannels;
 use crate::image::Image;
 use crate::tonemap::tonemap;
+
+/// Deflate packs at most about 1032 bytes into one, and a 1-bit PNG has eight pixels a byte,
+/// so a header that promises more pixels than this many per byte of file, beyond a fixed
+/// allowance, is refused before its image buffers are allocated.
+const PNG_PIXELS_PER_FILE_BYTE: u64 = 8300;
+const PNG_PIXELS_ALLOWANCE: u64 = 1 << 22;
 
 /// Loads `path`: an EXR's half/float `R`, `G`, `B` mapped by the fixed tonemap operator, or a
 /// PNG's RGB divided by its maximum code value (255 for 8-bit), alpha ignored.
@@ -15,8 +25,20 @@ pub fn load_display_image(path: &Path) -> Result<Image> {
     match extension.as_deref() {
         Some("exr") => Ok(tonemap(&ExrChannels::read(path)?.image(&["R", "G", "B"])?)),
         Some("png") => {
-            let decoded =
-                image::open(path).with_context(|| format!("cannot read PNG file {}", path.display()))?.to_rgb32f();
+            let context = || format!("cannot read PNG file {}", path.display());
+            let file = std::fs::File::open(path).with_context(context)?;
+            let file_bytes = file.metadata().with_context(context)?.len();
+            let decoder = PngDecoder::with_limits(BufReader::new(file), Limits::default()).with_context(context)?;
+            let (width, height) = decoder.dimensions();
+            let pixels = u64::from(width) * u64::from(height);
+            if pixels > PNG_PIXELS_ALLOWANCE + PNG_PIXELS_PER_FILE_BYTE * file_bytes {
+                bail!(
+                    "cannot read PNG file {}: its header promises {width} × {height} pixels, more than a file of \
+                     {file_bytes} bytes can hold",
+                    path.display()
+                );
+            }
+            let decoded = DynamicImage::from_decoder(decoder).with_context(context)?.to_rgb32f();
             let (width, height) = (decoded.width() as usize, decoded.height() as usize);
             Image::from_vec(width, height, 3, decoded.into_raw())
         }

@@ -31,6 +31,7 @@ pub struct ExrChannels {
 impl ExrChannels {
     /// Reads every channel of the first valid layer of `path`.
     pub fn read(path: &Path) -> Result<Self> {
+        check_header(path)?;
         let image = read()
             .no_deep_data()
             .largest_resolution_level()
@@ -105,6 +106,53 @@ impl ExrChannels {
             )
         })
     }
+}
+
+/// No EXR compression packs more than about 1032 bytes of pixels into one byte of file
+/// (deflate's limit; RLE, PIZ and B44 pack less), so a header that promises more decoded
+/// samples than this many bytes per byte of file, beyond a fixed allowance, is refused before
+/// the decoder allocates them.
+const DECODED_BYTES_PER_FILE_BYTE: u128 = 2048;
+const DECODED_BYTES_ALLOWANCE: u128 = 64 << 20;
+
+/// Refuses deep data and headers whose data windows are larger than the file could hold: the
+/// decoder allocates every channel of the data window before it reads a pixel, so a 100-byte
+/// file claiming 10⁹ pixels would otherwise allocate gigabytes.
+fn check_header(path: &Path) -> Result<()> {
+    let context = || format!("cannot read EXR file {}", path.display());
+    let file_bytes = std::fs::metadata(path).with_context(context)?.len();
+    let meta = exr::meta::MetaData::read_from_file(path, false).with_context(context)?;
+    let mut decoded: u128 = 0;
+    for header in meta.headers.iter() {
+        if header.deep {
+            bail!("cannot read EXR file {}: it holds deep data, which quintet does not read", path.display());
+        }
+        let (width, height) = (header.layer_size.width() as u128, header.layer_size.height() as u128);
+        // Every sample is widened to four bytes when read.
+        decoded += width * height * 4 * header.channels.list.len() as u128;
+    }
+    let limit = DECODED_BYTES_ALLOWANCE + DECODED_BYTES_PER_FILE_BYTE * file_bytes as u128;
+    if decoded > limit {
+        let sizes: Vec<String> = meta
+            .headers
+            .iter()
+            .map(|h| {
+                format!(
+                    "{} × {} pixels of {} channels",
+                    h.layer_size.width(),
+                    h.layer_size.height(),
+                    h.channels.list.len()
+                )
+            })
+            .collect();
+        bail!(
+            "cannot read EXR file {}: its header promises {} ({decoded} bytes decoded), more than a file of {file_bytes} \
+             bytes can hold",
+            path.display(),
+            sizes.join(", ")
+        );
+    }
+    Ok(())
 }
 
 /// Collects named channels and writes them as one ZIP-compressed scanline EXR.
