@@ -85,17 +85,13 @@ pub fn add_denoising_guides(dict: &mut Value) {
 
 /// Mitsuba's sampler for `spp` samples per pixel. Tungsten's default (`stratified_sampler`) is
 /// a stratified Sobol sampler; Mitsuba's stratified ones take only some counts and round any
-/// other up (a warning and more samples than asked), so: `multijitter` where spp is a grid
-/// a × b with a = ⌊√spp⌋, else the low-discrepancy `ldsampler` where spp is a power of two, else
-/// independent samples. Without `stratified`, independent samples.
+/// other up (a warning and more samples than asked: `ldsampler` makes 64 of 32), so
+/// `multijitter` where spp is a grid a × b with a = ⌊√spp⌋ (16, 20, 64, 1024, …), else
+/// independent samples (32, 128, 512). Without `stratified`, independent samples.
 pub fn sampler(stratified: bool, spp: u32) -> &'static str {
     let columns = spp.isqrt().max(1);
-    if !stratified {
-        "independent"
-    } else if columns * spp.div_ceil(columns) == spp {
+    if stratified && columns * spp.div_ceil(columns) == spp {
         "multijitter"
-    } else if spp.is_power_of_two() {
-        "ldsampler"
     } else {
         "independent"
     }
@@ -735,6 +731,21 @@ fn curve_text(curves: &Curves) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Mitsuba's stratified samplers round a count they cannot take up (32 became 64 with
+    /// `ldsampler`); only exact grids are stratified.
+    #[test]
+    fn samplers_take_exactly_the_samples_asked_for() {
+        for (spp, kind) in
+            [(1, "multijitter"), (16, "multijitter"), (20, "multijitter"), (64, "multijitter"), (1024, "multijitter")]
+        {
+            assert_eq!(sampler(true, spp), kind, "{spp} spp");
+        }
+        for spp in [32, 128, 512, 17] {
+            assert_eq!(sampler(true, spp), "independent", "{spp} spp");
+        }
+        assert_eq!(sampler(false, 64), "independent");
+    }
 
     #[test]
     fn camera_matrix_is_mitsubas_look_at() {

@@ -68,7 +68,7 @@ impl Worker {
         let messages = {
             let (label, what) = (label.clone(), what.to_string());
             read_lines(child.stderr.take().expect("piped"), move |line: String| {
-                let line = without_terminal_colours(&line);
+                let line = without_time_stamp(&without_terminal_colours(&line)).to_string();
                 if let Some((_, number)) = line.split_once(JOB_END) {
                     return number.trim().parse().ok().map(Message::JobEnd);
                 }
@@ -175,6 +175,23 @@ fn without_terminal_colours(line: &str) -> String {
     plain
 }
 
+/// `line` without Mitsuba's leading `YYYY-MM-DD HH:MM:SS `, so that a sample's messages are the
+/// same whenever it is made (a sample is a pure function of its inputs).
+fn without_time_stamp(line: &str) -> &str {
+    let stamp = line.as_bytes().get(..20).filter(|s| {
+        s.iter().enumerate().all(|(i, &c)| match i {
+            4 | 7 => c == b'-',
+            10 | 19 => c == b' ',
+            13 | 16 => c == b':',
+            _ => c.is_ascii_digit(),
+        })
+    });
+    match stamp {
+        Some(_) => &line[20..],
+        None => line,
+    }
+}
+
 /// Reads `stream` line by line on a thread of its own, sending what `keep` makes of each line.
 fn read_lines<T: Send + 'static>(
     stream: impl Read + Send + 'static,
@@ -216,5 +233,12 @@ mod tests {
         assert_eq!(without_terminal_colours(line), "2026-12-23 WARN  [Mesh] computed vertex normals");
         assert_eq!(without_terminal_colours("plain"), "plain");
         assert_eq!(without_terminal_colours("cut \u{1b}[3"), "cut ");
+    }
+
+    #[test]
+    fn time_stamps_are_removed() {
+        assert_eq!(without_time_stamp("2026-12-23 20:42:35 WARN  [Mesh] x"), "WARN  [Mesh] x");
+        assert_eq!(without_time_stamp("2026-12-23 20:42"), "2026-12-23 20:42");
+        assert_eq!(without_time_stamp("WARN 2026-12-23 20:42:35 x"), "WARN 2026-12-23 20:42:35 x");
     }
 }
