@@ -267,7 +267,7 @@ fn vector_pass_converts_to_the_projects_flow() {
 
 /// The lights' units: a point light of intensity I over a Lambertian quad of albedo ρ at
 /// distance d gives radiance ρ/π · I/d²; an emitting quad seen face-on shows its radiance; a
-/// constant environment shows its radiance.
+/// constant environment shows its radiance (with the box filter: no blending across pixels).
 #[test]
 fn lights_have_the_same_radiance() {
     let Some(mut blender) = common::blender() else { return };
@@ -279,7 +279,8 @@ fn lights_have_the_same_radiance() {
                 {"type": "quad", "bsdf": "black", "emission": 3, "transform": {"position": [-1.5, 0, 1], "scale": 1, "rotation": [90, 0, 0]}},
                 {"type": "infinite_sphere", "emission": 0.25}
             ],
-            "camera": {"fov": 60, "resolution": [32, 32], "transform": {"position": [0, 0, 5], "look_at": [0, 0, 0]}},
+            "camera": {"fov": 60, "resolution": [32, 32], "reconstruction_filter": "box",
+                       "transform": {"position": [0, 0, 5], "look_at": [0, 0, 0]}},
             "integrator": {"type": "path_tracer", "max_bounces": 2}}"#,
     );
     let request = Request { color: Some(ColorPass { spp: 64, seed: 0 }), auxiliary: true, ..Request::default() };
@@ -310,7 +311,8 @@ fn environment_maps_face_the_same_way() {
     for look in ["0, 0, -1", "1, 0.3, 0", "0, 0.9, 0.3"] {
         let scene = contract::load(&format!(
             r#"{{"primitives": [{{"type": "infinite_sphere", "emission": "{}", "transform": {{"rotation": [0, -67.2614, 0]}}}}],
-                "camera": {{"fov": 90, "resolution": [64, 40], "transform": {{"position": [0, 0, 0], "look_at": [{look}]}}}}}}"#,
+                "camera": {{"fov": 90, "resolution": [64, 40], "reconstruction_filter": "box",
+                            "transform": {{"position": [0, 0, 0], "look_at": [{look}]}}}}}}"#,
             map.display()
         ));
         let mitsuba = common::mitsuba().render(&scene, request).unwrap().buffers;
