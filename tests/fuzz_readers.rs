@@ -1838,3 +1838,21 @@ fn png_headers_of_huge_images_are_errors_without_the_allocation() {
         }
     }
 }
+
+/// Found by the fuzzer (run 2, seed 2): a tile whose chunk names resolution level (1, 0) of a
+/// single-level file made the `exr` crate's decoder assert ("line should have been
+/// filtered"); it is now an error naming the file.
+#[test]
+fn an_exr_tile_of_a_missing_level_is_an_error() {
+    let seed = exr_seeds().into_iter().nth(7).expect("the tiled seed");
+    let fields = exr_fields(&seed);
+    // The first offset of the offset table points at the first tile: x, y, level x, level y.
+    let (table, _) = *fields.iter().rev().find(|&&(_, width)| width == 8).expect("an offset table");
+    let first = fields.iter().filter(|&&(_, width)| width == 8).map(|&(at, _)| at).min().unwrap();
+    assert!(first <= table);
+    let chunk = u64::from_le_bytes(seed[first..first + 8].try_into().unwrap()) as usize;
+    let mut bytes = seed.clone();
+    bytes[chunk + 8..chunk + 12].copy_from_slice(&1i32.to_le_bytes());
+    let (err, _) = read_image(bytes, "frame.exr");
+    assert!(err.contains("frame.exr") && err.contains("the EXR decoder failed"), "{err}");
+}

@@ -32,13 +32,27 @@ impl ExrChannels {
     /// Reads every channel of the first valid layer of `path`.
     pub fn read(path: &Path) -> Result<Self> {
         check_header(path)?;
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_file(path)
+        let decode = || {
+            read()
+                .no_deep_data()
+                .largest_resolution_level()
+                .all_channels()
+                .first_valid_layer()
+                .all_attributes()
+                .from_file(path)
+        };
+        // The decoder asserts on some malformed files (a tile of a resolution level that the
+        // header does not have); that is one more unreadable file, not a crash.
+        let image = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode))
+            .map_err(|panic| {
+                let message = panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                anyhow::anyhow!("the EXR decoder failed on a malformed file: {message}")
+            })
+            .and_then(|result| result.map_err(anyhow::Error::from))
             .with_context(|| format!("cannot read EXR file {}", path.display()))?;
         let layer = image.layer_data;
         let size = layer.size;
