@@ -76,7 +76,13 @@ pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
 /// edge; OIDN given them as guides made aliased edges in the denoised colour. On the study frame
 /// (living-room at 160×98, against a 2048-spp reference) the filtered guides gave 29.63 → 32.12 dB
 /// at 16 spp and 31.68 → 34.84 dB at 64 spp (`docs/benchmarks.md`).
+///
+/// A denoised frame is also rendered with the box filter, whatever the scene asks: OIDN needs
+/// noise uncorrelated between pixels (Intel's documentation asks for a box filter), and a wider
+/// filter spreads each sample over neighbours. With the scenes' `tent`, colour warped by the
+/// exact flows explained the frames less well (`tests/generate.rs`, `flows_are_exact`).
 pub fn add_denoising_guides(dict: &mut Value) {
+    dict["sensor"]["film"]["rfilter"] = json!({"type": "box"});
     if let Some(inner) = dict.as_object_mut().and_then(|d| d.remove("integrator")) {
         dict["integrator"] =
             json!({"type": "aov", "aovs": "guide_albedo:albedo,guide_normal:sh_normal", "inner": inner});
