@@ -371,7 +371,7 @@ fn emit(text: &str) -> anyhow::Result<()> {
 fn inspect(scene: &std::path::Path) -> anyhow::Result<()> {
     let scene = quintet::scene::load(scene)?;
     let mut text = quintet::inspect::summary(&scene);
-    let backend = quintet::render::mitsuba::translate(&scene, std::path::Path::new("")).approximations;
+    let backend = quintet::render::Backend::Mitsuba.approximations(&scene);
     text.push_str(&format!("mitsuba approximations {}\n", backend.len()));
     for line in backend {
         text.push_str(&format!("  - {line}\n"));

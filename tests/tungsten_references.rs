@@ -3,7 +3,8 @@
 //! README says (a 4×4 box downsample of both images, the sRGB curve clamped to [0, 1], PSNR; and
 //! the mean radiance per channel of the full images).
 //!
-//! The default run is the Cornell box and the three skydomes at 64 spp; set
+//! The default run is the Cornell box, the material test (coats), the rough-plastic Cornell box
+//! and the three skydomes at 64 spp; set
 //! `QUINTET_REFERENCES=all` for every reference (or a part of their names, e.g. `skydome`) and
 //! `QUINTET_REFERENCE_SPP=N` for another spp.
 //! The figures are printed as one table row per scene; `docs/benchmarks.md` holds them.
@@ -56,7 +57,7 @@ fn references(filter: Option<&str>) -> Vec<Reference> {
 }
 
 /// The references of the default run.
-const DEFAULT: [&str; 2] = ["cornell-box", "skydome/"];
+const DEFAULT: [&str; 4] = ["cornell-box", "materialtest", "plastic/", "skydome/"];
 
 /// RGB of an EXR, row by row.
 fn read_rgb(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
@@ -123,10 +124,12 @@ fn compare(filter: Option<&str>, spp: u32) -> Vec<(String, f64, [f64; 3])> {
     rows
 }
 
-/// The Cornell box (whose light quad is Tungsten's `null` BSDF, and whose file asks for the
-/// `tent` filter and stratified samples) at 64 spp is within Tungsten's own noise: ≥ 46 dB
-/// (Tungsten's own 64-spp render is 50.4 dB from its reference) and its mean radiance within 2 %;
-/// the skydomes (Hosek–Wilkie skies without a solar disc) ≥ 28 dB and within 15 %.
+/// At 64 spp, each within Tungsten's own noise and its mean radiance within 2 %: the Cornell box
+/// (whose light quad is Tungsten's `null` BSDF, and whose file asks for the `tent` filter and
+/// stratified samples) ≥ 46 dB, Tungsten's own 64-spp render being 50.4 dB from its reference;
+/// the material test (a smooth coat over rough copper) ≥ 43 dB, Tungsten's own 44.7; the Cornell
+/// box in rough plastic of albedo 0.8 ≥ 45 dB. The skydomes (Hosek–Wilkie skies without a solar
+/// disc) ≥ 28 dB and within 15 %.
 #[test]
 fn renders_as_tungsten_renders() {
     let filter = std::env::var("QUINTET_REFERENCES").ok();
@@ -138,6 +141,8 @@ fn renders_as_tungsten_renders() {
     for (name, db, ratio) in rows.iter().filter(|_| spp >= 64) {
         let (least_db, radiance) = match name.as_str() {
             "cornell-box" => (46.0, 0.02),
+            "materialtest" => (43.0, 0.02),
+            "plastic/cornell_rough_plastic" => (45.0, 0.02),
             sky if sky.starts_with("skydome/") => (28.0, 0.15),
             _ => continue,
         };

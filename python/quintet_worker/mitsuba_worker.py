@@ -162,6 +162,9 @@ def main():
     import numpy as np
 
     mi.set_variant(variant)
+    import tungsten_bsdfs  # defines its plugins for the variant just set
+
+    tungsten_bsdfs.register()
     hello = {"ready": True, "variant": variant, "mitsuba": mi.__version__}
     serve(protocol, hello, lambda job: render(mi, dr, np, job))
 

@@ -17,10 +17,7 @@ use glam::{DMat3, DMat4, DVec3};
 use serde_json::{json, Value};
 
 use super::asset::Asset;
-use super::mitsuba::{
-    camera_to_world, clip_range, coat_substrate, metal_ior, normal_reflectance, orthonormal_part, CoatSubstrate,
-    SubstrateSurface,
-};
+use super::mitsuba::{camera_to_world, clip_range, metal_ior, normal_reflectance, orthonormal_part};
 use crate::scene::mesh::Mesh;
 use crate::scene::{
     Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, PixelFilter, PrimitiveKind, Scene, Shape,
@@ -654,6 +651,40 @@ impl Translator<'_> {
             "coat_tint": tint.to_array(),
         })
     }
+}
+
+/// A coat's substrate reduced to the base of a Principled-style BSDF, as Cycles renders
+/// a coat: base colour, metallic, and how rough the surface is (each backend turns that into
+/// its own roughness parameter). Textured colours count as their constant or 0.5 grey; BSDFs
+/// without an obvious base are grey, non-metallic and [`SubstrateSurface::Other`].
+struct CoatSubstrate<'a> {
+    base: DVec3,
+    metallic: f64,
+    surface: SubstrateSurface<'a>,
+}
+
+enum SubstrateSurface<'a> {
+    Smooth,
+    Diffuse,
+    Rough(&'a Texture),
+    Other,
+}
+
+fn coat_substrate(bsdf: &Bsdf) -> CoatSubstrate<'_> {
+    let constant = |t: &Texture| t.constant().unwrap_or(DVec3::splat(0.5));
+    let (base, metallic, surface) = match bsdf {
+        Bsdf::Conductor { albedo, metal } => {
+            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Smooth)
+        }
+        Bsdf::RoughConductor { albedo, metal, roughness, .. } => {
+            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Rough(roughness))
+        }
+        Bsdf::Lambert { albedo } | Bsdf::OrenNayar { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Diffuse),
+        Bsdf::Plastic { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Smooth),
+        Bsdf::RoughPlastic { albedo, roughness, .. } => (constant(albedo), 0.0, SubstrateSurface::Rough(roughness)),
+        _ => (DVec3::splat(0.5), 0.0, SubstrateSurface::Other),
+    };
+    CoatSubstrate { base, metallic, surface }
 }
 
 #[cfg(test)]

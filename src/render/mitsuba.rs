@@ -33,10 +33,12 @@ pub struct Translation {
     pub approximations: Vec<String>,
 }
 
-/// Translates `scene` as seen from its own camera. `asset_dir` is where generated mesh and
-/// curve files will be written (see [`Asset::write`]).
-pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
-    let mut t = Translator { scene, asset_dir, assets: BTreeMap::new(), approximations: Vec::new() };
+/// Translates `scene` as seen from its own camera, for a worker running Mitsuba variant
+/// `variant`. `asset_dir` is where generated mesh and curve files will be written (see
+/// [`Asset::write`]).
+pub fn translate(scene: &Scene, asset_dir: &Path, variant: &str) -> Translation {
+    let python_plastics = !variant.starts_with("scalar");
+    let mut t = Translator { scene, asset_dir, assets: BTreeMap::new(), approximations: Vec::new(), python_plastics };
     let mut dict = Map::new();
     dict.insert("type".into(), json!("scene"));
     dict.insert("integrator".into(), t.integrator());
@@ -117,6 +119,11 @@ struct Translator<'a> {
     /// Keyed by path so that each file is listed once, in a stable order.
     assets: BTreeMap<PathBuf, Asset>,
     approximations: Vec<String>,
+    /// Whether plastics use the worker's exact `tungsten_plastic`. A Python BSDF is traced into
+    /// the vectorised variants' kernels, but the scalar ones call into Python at every
+    /// scattering: the kitchen at 96×60 and 16 spp took 13.1 s against 1.5 s with its plastics
+    /// made Lambertian, so there plastics are Mitsuba's own.
+    python_plastics: bool,
 }
 
 /// The 4×4 as rows, the form the worker turns into a transform.
@@ -407,23 +414,12 @@ impl Translator<'_> {
                 (json!({"type": "diffuse", "reflectance": self.color_texture(albedo)}), true)
             }
             Bsdf::Absorber => (json!({"type": "diffuse", "reflectance": rgb(DVec3::ZERO)}), true),
-            Bsdf::Plastic { albedo, ior, sigma_a, .. } => {
-                self.coat_absorption(name, *sigma_a);
-                (
-                    json!({"type": "plastic", "diffuse_reflectance": self.color_texture(albedo), "int_ior": ior, "ext_ior": 1.0, "nonlinear": true}),
-                    true,
-                )
+            Bsdf::Plastic { albedo, ior, thickness, sigma_a } => {
+                (self.plastic(name, albedo, *ior, *thickness, *sigma_a, None), true)
             }
-            Bsdf::RoughPlastic { albedo, ior, distribution, roughness, sigma_a, .. } => {
-                self.coat_absorption(name, *sigma_a);
-                let plastic = json!({
-                    "type": "roughplastic",
-                    "distribution": self.distribution(name, *distribution),
-                    "alpha": self.alpha(name, roughness),
-                    "diffuse_reflectance": self.color_texture(albedo),
-                    "int_ior": ior, "ext_ior": 1.0, "nonlinear": true,
-                });
-                (plastic, true)
+            Bsdf::RoughPlastic { albedo, ior, thickness, sigma_a, distribution, roughness } => {
+                let rough = (self.distribution(name, *distribution), self.alpha(name, roughness));
+                (self.plastic(name, albedo, *ior, *thickness, *sigma_a, Some(rough)), true)
             }
             Bsdf::Conductor { albedo, metal } => {
                 let (eta, k) = metal_ior(metal);
@@ -492,11 +488,13 @@ impl Translator<'_> {
                 (json!({"type": "thindielectric", "int_ior": ior, "ext_ior": 1.0}), false)
             }
             Bsdf::SmoothCoat { substrate, ior, thickness, sigma_a } => {
-                (self.coat(name, substrate, *ior, *thickness, *sigma_a, None), true)
+                (self.coat(object, substrate, *ior, *thickness, *sigma_a), true)
             }
-            Bsdf::RoughCoat { substrate, ior, thickness, sigma_a, roughness, .. } => {
-                let alpha = self.alpha(name, roughness);
-                (self.coat(name, substrate, *ior, *thickness, *sigma_a, Some(alpha)), true)
+            Bsdf::RoughCoat { substrate, ior, thickness, sigma_a, distribution, roughness } => {
+                let mut coat = self.coat(object, substrate, *ior, *thickness, *sigma_a);
+                coat["distribution"] = json!(self.distribution(name, *distribution));
+                coat["alpha"] = json!(self.alpha(name, roughness));
+                (coat, true)
             }
             Bsdf::Phong { albedo, exponent, diffuse_ratio } => {
                 self.approximate(
@@ -541,40 +539,53 @@ impl Translator<'_> {
         }
     }
 
-    /// Mitsuba 3 has no coating plugin: a coat over a substrate becomes `principled` with a
-    /// clear coat, the substrate's colour tinted by the coat's absorption at normal incidence.
-    fn coat(
+    /// Tungsten's plastic, exactly: the worker's `tungsten_plastic` plugin
+    /// (`python/quintet_worker/tungsten_bsdfs.py`); Mitsuba's own `roughplastic` weights the
+    /// diffuse base by the rough interface's transmittance, which Tungsten does not, and
+    /// neither of Mitsuba's plastics absorbs. `rough` is the interface's distribution and alpha.
+    fn plastic(
         &mut self,
         name: &str,
-        substrate: &Material,
+        albedo: &Texture,
         ior: f64,
         thickness: f64,
         sigma_a: DVec3,
-        coat_alpha: Option<f64>,
+        rough: Option<(&str, f64)>,
     ) -> Value {
-        let tint = (-2.0 * thickness * sigma_a).exp();
-        let CoatSubstrate { base, metallic, surface } = coat_substrate(&substrate.bsdf);
-        let alpha = match surface {
-            SubstrateSurface::Smooth => 1e-3,
-            SubstrateSurface::Diffuse => 1.0,
-            SubstrateSurface::Rough(roughness) => self.alpha(name, roughness),
-            SubstrateSurface::Other => 0.5,
-        };
-        let coat_gloss = coat_alpha.map_or(1.0, |a| (1.0 - a.sqrt()).clamp(0.0, 1.0));
-        self.approximate(
-            name,
-            format!(
-                "a coated BSDF (ior {ior}) is rendered as Mitsuba's `principled` with a clear coat over the substrate"
-            ),
-        );
+        let albedo = self.color_texture(albedo);
+        if self.python_plastics {
+            let mut plastic = json!({"type": "tungsten_plastic", "albedo": albedo, "ior": ior, "sigma_a": (sigma_a * thickness).to_array()});
+            if let Some((distribution, alpha)) = rough {
+                plastic["distribution"] = json!(distribution);
+                plastic["alpha"] = json!(alpha);
+            }
+            return plastic;
+        }
+        self.coat_absorption(name, sigma_a);
+        let mut plastic = json!({"diffuse_reflectance": albedo, "int_ior": ior, "ext_ior": 1.0, "nonlinear": true});
+        match rough {
+            Some((distribution, alpha)) => {
+                self.approximate(
+                    name,
+                    "the scalar variant renders rough plastic as Mitsuba's `roughplastic`, up to 6.5 % darker than Tungsten's (albedo 0.8); with libLLVM it is exact",
+                );
+                plastic["type"] = json!("roughplastic");
+                plastic["distribution"] = json!(distribution);
+                plastic["alpha"] = json!(alpha);
+            }
+            None => plastic["type"] = json!("plastic"),
+        }
+        plastic
+    }
+
+    /// Tungsten's own layering, exactly: the `tungsten_coat` plugin of the worker
+    /// (`python/quintet_worker/tungsten_bsdfs.py`) over the substrate's own Mitsuba BSDF.
+    fn coat(&mut self, object: &str, substrate: &Material, ior: f64, thickness: f64, sigma_a: DVec3) -> Value {
         json!({
-            "type": "principled",
-            "base_color": rgb(base * tint),
-            "metallic": metallic,
-            "roughness": alpha.sqrt().clamp(0.0, 1.0),
-            "clearcoat": 1.0,
-            "clearcoat_gloss": coat_gloss,
-            "specular": 0.5,
+            "type": "tungsten_coat",
+            "substrate": self.bsdf(object, substrate),
+            "ior": ior,
+            "sigma_a": (sigma_a * thickness).to_array(),
         })
     }
 }
@@ -610,40 +621,6 @@ pub(crate) fn normal_reflectance(metal: &Metal) -> DVec3 {
     let (eta, k) = metal_ior(metal);
     let one = DVec3::ONE;
     ((eta - one) * (eta - one) + k * k) / ((eta + one) * (eta + one) + k * k)
-}
-
-/// A coat's substrate reduced to the base of a Principled-style BSDF, as both backends render
-/// a coat: base colour, metallic, and how rough the surface is (each backend turns that into
-/// its own roughness parameter). Textured colours count as their constant or 0.5 grey; BSDFs
-/// without an obvious base are grey, non-metallic and [`SubstrateSurface::Other`].
-pub(crate) struct CoatSubstrate<'a> {
-    pub base: DVec3,
-    pub metallic: f64,
-    pub surface: SubstrateSurface<'a>,
-}
-
-pub(crate) enum SubstrateSurface<'a> {
-    Smooth,
-    Diffuse,
-    Rough(&'a Texture),
-    Other,
-}
-
-pub(crate) fn coat_substrate(bsdf: &Bsdf) -> CoatSubstrate<'_> {
-    let constant = |t: &Texture| t.constant().unwrap_or(DVec3::splat(0.5));
-    let (base, metallic, surface) = match bsdf {
-        Bsdf::Conductor { albedo, metal } => {
-            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Smooth)
-        }
-        Bsdf::RoughConductor { albedo, metal, roughness, .. } => {
-            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Rough(roughness))
-        }
-        Bsdf::Lambert { albedo } | Bsdf::OrenNayar { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Diffuse),
-        Bsdf::Plastic { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Smooth),
-        Bsdf::RoughPlastic { albedo, roughness, .. } => (constant(albedo), 0.0, SubstrateSurface::Rough(roughness)),
-        _ => (DVec3::splat(0.5), 0.0, SubstrateSurface::Other),
-    };
-    CoatSubstrate { base, metallic, surface }
 }
 
 fn medium_dict(medium: &Medium) -> Value {
@@ -751,6 +728,34 @@ mod tests {
             assert_eq!(sampler(true, spp), "independent", "{spp} spp");
         }
         assert_eq!(sampler(false, 64), "independent");
+    }
+
+    /// Plastics are Tungsten's own (the worker's plugin) where the variant traces Python, and
+    /// Mitsuba's, with a warning saying so, in the scalar variants.
+    #[test]
+    fn plastics_are_exact_unless_the_variant_is_scalar() {
+        let file = std::env::temp_dir().join(format!("quintet-plastic-{}.json", std::process::id()));
+        std::fs::write(
+            &file,
+            r#"{"bsdfs": [{"name": "wall", "type": "rough_plastic", "albedo": 0.8, "roughness": 0.2}],
+                "primitives": [{"type": "quad", "bsdf": "wall"},
+                               {"type": "infinite_sphere", "emission": 1.0}],
+                "camera": {"resolution": [4, 4], "transform": {"position": [0, 2, 0], "look_at": [0, 0, 0], "up": [0, 0, 1]}}}"#,
+        )
+        .unwrap();
+        let scene = crate::scene::load(&file).unwrap();
+        std::fs::remove_file(&file).unwrap();
+        let plastic = |variant: &str| {
+            let translation = translate(&scene, Path::new(""), variant);
+            let bsdf = translation.dict["p00000_000"]["bsdf"]["bsdf"].clone();
+            (bsdf["type"].as_str().unwrap().to_string(), translation.approximations)
+        };
+        let (exact, none) = plastic("llvm_ad_rgb");
+        assert_eq!(exact, "tungsten_plastic");
+        assert!(none.is_empty(), "{none:?}");
+        let (native, warned) = plastic("scalar_rgb");
+        assert_eq!(native, "roughplastic");
+        assert!(warned.iter().any(|w| w.contains("scalar variant")), "{warned:?}");
     }
 
     #[test]

@@ -91,6 +91,8 @@ const WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/mitsuba_wo
 const BLENDER_WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/blender_worker.py");
 /// The job loop both workers import from their own folder.
 const JOB_LOOP_SOURCE: &str = include_str!("../../python/quintet_worker/job_loop.py");
+/// Tungsten's layered BSDFs (coats, plastics) as Mitsuba plugins, imported by the Mitsuba worker.
+const TUNGSTEN_BSDFS_SOURCE: &str = include_str!("../../python/quintet_worker/tungsten_bsdfs.py");
 
 /// Which renderer draws the frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -123,7 +125,9 @@ impl Backend {
     /// What the backend renders only approximately for `scene`, one line per object.
     pub fn approximations(self, scene: &Scene) -> Vec<String> {
         match self {
-            Backend::Mitsuba => mitsuba::translate(scene, std::path::Path::new("")).approximations,
+            Backend::Mitsuba => {
+                mitsuba::translate(scene, std::path::Path::new(""), &variant::choose().name).approximations
+            }
             Backend::Blender => blender::translate(scene, std::path::Path::new("")).approximations,
         }
     }
@@ -370,6 +374,7 @@ impl Mitsuba {
     pub fn start_variant(variant: variant::Variant) -> Result<Mitsuba> {
         let env = python_env::ensure(python_env::MITSUBA_REQUIREMENTS)?;
         env.script("job_loop.py", JOB_LOOP_SOURCE)?;
+        env.script("tungsten_bsdfs.py", TUNGSTEN_BSDFS_SOURCE)?;
         let script = env.script("mitsuba_worker.py", WORKER_SOURCE)?;
         let mut command = Command::new(env.python());
         command.arg(&script).arg(&variant.name);
@@ -396,7 +401,7 @@ impl Mitsuba {
     /// Translates and renders `scene` from its camera.
     pub fn render(&mut self, scene: &Scene, request: Request) -> Result<Rendered> {
         let start = Instant::now();
-        let mut translation = mitsuba::translate(scene, &self.asset_dir);
+        let mut translation = mitsuba::translate(scene, &self.asset_dir, &self.variant.name);
         if request.denoise.is_some() && request.color.is_some() {
             mitsuba::add_denoising_guides(&mut translation.dict);
         }
