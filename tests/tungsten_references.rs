@@ -6,7 +6,8 @@
 //! The default run is the Cornell box, the material test (coats), the rough-plastic Cornell box
 //! and the three skydomes at 64 spp; set
 //! `QUINTET_REFERENCES=all` for every reference (or a part of their names, e.g. `skydome`) and
-//! `QUINTET_REFERENCE_SPP=N` for another spp.
+//! `QUINTET_REFERENCE_SPP=N` for another spp, `QUINTET_REFERENCE_BACKEND=blender` for the
+//! Blender backend (figures only: the thresholds are the Mitsuba backend's).
 //! The figures are printed as one table row per scene; `docs/benchmarks.md` holds them.
 
 mod common;
@@ -100,7 +101,7 @@ fn mean_radiance(image: &[[f32; 3]]) -> [f64; 3] {
 }
 
 /// Renders every reference and prints its row; returns (name, PSNR, radiance ratios).
-fn compare(filter: Option<&str>, spp: u32) -> Vec<(String, f64, [f64; 3])> {
+fn compare(filter: Option<&str>, spp: u32, blender: bool) -> Vec<(String, f64, [f64; 3])> {
     let mut rows = Vec::new();
     println!("| reference | resolution | spp | PSNR (dB) | mean radiance / Tungsten's (R, G, B) | colour pass, s |");
     for reference in references(filter) {
@@ -109,7 +110,12 @@ fn compare(filter: Option<&str>, spp: u32) -> Vec<(String, f64, [f64; 3])> {
         scene.camera.resolution = (width as u32, height as u32);
         let request = Request { color: Some(ColorPass { spp, seed: 1 }), ..Request::default() };
         let start = Instant::now();
-        let rendered = common::mitsuba().render(&scene, request).unwrap();
+        let rendered = if blender {
+            common::blender().expect("the Blender backend was asked for").render(&scene, request)
+        } else {
+            common::mitsuba().render(&scene, request)
+        }
+        .unwrap();
         let seconds = rendered.seconds.color.unwrap_or(start.elapsed().as_secs_f64());
         let ours = rendered.buffers.color.unwrap();
         let db = psnr(width, height, &ours, &tungsten);
@@ -134,11 +140,12 @@ fn compare(filter: Option<&str>, spp: u32) -> Vec<(String, f64, [f64; 3])> {
 fn renders_as_tungsten_renders() {
     let filter = std::env::var("QUINTET_REFERENCES").ok();
     let spp = std::env::var("QUINTET_REFERENCE_SPP").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
-    let rows = compare(filter.as_deref(), spp);
+    let blender = std::env::var("QUINTET_REFERENCE_BACKEND").is_ok_and(|b| b == "blender");
+    let rows = compare(filter.as_deref(), spp, blender);
     if rows.is_empty() {
         eprintln!("note: ../shared/references/ is not here; nothing to compare");
     }
-    for (name, db, ratio) in rows.iter().filter(|_| spp >= 64) {
+    for (name, db, ratio) in rows.iter().filter(|_| spp >= 64 && !blender) {
         let (least_db, radiance) = match name.as_str() {
             "cornell-box" => (46.0, 0.02),
             "materialtest" => (43.0, 0.02),
