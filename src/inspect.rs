@@ -115,5 +115,9 @@ pub fn bsdf_type(bsdf: &Bsdf) -> &'static str {
         Bsdf::SmoothCoat { .. } => "smooth_coat",
         Bsdf::RoughCoat { .. } => "rough_coat",
         Bsdf::Phong { .. } => "phong",
+        Bsdf::LambertianFiber { .. } => "lambertian_fiber",
+        Bsdf::RoughWire { .. } => "rough_wire",
+        Bsdf::Hair { .. } => "hair",
+        Bsdf::DiffuseTransmission { .. } => "diffuse_transmission",
     }
 }

@@ -729,7 +729,11 @@ fn camera_up(position: DVec3, look_at: DVec3) -> DVec3 {
 /// The albedo and roughness of a BSDF that variants perturb, where it has them.
 fn material_parameters(bsdf: &mut Bsdf) -> (Option<&mut Texture>, Option<&mut Texture>) {
     match bsdf {
-        Bsdf::Lambert { albedo } | Bsdf::Plastic { albedo, .. } | Bsdf::Phong { albedo, .. } => (Some(albedo), None),
+        Bsdf::Lambert { albedo }
+        | Bsdf::Plastic { albedo, .. }
+        | Bsdf::Phong { albedo, .. }
+        | Bsdf::LambertianFiber { albedo }
+        | Bsdf::DiffuseTransmission { albedo } => (Some(albedo), None),
         Bsdf::OrenNayar { albedo, roughness }
         | Bsdf::RoughPlastic { albedo, roughness, .. }
         | Bsdf::RoughConductor { albedo, roughness, .. } => (Some(albedo), Some(roughness)),

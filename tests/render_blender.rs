@@ -322,3 +322,18 @@ fn environment_maps_face_the_same_way() {
         assert!(psnr >= 24.0, "looking at ({look}): the environment differs, PSNR {psnr:.1} dB");
     }
 }
+
+#[test]
+fn diffuse_transmission_splits_light_in_half() {
+    with_blender(common::tungsten_types::diffuse_transmission_splits_light_in_half);
+}
+
+#[test]
+fn cylinders_are_tungstens_size() {
+    with_blender(common::tungsten_types::cylinders_are_tungstens_size);
+}
+
+#[test]
+fn fibre_bsdfs_render_on_surfaces() {
+    with_blender(common::tungsten_types::fibre_bsdfs_render_on_surfaces);
+}

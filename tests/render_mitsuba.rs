@@ -120,3 +120,23 @@ fn skydome_extremes() {
         assert!(mean > 1e-4, "{what}: not black (mean {mean})");
     }
 }
+
+#[test]
+fn diffuse_transmission_splits_light_in_half() {
+    common::tungsten_types::diffuse_transmission_splits_light_in_half(&mut render);
+}
+
+#[test]
+fn cylinders_are_tungstens_size() {
+    common::tungsten_types::cylinders_are_tungstens_size(&mut render);
+}
+
+#[test]
+fn fibre_bsdfs_render_on_curves() {
+    common::tungsten_types::fibre_bsdfs_render_on_curves(&mut render);
+}
+
+#[test]
+fn rayleigh_media_render() {
+    common::tungsten_types::rayleigh_media_render(&mut render);
+}

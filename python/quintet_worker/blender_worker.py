@@ -233,6 +233,20 @@ class Builder:
             return node.outputs[0]
         if kind == "transparent":
             return nodes.new("ShaderNodeBsdfTransparent").outputs[0]
+        if kind == "translucent":
+            node = nodes.new("ShaderNodeBsdfTranslucent")
+            self.feed(nodes, links, desc["color"], node.inputs["Color"])
+            return node.outputs[0]
+        if kind == "hair":
+            # Chiang et al.'s model with the absorption given directly (per unit fibre radius).
+            node = nodes.new("ShaderNodeBsdfHairPrincipled")
+            node.model = "CHIANG"
+            node.parametrization = "ABSORPTION"
+            node.inputs["Absorption Coefficient"].default_value = desc["absorption"]
+            node.inputs["Coat"].default_value = 0.0
+            for name in ("Roughness", "Radial Roughness", "IOR", "Offset"):
+                node.inputs[name].default_value = desc[name.lower().replace(" ", "_")]
+            return node.outputs[0]
         if kind == "black":
             node = nodes.new("ShaderNodeBsdfDiffuse")
             node.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)

@@ -162,6 +162,9 @@ def main():
     import numpy as np
 
     mi.set_variant(variant)
+    import difftrans
+
+    difftrans.register(mi, dr)
     hello = {"ready": True, "variant": variant, "mitsuba": mi.__version__}
     serve(protocol, hello, lambda job: render(mi, dr, np, job))
 

@@ -17,6 +17,7 @@ use glam::{DMat3, DMat4, DVec3};
 use serde_json::{json, Value};
 
 use super::asset::Asset;
+use super::fibres;
 use super::mitsuba::{
     camera_to_world, clip_range, coat_substrate, metal_ior, normal_reflectance, orthonormal_part, CoatSubstrate,
     SubstrateSurface,
@@ -600,6 +601,31 @@ impl Translator<'_> {
                     "type": "mix", "factor": {"type": "constant", "value": glossy_weight},
                     "first": {"type": "diffuse", "color": tint.clone()},
                     "second": {"type": "principled", "base_color": tint, "metallic": 1.0, "roughness": alpha.sqrt()},
+                })
+            }
+            Bsdf::LambertianFiber { albedo } => {
+                self.approximate(name, fibres::LAMBERTIAN_FIBER_MESSAGE);
+                json!({"type": "diffuse", "color": self.texture(albedo)})
+            }
+            Bsdf::RoughWire { albedo, metal, roughness } => {
+                self.approximate(name, fibres::wire_message("Cycles' Metallic BSDF", *roughness));
+                self.conductor(name, albedo, metal, fibres::wire_alpha(*roughness).sqrt(), "BECKMANN")
+            }
+            Bsdf::Hair { sigma_a, roughness, scale_angle_deg } => {
+                self.approximate(name, fibres::hair_message("Cycles' Principled Hair BSDF", *roughness));
+                let chiang = fibres::chiang_roughness(*roughness);
+                json!({
+                    "type": "hair", "absorption": sigma_a.to_array(), "ior": fibres::HAIR_IOR,
+                    "roughness": chiang.longitudinal, "radial_roughness": chiang.azimuthal,
+                    "offset": scale_angle_deg.to_radians(),
+                })
+            }
+            // Exact: Cycles' Translucent BSDF is Lambertian transmission; half of each.
+            Bsdf::DiffuseTransmission { albedo } => {
+                let color = self.texture(albedo);
+                json!({
+                    "type": "mix", "factor": {"type": "constant", "value": [0.5, 0.5, 0.5]},
+                    "first": {"type": "diffuse", "color": color.clone()}, "second": {"type": "translucent", "color": color},
                 })
             }
         }

@@ -15,10 +15,11 @@ use glam::{DMat3, DMat4, DVec3};
 use serde_json::{json, Map, Value};
 
 pub use super::asset::Asset;
+use super::fibres;
 use crate::scene::mesh::Mesh;
 use crate::scene::{
-    metals, Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Metal, PixelFilter,
-    PrimitiveKind, Scene, Shape, Texture,
+    metals, Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Metal, Phase,
+    PixelFilter, PrimitiveKind, Scene, Shape, Texture,
 };
 
 /// A translated scene: the dictionary, the files it refers to, and what had to be approximated.
@@ -514,6 +515,33 @@ impl Translator<'_> {
                 });
                 (blend, true)
             }
+            Bsdf::LambertianFiber { albedo } => {
+                self.approximate(name, fibres::LAMBERTIAN_FIBER_MESSAGE);
+                (json!({"type": "diffuse", "reflectance": self.color_texture(albedo)}), true)
+            }
+            Bsdf::RoughWire { albedo, metal, roughness } => {
+                self.approximate(name, fibres::wire_message("Mitsuba's `roughconductor`", *roughness));
+                let (eta, k) = metal_ior(metal);
+                let conductor = json!({
+                    "type": "roughconductor", "distribution": "beckmann", "alpha": fibres::wire_alpha(*roughness),
+                    "eta": rgb(eta), "k": rgb(k), "specular_reflectance": self.color_texture(albedo),
+                });
+                (conductor, true)
+            }
+            Bsdf::Hair { sigma_a, roughness, scale_angle_deg } => {
+                self.approximate(name, fibres::hair_message("Mitsuba's `hair`", *roughness));
+                let chiang = fibres::chiang_roughness(*roughness);
+                let hair = json!({
+                    "type": "hair", "sigma_a": rgb(*sigma_a), "int_ior": fibres::HAIR_IOR, "ext_ior": 1.0,
+                    "longitudinal_roughness": chiang.longitudinal, "azimuthal_roughness": chiang.azimuthal,
+                    "scale_tilt": scale_angle_deg,
+                });
+                (hair, false)
+            }
+            // Exact: the worker's `tungsten_difftrans` plugin (`python/quintet_worker/difftrans.py`).
+            Bsdf::DiffuseTransmission { albedo } => {
+                (json!({"type": "tungsten_difftrans", "albedo": self.color_texture(albedo)}), false)
+            }
         };
         let bumped = match &material.bump {
             Some((height, scale)) => {
@@ -653,7 +681,10 @@ fn medium_dict(medium: &Medium) -> Value {
         "type": "homogeneous",
         "sigma_t": rgb(sigma_t),
         "albedo": rgb(albedo),
-        "phase": {"type": "hg", "g": medium.phase_g},
+        "phase": match medium.phase {
+            Phase::HenyeyGreenstein { g } => json!({"type": "hg", "g": g}),
+            Phase::Rayleigh => json!({"type": "rayleigh"}),
+        },
     })
 }
 

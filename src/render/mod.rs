@@ -8,6 +8,7 @@
 
 pub mod asset;
 pub mod blender;
+pub mod fibres;
 pub mod mitsuba;
 pub mod python_env;
 pub mod variant;
@@ -91,6 +92,8 @@ const WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/mitsuba_wo
 const BLENDER_WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/blender_worker.py");
 /// The job loop both workers import from their own folder.
 const JOB_LOOP_SOURCE: &str = include_str!("../../python/quintet_worker/job_loop.py");
+/// The Mitsuba plugin for Tungsten's `diffuse_transmission`, which the Mitsuba worker imports.
+const DIFFTRANS_SOURCE: &str = include_str!("../../python/quintet_worker/difftrans.py");
 
 /// Which renderer draws the frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -370,6 +373,7 @@ impl Mitsuba {
     pub fn start_variant(variant: variant::Variant) -> Result<Mitsuba> {
         let env = python_env::ensure(python_env::MITSUBA_REQUIREMENTS)?;
         env.script("job_loop.py", JOB_LOOP_SOURCE)?;
+        env.script("difftrans.py", DIFFTRANS_SOURCE)?;
         let script = env.script("mitsuba_worker.py", WORKER_SOURCE)?;
         let mut command = Command::new(env.python());
         command.arg(&script).arg(&variant.name);

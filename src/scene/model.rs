@@ -37,8 +37,16 @@ pub struct Medium {
     /// Absorption and scattering coefficients per unit length, density already applied.
     pub sigma_a: DVec3,
     pub sigma_s: DVec3,
-    /// Henyey–Greenstein asymmetry; 0 is isotropic.
-    pub phase_g: f64,
+    pub phase: Phase,
+}
+
+/// A medium's phase function (Tungsten's `isotropic`, `henyey_greenstein`, `rayleigh`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Phase {
+    /// Henyey–Greenstein with asymmetry `g`; 0 is isotropic.
+    HenyeyGreenstein { g: f64 },
+    /// 3/(16π) · (1 + cos²θ).
+    Rayleigh,
 }
 
 /// Something converted to its closest equivalent rather than exactly, said once per object.
@@ -318,6 +326,32 @@ pub enum Bsdf {
         albedo: Texture,
         exponent: f64,
         diffuse_ratio: f64,
+    },
+    /// Tungsten's `lambertian_fiber`: a fibre that scatters, seen from afar, as a Lambertian
+    /// cylinder of this albedo would.
+    LambertianFiber {
+        albedo: Texture,
+    },
+    /// Tungsten's `rough_wire`: a metal fibre that reflects like a smooth cylinder across its
+    /// width and with a Gaussian lobe of width β = π/2 · `roughness` along its length.
+    RoughWire {
+        albedo: Texture,
+        metal: Metal,
+        roughness: f64,
+    },
+    /// Tungsten's `hair` (d'Eon et al. 2011): the R, TT and TRT lobes of a dielectric fibre of
+    /// IOR 1.55 that absorbs `sigma_a` per unit of fibre radius. The longitudinal widths are
+    /// β_R = max(π/2 · `roughness`, 0.04), β_R/2 and 2β_R; the lobes are tilted by −2α, α and 4α
+    /// with α = `scale_angle_deg`. Tungsten ignores the albedo.
+    Hair {
+        sigma_a: DVec3,
+        roughness: f64,
+        scale_angle_deg: f64,
+    },
+    /// Tungsten's `diffuse_transmission`: Lambertian reflection and Lambertian transmission,
+    /// each with half the albedo, on both sides.
+    DiffuseTransmission {
+        albedo: Texture,
     },
 }
 

@@ -104,6 +104,17 @@ fn gram_schmidt(a: &mut DVec3, b: &mut DVec3, c: &mut DVec3) {
     }
 }
 
+/// The rotation part of `m` as Tungsten's `Mat4f::extractRotation` takes it: the columns of its
+/// 3×3 normalised (a zero column stays the unit axis).
+pub fn extract_rotation(m: DMat4) -> DMat3 {
+    let linear = DMat3::from_mat4(m);
+    DMat3::from_cols(
+        linear.x_axis.normalize_or(DVec3::X),
+        linear.y_axis.normalize_or(DVec3::Y),
+        linear.z_axis.normalize_or(DVec3::Z),
+    )
+}
+
 /// Tungsten's `Mat4f::rotYXZ` for angles in degrees: Ry(−ry) · Rx(rx) · Rz(rz) in
 /// column-vector terms (the y angle's sign is flipped).
 pub fn rot_yxz_degrees(angles: DVec3) -> DMat3 {

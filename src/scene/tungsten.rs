@@ -12,12 +12,17 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use glam::{DMat3, DMat4, DVec3};
 
-use super::fiber;
 use super::json::{self, Value};
 use super::mesh::Mesh;
 use super::model::*;
 use super::node::{Error, Node, ReadKeys};
-use super::transform;
+use super::{cylinder, fiber, refused, transform};
+
+mod camera;
+mod instances;
+mod media;
+#[cfg(test)]
+mod tests;
 
 /// Loads a Tungsten scene file and everything it references.
 pub fn load(file: &Path) -> Result<Scene> {
@@ -46,6 +51,15 @@ pub fn load(file: &Path) -> Result<Scene> {
     Ok(scene)
 }
 
+/// Loads a scene from JSON text written to a temporary `scene.json` (for tests of the reader).
+#[cfg(test)]
+pub(crate) fn load_str(json: &str) -> Result<Scene> {
+    let dir = tempfile::tempdir()?;
+    let file = dir.path().join("scene.json");
+    std::fs::write(&file, json)?;
+    load(&file)
+}
+
 /// The scene's short name: its folder's name for `scene.json`-style files, else the stem.
 pub fn scene_name(file: &Path) -> String {
     let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
@@ -69,6 +83,8 @@ struct Loader {
     /// Referenced files that do not exist, with the JSON path that names them.
     missing: Vec<(PathBuf, String)>,
     meshes: BTreeMap<PathBuf, Arc<Mesh>>,
+    /// The tessellated cylinder, open (false) and capped (true), made once.
+    cylinders: BTreeMap<bool, Arc<Mesh>>,
     default_material: Option<usize>,
 }
 
@@ -84,6 +100,7 @@ impl Loader {
             approximations: Vec::new(),
             missing: Vec::new(),
             meshes: BTreeMap::new(),
+            cylinders: BTreeMap::new(),
             default_material: None,
         }
     }
@@ -107,7 +124,7 @@ impl Loader {
     fn scene(&mut self, root: Node<'_>) -> Result<Scene, Error> {
         root.with("media", |media| {
             media.each(|m| {
-                let medium = medium(m)?;
+                let medium = self.medium(m)?;
                 if medium.name.is_empty() {
                     return Err(m.error("a medium needs a `name` to be referred to"));
                 }
@@ -126,9 +143,14 @@ impl Loader {
                 Ok(())
             })
         })?;
-        let primitives = root.with("primitives", |p| p.each(|prim| self.primitive(prim)))?.unwrap_or_default();
+        let primitives = root
+            .with("primitives", |p| p.each(|prim| self.primitives(prim)))?
+            .unwrap_or_default()
+            .into_iter()
+            .flatten()
+            .collect();
         let camera_medium = root.with("camera", |c| c.with("medium", |m| self.medium_ref(m)))?.flatten();
-        let camera = root.with("camera", camera)?.map_or_else(default_camera, Ok)?;
+        let camera = root.with("camera", |c| self.camera(c))?.map_or_else(default_camera, Ok)?;
         let render = RenderSettings {
             spp: root.with("renderer", |r| r.get_or("spp", 32, |n| whole_number(n, 1)))?.unwrap_or(32),
             max_bounces: root.with("integrator", |i| self.integrator(i))?.unwrap_or(Some(64)),
@@ -151,10 +173,33 @@ impl Loader {
         })
     }
 
+    /// `max_bounces`; every integrator Tungsten registers is rendered with a path tracer, which
+    /// converges to the same image (the photon maps to it in the limit of their radius).
     fn integrator(&mut self, node: Node<'_>) -> Result<Option<u32>, Error> {
+        const OTHERS: [&str; 7] = [
+            "light_tracer",
+            "photon_map",
+            "progressive_photon_map",
+            "bidirectional_path_tracer",
+            "kelemen_mlt",
+            "multiplexed_mlt",
+            "reversible_jump_mlt",
+        ];
         let kind = node.get_or("type", "path_tracer".to_string(), |n| n.as_str().map(str::to_owned))?;
-        if !["path_tracer", "path_trace"].contains(&kind.as_str()) {
-            self.approximate(&node, "integrator", format!("`{kind}` is rendered with a path tracer"));
+        match kind.as_str() {
+            // `path_trace` is the name of older versions.
+            "path_tracer" | "path_trace" => {}
+            other if OTHERS.contains(&other) => {
+                self.approximate(&node, "integrator", format!("`{kind}` is rendered with a path tracer"))
+            }
+            other => {
+                return Err(unsupported_type(
+                    &node,
+                    "integrator",
+                    other,
+                    &format!("path_tracer, {}", OTHERS.join(", ")),
+                ))
+            }
         }
         Ok(Some(node.get_or("max_bounces", 64, |n| whole_number(n, 0))?))
     }
@@ -266,9 +311,12 @@ impl Loader {
                 sigma_a,
                 enable_interference: node.bool_or("enable_interference", false)?,
             },
-            "smooth_coat" => {
-                Bsdf::SmoothCoat { substrate: self.nested_bsdf(node, "substrate", default_substrate)?, ior: ior(1.3)?, thickness, sigma_a }
-            }
+            "smooth_coat" => Bsdf::SmoothCoat {
+                substrate: self.nested_bsdf(node, "substrate", default_substrate)?,
+                ior: ior(1.3)?,
+                thickness,
+                sigma_a,
+            },
             "rough_coat" => Bsdf::RoughCoat {
                 substrate: self.nested_bsdf(node, "substrate", default_substrate)?,
                 ior: ior(1.3)?,
@@ -282,14 +330,18 @@ impl Loader {
                 exponent: node.f64_or("exponent", 64.0)?,
                 diffuse_ratio: node.f64_or("diffuse_ratio", 0.2)?,
             },
+            "lambertian_fiber" => Bsdf::LambertianFiber { albedo },
+            "rough_wire" => Bsdf::RoughWire { albedo, metal: metal(node)?, roughness: node.f64_or("roughness", 0.1)? },
+            "hair" => hair(node)?,
+            "diffuse_transmission" => Bsdf::DiffuseTransmission { albedo },
             other => {
-                return Err(node.error_at(
-                    "type",
-                    format!(
-                        "unknown BSDF type `{other}` (quintet reads lambert, oren_nayar, plastic, rough_plastic, conductor, \
-                         rough_conductor, dielectric, rough_dielectric, mirror, null, forward, transparency, mixed, \
-                         thinsheet, smooth_coat, rough_coat, phong)"
-                    ),
+                return Err(unsupported_type(
+                    &node,
+                    "BSDF",
+                    other,
+                    "lambert, oren_nayar, plastic, rough_plastic, conductor, rough_conductor, dielectric, \
+                     rough_dielectric, mirror, null, forward, transparency, mixed, thinsheet, smooth_coat, rough_coat, \
+                     phong, lambertian_fiber, rough_wire, hair, diffuse_transmission",
                 ))
             }
         };
@@ -337,10 +389,7 @@ impl Loader {
                             interpolate: node.bool_or("interpolate", true)?,
                         }))
                     }
-                    other => {
-                        Err(node
-                            .error(format!("unknown texture type `{other}` (quintet reads constant, checker, bitmap)")))
-                    }
+                    other => Err(unsupported_type(&node, "texture", other, "constant, checker, bitmap")),
                 }
             }
             _ => Err(node.error("expected a texture: a number, [r, g, b], a file name or an object with a `type`")),
@@ -355,17 +404,27 @@ impl Loader {
                 .copied()
                 .ok_or_else(|| node.error(format!("no medium named `{name}` in `media`"))),
             Value::Object(_) => {
-                self.media.push(medium(node)?);
+                let medium = self.medium(node)?;
+                self.media.push(medium);
                 Ok(self.media.len() - 1)
             }
             _ => Err(node.error("expected a medium: the name of an entry of `media`, or an object")),
         }
     }
 
+    /// One entry of `primitives`: one primitive, or the copies of an `instances` entry.
+    fn primitives(&mut self, node: Node<'_>) -> Result<Vec<Primitive>, Error> {
+        if node.str_required("type")? != "instances" {
+            return Ok(vec![self.primitive(node)?]);
+        }
+        let name = node.get_or("name", format!("instances {}", node.path()), |n| n.as_str().map(str::to_owned))?;
+        self.instances(node, &name)
+    }
+
     fn primitive(&mut self, node: Node<'_>) -> Result<Primitive, Error> {
         let kind = node.str_required("type")?;
         let index = node.path();
-        let to_world = node.with("transform", transform::parse)?.unwrap_or(DMat4::IDENTITY);
+        let mut to_world = node.with("transform", transform::parse)?.unwrap_or(DMat4::IDENTITY);
         let file_label = node.with("file", |f| f.as_str().map(|s| s.to_string()))?;
         let name = match node.with("name", |n| n.as_str().map(str::to_owned))? {
             Some(name) if !name.is_empty() => name,
@@ -375,8 +434,11 @@ impl Loader {
             },
         };
         let emission = self.emission(node, &name, &kind, to_world)?;
+        if kind == "cylinder" {
+            to_world = cylinder::to_world(to_world);
+        }
         let kind = match kind.as_str() {
-            "mesh" | "quad" | "cube" | "sphere" | "disk" | "curves" => {
+            "mesh" | "quad" | "cube" | "sphere" | "disk" | "curves" | "cylinder" => {
                 PrimitiveKind::Surface(self.surface(node, &name, &kind, emission)?)
             }
             "infinite_sphere" => PrimitiveKind::Environment(Environment::Map {
@@ -406,10 +468,13 @@ impl Loader {
                 Some(_) => return Err(node.error("a `point` light needs a constant `emission` or `power`")),
             },
             other => {
-                return Err(node.error(format!(
-                    "unknown primitive type `{other}` (quintet reads mesh, quad, cube, sphere, disk, curves, \
-                     infinite_sphere, infinite_sphere_cap, skydome, point)"
-                )))
+                return Err(unsupported_type(
+                    &node,
+                    "primitive",
+                    other,
+                    "mesh, quad, cube, sphere, disk, cylinder, curves, instances, infinite_sphere, \
+                     infinite_sphere_cap, skydome, point",
+                ))
             }
         };
         Ok(Primitive { name, to_world, kind })
@@ -457,6 +522,7 @@ impl Loader {
                 let r = col(0).length().max(col(2).length());
                 std::f64::consts::PI * r * r
             }
+            "cylinder" => cylinder::power_area(m),
             "mesh" => {
                 let mesh =
                     node.with("file", |f| self.mesh(f))?.ok_or_else(|| node.missing("file", "a mesh needs a file"))?;
@@ -518,6 +584,11 @@ impl Loader {
                 Shape::Disk
             }
             "curves" => Shape::Curves(Arc::new(self.curves(node, name)?)),
+            "cylinder" => {
+                let capped = node.bool_or("capped", true)?;
+                let mesh = self.cylinders.entry(capped).or_insert_with(|| Arc::new(cylinder::mesh(capped))).clone();
+                Shape::Mesh { mesh, smooth: true }
+            }
             _ => unreachable!("surface kinds are matched by the caller"),
         };
         let material = match node.with("bsdf", |b| match b.value {
@@ -528,6 +599,8 @@ impl Loader {
                 return Err(node.error("`bsdf` is an empty array: give at least one BSDF"));
             }
             Some(slot) => slot,
+            // Tungsten's curves default to its hair BCSDF, everything else to white Lambert.
+            None if kind == "curves" => MaterialSlot::One(self.push_material(default_hair())),
             None => MaterialSlot::One(self.default_material()),
         };
         Ok(Surface {
@@ -585,6 +658,52 @@ fn default_lambert() -> Material {
     Material { name: String::new(), bsdf: Bsdf::Lambert { albedo: Texture::Constant(DVec3::ONE) }, bump: None }
 }
 
+/// Tungsten's `hair` BCSDF with its defaults: the default of `curves`.
+fn default_hair() -> Material {
+    let bsdf = Bsdf::Hair {
+        sigma_a: melanin_sigma_a(HAIR_MELANIN_CONCENTRATION, HAIR_MELANIN_RATIO),
+        roughness: HAIR_ROUGHNESS,
+        scale_angle_deg: HAIR_SCALE_ANGLE,
+    };
+    Material { name: String::new(), bsdf, bump: None }
+}
+
+const HAIR_MELANIN_CONCENTRATION: f64 = 0.25;
+const HAIR_MELANIN_RATIO: f64 = 0.5;
+const HAIR_ROUGHNESS: f64 = 0.1;
+const HAIR_SCALE_ANGLE: f64 = 2.0;
+
+/// Tungsten's `hair`: its absorption is `sigma_a` if given, else `melanin_concentration` times
+/// the mix of eumelanin and pheomelanin given by `melanin_ratio` (both are read either way).
+fn hair(node: Node<'_>) -> Result<Bsdf, Error> {
+    let melanin = melanin_sigma_a(
+        node.f64_or("melanin_concentration", HAIR_MELANIN_CONCENTRATION)?,
+        node.f64_or("melanin_ratio", HAIR_MELANIN_RATIO)?,
+    );
+    Ok(Bsdf::Hair {
+        sigma_a: if node.has("sigma_a") { node.vec3_or("sigma_a", DVec3::ZERO)? } else { melanin },
+        roughness: node.f64_or("roughness", HAIR_ROUGHNESS)?,
+        scale_angle_deg: node.f64_or("scale_angle", HAIR_SCALE_ANGLE)?,
+    })
+}
+
+/// Absorption per unit fibre radius of `concentration` melanin, `ratio` of it pheomelanin
+/// (d'Eon et al.'s RGB coefficients, as Tungsten's `HairBcsdf` uses them).
+fn melanin_sigma_a(concentration: f64, ratio: f64) -> DVec3 {
+    let eumelanin = DVec3::new(0.419, 0.697, 1.37);
+    let pheomelanin = DVec3::new(0.187, 0.4, 1.05);
+    concentration * eumelanin.lerp(pheomelanin, ratio)
+}
+
+/// The error for a `type` quintet does not read: one of Tungsten's refused types says why
+/// ([`refused`]), any other name is unknown and the error lists what quintet reads.
+fn unsupported_type(node: &Node<'_>, factory: &str, name: &str, reads: &str) -> Error {
+    match refused::find(factory, name) {
+        Some(refusal) => node.error_at("type", refusal.message()),
+        None => node.error_at("type", format!("unknown {factory} type `{name}` (quintet reads {reads})")),
+    }
+}
+
 fn default_substrate() -> Material {
     Material {
         name: String::new(),
@@ -635,27 +754,6 @@ fn metal(node: Node<'_>) -> Result<Metal, Error> {
         return Ok(Metal::Explicit { eta: node.vec3_or("eta", eta)?, k: node.vec3_or("k", k)? });
     }
     Ok(Metal::Named("Cu".into()))
-}
-
-fn medium(node: Node<'_>) -> Result<Medium, Error> {
-    let kind = node.str_required("type")?;
-    if kind != "homogeneous" {
-        return Err(node.error(format!("unknown medium type `{kind}` (quintet reads homogeneous media)")));
-    }
-    let density = node.f64_or("density", 1.0)?;
-    let phase_g = node
-        .with("phase_function", |p| match p.str_required("type")?.as_str() {
-            "isotropic" => Ok(0.0),
-            "henyey_greenstein" => p.f64_or("g", 0.0),
-            other => Err(p.error(format!("unknown phase function `{other}` (isotropic or henyey_greenstein)"))),
-        })?
-        .unwrap_or(0.0);
-    Ok(Medium {
-        name: node.get_or("name", String::new(), |n| n.as_str().map(str::to_owned))?,
-        sigma_a: node.vec3_or("sigma_a", DVec3::ZERO)? * density,
-        sigma_s: node.vec3_or("sigma_s", DVec3::ZERO)? * density,
-        phase_g,
-    })
 }
 
 /// A whole number of at least `min` that fits a u32.
@@ -723,45 +821,4 @@ fn pixel_filter(node: Node<'_>) -> Result<PixelFilter, Error> {
              catmull_rom, lanczos)",
         )
     })
-}
-
-fn camera(node: Node<'_>) -> Result<Camera, Error> {
-    let kind = node.get_or("type", "pinhole".to_string(), |n| n.as_str().map(str::to_owned))?;
-    let lens = match kind.as_str() {
-        "pinhole" => Lens::Pinhole,
-        "thinlens" => Lens::ThinLens {
-            focus_distance: node.f64_or("focus_distance", 1.0)?,
-            aperture_radius: node.f64_or("aperture_size", 0.001)?,
-        },
-        other => {
-            return Err(node.error(format!("unknown camera type `{other}` (quintet reads pinhole and thinlens)")));
-        }
-    };
-    let fov_x_deg = node.get_or("fov", 60.0, |n| {
-        let fov = n.as_finite()?;
-        if fov > 0.0 && fov < 180.0 {
-            Ok(fov)
-        } else {
-            Err(n.error("the field of view must lie strictly between 0 and 180 degrees"))
-        }
-    })?;
-    let resolution = node.get_or("resolution", (1000, 563), |n| {
-        let [w, h] = n.as_vector::<2>()?;
-        let ok = |v: f64| (1.0..=65536.0).contains(&v) && v.fract() == 0.0;
-        if ok(w) && ok(h) {
-            Ok((w as u32, h as u32))
-        } else {
-            Err(n.error("the resolution must be whole numbers from 1 to 65536"))
-        }
-    })?;
-    let m = node.with("transform", transform::parse)?.unwrap_or(DMat4::IDENTITY);
-    let position = m.transform_point3(DVec3::ZERO);
-    let forward = m.transform_vector3(DVec3::Z).normalize_or_zero();
-    let up = m.transform_vector3(DVec3::Y).normalize_or_zero();
-    if forward == DVec3::ZERO || up == DVec3::ZERO || forward.cross(up).length_squared() < 1e-12 {
-        return Err(node.error_at("transform", "the camera transform is degenerate: no view direction or up vector"));
-    }
-    let look_at =
-        node.with("transform", |t| t.with("look_at", |l| l.as_vec3()))?.flatten().unwrap_or(position + forward);
-    Ok(Camera { position, look_at, up, fov_x_deg, resolution, lens })
 }

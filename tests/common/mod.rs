@@ -10,6 +10,7 @@ use quintet::render::{Blender, Mitsuba};
 use serde_json::Value;
 
 pub mod contract;
+pub mod tungsten_types;
 
 /// The shipped scenes the small test recipes use: the first for training, the second for eval.
 pub const SCENES: [&str; 2] = ["living-room", "study"];
