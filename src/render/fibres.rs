@@ -76,7 +76,7 @@ pub fn hair_message(model: &str, roughness: f64) -> String {
     let chiang = chiang_roughness(roughness);
     format!(
         "Tungsten's `hair` (d'Eon et al.: three lobes, far field) is rendered with {model} (Chiang et al.: near field, \
-         plus the higher-order lobes Tungsten leaves out, so light hair is brighter): the same absorption, IOR, scale \
+         plus the higher-order lobes Tungsten leaves out: more light, most from light-coloured hair): the same absorption, IOR, scale \
          tilt and longitudinal widths (β_m {:.3}); its azimuthal Gaussian of width {:.3} as a logistic of the same \
          spread (β_n {:.3})",
         chiang.longitudinal,
