@@ -162,8 +162,10 @@ def main():
     import numpy as np
 
     mi.set_variant(variant)
-    import tungsten_bsdfs  # defines its plugins for the variant just set
+    import difftrans
+    import tungsten_bsdfs  # both define their plugins for the variant just set
 
+    difftrans.register(mi, dr)
     tungsten_bsdfs.register()
     hello = {"ready": True, "variant": variant, "mitsuba": mi.__version__}
     serve(protocol, hello, lambda job: render(mi, dr, np, job))

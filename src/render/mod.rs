@@ -8,6 +8,7 @@
 
 pub mod asset;
 pub mod blender;
+pub mod fibres;
 pub mod mitsuba;
 pub mod python_env;
 pub mod variant;
@@ -93,6 +94,8 @@ const BLENDER_WORKER_SOURCE: &str = include_str!("../../python/quintet_worker/bl
 const JOB_LOOP_SOURCE: &str = include_str!("../../python/quintet_worker/job_loop.py");
 /// Tungsten's layered BSDFs (coats, plastics) as Mitsuba plugins, imported by the Mitsuba worker.
 const TUNGSTEN_BSDFS_SOURCE: &str = include_str!("../../python/quintet_worker/tungsten_bsdfs.py");
+/// The Mitsuba plugin for Tungsten's `diffuse_transmission`, which the Mitsuba worker imports.
+const DIFFTRANS_SOURCE: &str = include_str!("../../python/quintet_worker/difftrans.py");
 
 /// Which renderer draws the frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -375,6 +378,7 @@ impl Mitsuba {
         let env = python_env::ensure(python_env::MITSUBA_REQUIREMENTS)?;
         env.script("job_loop.py", JOB_LOOP_SOURCE)?;
         env.script("tungsten_bsdfs.py", TUNGSTEN_BSDFS_SOURCE)?;
+        env.script("difftrans.py", DIFFTRANS_SOURCE)?;
         let script = env.script("mitsuba_worker.py", WORKER_SOURCE)?;
         let mut command = Command::new(env.python());
         command.arg(&script).arg(&variant.name);
