@@ -6,6 +6,7 @@
 
 pub mod cluster;
 pub mod commands;
+pub mod export;
 pub mod frame;
 pub mod generate;
 pub mod geometry;

@@ -97,6 +97,26 @@ struct SlurmSubmitArgs {
     dry_run: bool,
 }
 
+/// Options of `quintet export`.
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// The dataset folder, finalized (manifest.jsonl, dataset.json, samples/).
+    dataset: PathBuf,
+    /// The layout to write.
+    #[arg(long, value_enum)]
+    format: quintet::export::Format,
+    /// Output folder, new or empty, or an earlier export of the same options to resume.
+    #[arg(long)]
+    out: PathBuf,
+    /// The most bytes of sample files in one shard (K, M, G, T are powers of 1024); a sample
+    /// larger than this gets a shard of its own.
+    #[arg(long, value_parser = quintet::export::webdataset::parse_size, default_value = "1G")]
+    shard_size: u64,
+    /// The most samples in one shard [default: no limit but --shard-size].
+    #[arg(long)]
+    shard_samples: Option<u64>,
+}
+
 #[derive(Subcommand)]
 enum SlurmCommand {
     /// Write a self-describing sbatch script into DIR/slurm/ (an array over the shards that
@@ -302,6 +322,14 @@ enum Command {
     /// against resolution; and every interpolation method's error and cost. Writes CSV, JSON
     /// and PNG plots (error against seconds, one curve per option) into --out.
     Study(StudyArgs),
+    /// Write a dataset in another layout. `--format webdataset`: one folder of tar shards per
+    /// split (OUT/train/shard-000000.tar …) that the `webdataset` package and `quintet.shards`
+    /// read sequentially, from disk, a pipe or object storage; a sample is one key
+    /// (`<key>.sample.json`, `<key>.frame_0.exr` … unchanged, checked against sample.json's
+    /// sha256 on the way), in manifest order. OUT/index.json lists each split's shards with
+    /// their samples and sha256. The same dataset and options give byte-identical files;
+    /// rerunning a stopped export keeps its finished shards. See docs/dataset-format.md.
+    Export(ExportArgs),
     /// Run the shards of a dataset as a Slurm array job on shared storage, and follow them.
     #[command(subcommand)]
     Slurm(SlurmCommand),
@@ -340,6 +368,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => quintet_interp::cli::run_eval(&args),
         Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
         Command::Study(args) => study(args),
+        Command::Export(args) => export(args),
         Command::Slurm(command) => slurm(command),
         Command::K8s(K8sCommand::Manifest(args)) => k8s_manifest(args),
         Command::Plan { recipe, frame_core_seconds, tasks, cpus_per_task, json } => {
@@ -451,6 +480,17 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         print_summary(&args.out, &summary);
     }
     Ok(())
+}
+
+fn export(args: ExportArgs) -> anyhow::Result<()> {
+    let options = quintet::export::ExportOptions {
+        dataset: args.dataset,
+        out: args.out,
+        format: args.format,
+        shard_limits: quintet::export::webdataset::ShardLimits { bytes: args.shard_size, samples: args.shard_samples },
+    };
+    let summary = quintet::export::export(&options, &mut |line| eprintln!("{line}"))?;
+    emit(&summary)
 }
 
 fn slurm(command: SlurmCommand) -> anyhow::Result<()> {
