@@ -50,13 +50,16 @@ impl Sample {
     pub fn read(&self, file: &FileRecord) -> Result<Vec<u8>> {
         let path = self.dir.join(&file.name);
         let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-        let what = if file.name == META { "it had when the export listed it" } else { "sample.json records" };
+        let recorded = |value: &dyn std::fmt::Display| match file.name.as_str() {
+            META => format!("{value} when the export began"),
+            _ => format!("sample.json records {value}"),
+        };
         if bytes.len() as u64 != file.bytes {
-            bail!("{}: {} bytes, {what} {}; {REDO}", path.display(), bytes.len(), file.bytes);
+            bail!("{}: {} bytes, {}; {REDO}", path.display(), bytes.len(), recorded(&file.bytes));
         }
         let sha256 = sha256_hex(&bytes);
         if sha256 != file.sha256 {
-            bail!("{}: sha256 {sha256}, {what} {}; {REDO}", path.display(), file.sha256);
+            bail!("{}: sha256 {sha256}, {}; {REDO}", path.display(), recorded(&file.sha256));
         }
         Ok(bytes)
     }
