@@ -19,6 +19,7 @@ OpenEXR is imported on the first frame read and torch only by ``as_torch``.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import re
 from functools import lru_cache
@@ -40,6 +41,8 @@ _VECTOR_BUFFERS = {
 }
 _FLOW_CHANNEL = re.compile(r"^flow_to_(\d+)\.([XYV])$")
 ITEM_KEYS = ("color", "noisy", "albedo", "normal", "depth", "id", "flow")
+DEFAULT_FRAMES = (0, 2, 4)  # the key frames around the middle target
+DEFAULT_KEYS = ("color", "albedo", "normal", "depth")
 
 
 class FormatError(ValueError):
@@ -50,11 +53,13 @@ class ChecksumError(ValueError):
     """A file's size or sha256 differs from what its sample.json records."""
 
 
-def _open_exr(path: Path) -> Dict[str, np.ndarray]:
+def _open_exr(source, path) -> Dict[str, np.ndarray]:
     """Reads every channel of a single-part EXR as its own (H, W) array, keyed by channel name.
 
-    ``separate_channels=True`` matters: by default OpenEXR merges R/G/B (and ``noisy.R/G/B``…)
-    into one (H, W, 3) channel named "RGB" (and "noisy"), which would hide the contract's names.
+    ``source`` is the file's path, or its bytes (a shard member; OpenEXR 3.5 reads a stream);
+    ``path`` names it in errors. ``separate_channels=True`` matters: by default OpenEXR merges
+    R/G/B (and ``noisy.R/G/B``…) into one (H, W, 3) channel named "RGB" (and "noisy"), which
+    would hide the contract's names.
     """
     try:
         import OpenEXR
@@ -62,9 +67,12 @@ def _open_exr(path: Path) -> Dict[str, np.ndarray]:
         raise ImportError(
             "reading quintuplet frames needs the OpenEXR package: pip install -r python/requirements-loader.txt"
         ) from error
-    if not path.is_file():
+    if isinstance(source, bytes):
+        exr = OpenEXR.File(io.BytesIO(source), separate_channels=True)
+    elif not Path(source).is_file():
         raise FileNotFoundError(f"frame file missing: {path}")
-    exr = OpenEXR.File(str(path), separate_channels=True)
+    else:
+        exr = OpenEXR.File(str(source), separate_channels=True)
     if len(exr.parts) != 1:
         raise FormatError(f"{path}: {len(exr.parts)} parts, the contract has one")
     origin = exr.header()["dataWindow"][0]
@@ -100,16 +108,16 @@ def _flows(channels: Dict[str, np.ndarray], path: Path) -> Dict[int, Dict[str, n
     return flows
 
 
-def read_frame(path) -> Dict[str, object]:
+def read_frame(path, data: Optional[bytes] = None) -> Dict[str, object]:
     """Reads one ``frame_K.exr`` into numpy arrays, returning only the buffers the file has.
+    With ``data``, the file's bytes are those (a shard member) and ``path`` only names it.
 
     Keys: ``color``, ``noisy``, ``albedo``, ``normal`` (H, W, 3) float32; ``depth`` (H, W) float32
     with the contract's +inf kept where no surface was hit, and ``depth_valid`` = isfinite(depth);
     ``id`` (H, W) uint32 (NO_ID for none); ``flows`` {J: {"flow", "visible"}}, empty if none.
     Channels the contract does not name are ignored.
     """
-    path = Path(path)
-    channels = _open_exr(path)
+    channels = _open_exr(data if data is not None else Path(path), path)
     frame: Dict[str, object] = {}
     for key, names in _VECTOR_BUFFERS.items():
         stacked = _stack(channels, names, path)
@@ -131,7 +139,12 @@ def read_meta(sample_dir) -> Dict[str, object]:
     path = Path(sample_dir) / "sample.json"
     if not path.is_file():
         raise FileNotFoundError(f"sample.json missing: {path}")
-    meta = json.loads(path.read_text())
+    return parse_meta(path.read_bytes(), path)
+
+
+def parse_meta(data: bytes, path) -> Dict[str, object]:
+    """``sample.json`` from its bytes (``path`` names it in errors), its format checked."""
+    meta = json.loads(data)
     if meta.get("format") != FORMAT:
         raise FormatError(f"{path}: format {meta.get('format')!r}, this reader knows {FORMAT!r}")
     return meta
@@ -153,15 +166,20 @@ def verify_files(sample_dir, meta: Dict[str, object]) -> None:
         path = sample_dir / name
         if not path.is_file():
             raise FileNotFoundError(f"file listed in sample.json missing: {path}")
-        size = path.stat().st_size
-        if size != expected["bytes"]:
-            raise ChecksumError(f"{path}: {size} bytes, sample.json records {expected['bytes']}")
-        actual = _sha256(path)
-        if actual != expected["sha256"]:
-            raise ChecksumError(f"{path}: sha256 {actual}, sample.json records {expected['sha256']}")
+        check_file(path, path.stat().st_size, lambda: _sha256(path), expected)
 
 
-def _check_resolution(frame: Dict[str, object], meta: Dict[str, object], path: Path) -> None:
+def check_file(path, size: int, sha256: Callable[[], str], expected: Dict[str, object]) -> None:
+    """Compares a file's size, then its sha256 (computed only when the size agrees), with what
+    sample.json records for it; ChecksumError names ``path``."""
+    if size != expected["bytes"]:
+        raise ChecksumError(f"{path}: {size} bytes, sample.json records {expected['bytes']}")
+    actual = sha256()
+    if actual != expected["sha256"]:
+        raise ChecksumError(f"{path}: sha256 {actual}, sample.json records {expected['sha256']}")
+
+
+def check_resolution(frame: Dict[str, object], meta: Dict[str, object], path) -> None:
     """Every image of a frame must be (h, w) for sample.json's resolution [w, h]."""
     width, height = meta["resolution"]
     for key in ("color", "noisy", "albedo", "normal", "depth", "id"):
@@ -173,7 +191,7 @@ def read_sample_frame(sample_dir, meta: Dict[str, object], index: int) -> Dict[s
     """Reads ``frame_<index>.exr`` of a sample and checks its size against ``meta``."""
     path = Path(sample_dir) / f"frame_{index}.exr"
     frame = read_frame(path)
-    _check_resolution(frame, meta, path)
+    check_resolution(frame, meta, path)
     return frame
 
 
@@ -250,8 +268,8 @@ class QuintupletDataset:
         self,
         root,
         split: Optional[str] = None,
-        frames: Sequence[int] = (0, 2, 4),
-        keys: Sequence[str] = ("color", "albedo", "normal", "depth"),
+        frames: Sequence[int] = DEFAULT_FRAMES,
+        keys: Sequence[str] = DEFAULT_KEYS,
         transform: Optional[Callable[[Dict[str, object]], Dict[str, object]]] = None,
         verify: bool = False,
     ):
@@ -260,7 +278,7 @@ class QuintupletDataset:
         self.keys = tuple(keys)
         self.transform = transform
         self.verify = verify
-        _check_choice(self.frames, self.keys)
+        check_choice(self.frames, self.keys)
         self.card = _read_card(self.root)
         entries = read_manifest(self.root)
         if split is not None:
@@ -278,37 +296,39 @@ class QuintupletDataset:
         if self.verify:
             verify_files(sample_dir, meta)
         loaded = [read_sample_frame(sample_dir, meta, k) for k in self.frames]
-        item = self._item(entry["id"], meta, loaded)
+        item = make_item(entry["id"], meta, loaded, self.frames, self.keys)
         return self.transform(item) if self.transform is not None else item
-
-    def _item(self, sample_id: str, meta, loaded) -> Dict[str, object]:
-        """Assembles the item dict from the loaded frames (see the class docstring)."""
-        cameras = [meta["frames"][k]["camera"] for k in self.frames]
-        item: Dict[str, object] = {
-            "sample": sample_id,
-            "frames": np.array(self.frames, dtype=np.int64),
-            "time": np.array([meta["frames"][k]["time"] for k in self.frames], dtype=np.float32),
-            "intrinsics": np.array([c["intrinsics"] for c in cameras], dtype=np.float32),
-            "world_to_camera": np.array([c["world_to_camera"] for c in cameras], dtype=np.float32),
-        }
-        for key in self.keys:
-            if key == "flow":
-                item.update(_flow_items(loaded, sample_id, self.frames))
-            elif key == "depth":
-                depth = _frame_item(loaded, "depth", sample_id, self.frames)
-                valid = np.isfinite(depth)
-                item["depth"] = np.where(valid, depth, np.float32(0))
-                item["depth_valid"] = valid
-            else:
-                item[key] = _frame_item(loaded, key, sample_id, self.frames)
-        return item
 
     def as_torch(self):
         """This dataset as a ``torch.utils.data.Dataset`` of tensors in CHW layout (imports torch)."""
         return _torch_class()(self)
 
 
-def _check_choice(frames: Sequence[int], keys: Sequence[str]) -> None:
+def make_item(sample_id: str, meta, loaded, frames: Sequence[int], keys: Sequence[str]) -> Dict[str, object]:
+    """The item of a sample (see QuintupletDataset) from its sample.json and its chosen frames
+    as ``read_frame`` gives them (``loaded``, in the order of ``frames``)."""
+    cameras = [meta["frames"][k]["camera"] for k in frames]
+    item: Dict[str, object] = {
+        "sample": sample_id,
+        "frames": np.array(frames, dtype=np.int64),
+        "time": np.array([meta["frames"][k]["time"] for k in frames], dtype=np.float32),
+        "intrinsics": np.array([c["intrinsics"] for c in cameras], dtype=np.float32),
+        "world_to_camera": np.array([c["world_to_camera"] for c in cameras], dtype=np.float32),
+    }
+    for key in keys:
+        if key == "flow":
+            item.update(_flow_items(loaded, sample_id, frames))
+        elif key == "depth":
+            depth = _frame_item(loaded, "depth", sample_id, frames)
+            valid = np.isfinite(depth)
+            item["depth"] = np.where(valid, depth, np.float32(0))
+            item["depth_valid"] = valid
+        else:
+            item[key] = _frame_item(loaded, key, sample_id, frames)
+    return item
+
+
+def check_choice(frames: Sequence[int], keys: Sequence[str]) -> None:
     """Rejects frame indices outside 0…4 and keys this loader does not produce."""
     bad_frames = [k for k in frames if not 0 <= k < FRAME_COUNT]
     if bad_frames or len(set(frames)) != len(frames) or not frames:
