@@ -20,7 +20,7 @@ def test_quintet_is_imported_from_the_installed_package_not_the_source_tree():
     assert "site-packages" in here.parts and Path(sys.prefix).resolve() in here.parents, here
     assert metadata.distribution("quintet").locate_file("quintet/__init__.py").resolve() == here
     files = [str(f) for f in metadata.files("quintet")]
-    assert "quintet/transforms.py" in files and "quintet/flowgen_stream.py" in files
+    assert "quintet/transforms.py" in files and "quintet/flowgen_stream.py" in files and "quintet/shards.py" in files
     assert not [f for f in files if f.startswith(("quintet_worker", "quintet_metrics", "reference", "quintet/tests"))]
 
 
