@@ -13,7 +13,7 @@ cargo test --workspace
 
 echo "== python tests"
 # The test venv (python/requirements-test.txt: the loader's requirements, a pinned PyTorch,
-# pytest, the build backend) lives under quintet's cache like the renderer venvs, named by a
+# pytest, the build backend; then python/requirements-test-extra.txt on top) lives under quintet's cache like the renderer venvs, named by a
 # digest of the requirements and the interpreter, so a fresh clone (CI) reuses it and a change
 # of requirements builds a new one. PyTorch makes it large (docs/training.md): the first build
 # downloads about 3.2 GB (pip keeps the wheels in its own cache, so a rebuild does not).
@@ -35,6 +35,11 @@ mkdir -p "$cache"
     "$venv/bin/python" -m pip install --disable-pip-version-check -q -r python/requirements-test.txt
     touch "$venv/.ready"
     echo "test venv ready in $(( $(date +%s) - start )) s, $(du -sh "$venv" | cut -f1)"
+  fi
+  extra=$(sha256sum python/requirements-test-extra.txt | cut -c1-12)
+  if [ ! -f "$venv/.extra-$extra" ]; then
+    "$venv/bin/python" -m pip install --disable-pip-version-check -q -r python/requirements-test-extra.txt
+    rm -f "$venv"/.extra-* && touch "$venv/.extra-$extra"
   fi
 ) 9>"$cache/test-venv.lock"
 # The package as a user installs it (pip install ./python[torch]); the tests import that copy,
