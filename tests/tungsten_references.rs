@@ -3,8 +3,8 @@
 //! README says (a 4×4 box downsample of both images, the sRGB curve clamped to [0, 1], PSNR; and
 //! the mean radiance per channel of the full images).
 //!
-//! The default run is the Cornell box, the material test (coats), the rough-plastic Cornell box
-//! and the three skydomes at 64 spp; set
+//! The default run is the Cornell box, the material test (coats), the Cornell box in rough
+//! plastic, in Oren–Nayar and in Phong, and the three skydomes at 64 spp; set
 //! `QUINTET_REFERENCES=all` for every reference (or a part of their names, e.g. `skydome`) and
 //! `QUINTET_REFERENCE_SPP=N` for another spp, `QUINTET_REFERENCE_BACKEND=blender` for the
 //! Blender backend (figures only: the thresholds are the Mitsuba backend's).
@@ -58,7 +58,7 @@ fn references(filter: Option<&str>) -> Vec<Reference> {
 }
 
 /// The references of the default run.
-const DEFAULT: [&str; 4] = ["cornell-box", "materialtest", "plastic/", "skydome/"];
+const DEFAULT: [&str; 6] = ["cornell-box", "materialtest", "plastic/", "bsdfs/oren_nayar", "bsdfs/phong", "skydome/"];
 
 /// RGB of an EXR, row by row.
 fn read_rgb(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
@@ -134,7 +134,7 @@ fn compare(filter: Option<&str>, spp: u32, blender: bool) -> Vec<(String, f64, [
 /// (whose light quad is Tungsten's `null` BSDF, and whose file asks for the `tent` filter and
 /// stratified samples) ≥ 46 dB, Tungsten's own 64-spp render being 50.4 dB from its reference;
 /// the material test (a smooth coat over rough copper) ≥ 43 dB, Tungsten's own 44.7; the Cornell
-/// box in rough plastic of albedo 0.8 ≥ 45 dB. The skydomes (Hosek–Wilkie skies without a solar
+/// box in rough plastic of albedo 0.8 ≥ 45 dB, in Oren–Nayar and in Phong ≥ 44 dB. The skydomes (Hosek–Wilkie skies without a solar
 /// disc) ≥ 28 dB and within 15 %.
 #[test]
 fn renders_as_tungsten_renders() {
@@ -150,6 +150,7 @@ fn renders_as_tungsten_renders() {
             "cornell-box" => (46.0, 0.02),
             "materialtest" => (43.0, 0.02),
             "plastic/cornell_rough_plastic" => (45.0, 0.02),
+            "bsdfs/oren_nayar" | "bsdfs/phong" => (44.0, 0.02),
             sky if sky.starts_with("skydome/") => (28.0, 0.15),
             _ => continue,
         };

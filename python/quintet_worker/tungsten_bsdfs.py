@@ -1,4 +1,5 @@
-"""Tungsten's layered BSDFs as Mitsuba 3 plugins: `tungsten_coat` and `tungsten_plastic`.
+"""Tungsten's BSDFs that Mitsuba 3 lacks, as Mitsuba plugins: the layered `tungsten_coat` and
+`tungsten_plastic`, and `tungsten_oren_nayar` and `tungsten_phong`.
 
 Mitsuba 3 has no layered BSDF (its `principled` clear coat is another model, and loses the sharp
 reflection a smooth coat gives), and its `roughplastic` weights the diffuse base by the rough
@@ -21,11 +22,17 @@ Plastic: the interface's reflection (a mirror for `plastic`, rough for `rough_pl
 Lambertian base seen through the smooth interface, (1 - F_i)(1 - F_o) / ior^2 * albedo / (1 - albedo * F_dr) / pi * cos_o, with F_dr the
 interface's cosine-weighted internal reflectance, and the absorption (outside cosines).
 
+Oren-Nayar and Phong are Tungsten's closed forms (OrenNayarBsdf.cpp with its inter-reflection
+term, PhongBsdf.cpp: a diffuse share plus a normalised cos^n lobe about the mirror direction);
+Mitsuba 3 has neither (as Lambert and a Beckmann blend they were 5 % and 2 % brighter).
+
 Scene dictionaries (sigma_a already multiplied by the thickness):
   {"type": "tungsten_coat", "substrate": <bsdf>, "ior": x, "sigma_a": [r, g, b]
    [, "distribution": "beckmann"|"ggx", "alpha": a]}
   {"type": "tungsten_plastic", "albedo": <texture>, "ior": x, "sigma_a": [r, g, b]
    [, "distribution": "beckmann"|"ggx", "alpha": a]}
+  {"type": "tungsten_oren_nayar", "albedo": <texture>, "roughness": r}
+  {"type": "tungsten_phong", "albedo": <texture>, "exponent": n, "diffuse_ratio": d}
 """
 
 import drjit as dr
@@ -239,6 +246,116 @@ class TungstenPlastic(LayeredBsdf):
         return f"TungstenPlastic[ior={self.ior}, rough={self.interface is not None}]"
 
 
+class CosineSampled(mi.BSDF):
+    """A reflection-only BSDF that samples the cosine hemisphere and says its value in
+    `_value(si, wo)` (cosine included); subclasses may mix in a lobe of their own."""
+
+    def __init__(self, props, flags):
+        mi.BSDF.__init__(self, props)
+        self.albedo = props.get_texture("albedo")
+        self.m_components = [flags | mi.BSDFFlags.FrontSide]
+        self.m_flags = self.m_components[0]
+
+    def _lobe_pdf(self, si, wo):
+        return mi.warp.square_to_cosine_hemisphere_pdf(wo)
+
+    def _lobe_sample(self, si, sample1, sample2):
+        return mi.warp.square_to_cosine_hemisphere(sample2)
+
+    def sample(self, ctx, si, sample1, sample2, active):
+        active = active & (si.wi.z > 0.0)
+        bs = mi.BSDFSample3f()
+        bs.wo = self._lobe_sample(si, sample1, sample2)
+        bs.pdf = self._lobe_pdf(si, bs.wo)
+        bs.eta = 1.0
+        bs.sampled_type = mi.UInt32(+self.m_components[0])
+        bs.sampled_component = mi.UInt32(0)
+        valid = active & (bs.wo.z > 0.0) & (bs.pdf > 0.0)
+        bs.pdf = dr.select(valid, bs.pdf, 0.0)
+        return bs, dr.select(valid, self._value(si, bs.wo, valid) * safe_rcp(bs.pdf), 0.0)
+
+    def eval(self, ctx, si, wo, active):
+        active = active & (si.wi.z > 0.0) & (wo.z > 0.0)
+        return dr.select(active, self._value(si, wo, active), 0.0)
+
+    def pdf(self, ctx, si, wo, active):
+        active = active & (si.wi.z > 0.0) & (wo.z > 0.0)
+        return dr.select(active, self._lobe_pdf(si, wo), 0.0)
+
+    def eval_pdf(self, ctx, si, wo, active):
+        return self.eval(ctx, si, wo, active), self.pdf(ctx, si, wo, active)
+
+    def eval_diffuse_reflectance(self, si, active):
+        return self.albedo.eval(si, active)
+
+    def traverse(self, callback):
+        pass
+
+
+class TungstenOrenNayar(CosineSampled):
+    def __init__(self, props):
+        CosineSampled.__init__(self, props, mi.BSDFFlags.DiffuseReflection)
+        sigma = props.get("roughness", 1.0) / 2.0**0.5
+        self.sigma2 = sigma * sigma
+
+    def _value(self, si, wo, active):
+        wi = si.wi
+        theta_r = dr.acos(dr.clip(wo.z, -1.0, 1.0))
+        theta_i = dr.acos(dr.clip(wi.z, -1.0, 1.0))
+        alpha = dr.maximum(theta_r, theta_i)
+        beta = dr.minimum(theta_r, theta_i)
+        denominator = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y)
+        cos_phi = dr.select(denominator > 0.0, (wi.x * wo.x + wi.y * wo.y) * dr.rsqrt(dr.maximum(denominator, 1e-30)), 1.0)
+        s2 = self.sigma2
+        c1 = 1.0 - 0.5 * s2 / (s2 + 0.33)
+        c2 = 0.45 * s2 / (s2 + 0.09)
+        two_over_pi = 2.0 / dr.pi
+        c2 = c2 * dr.select(cos_phi >= 0.0, dr.sin(alpha), dr.sin(alpha) - (two_over_pi * beta) ** 3)
+        c3 = 0.125 * (s2 / (s2 + 0.09)) * ((4.0 / (dr.pi * dr.pi)) * alpha * beta) ** 2
+        fr1 = c1 + cos_phi * c2 * dr.tan(beta) + (1.0 - dr.abs(cos_phi)) * c3 * dr.tan(0.5 * (alpha + beta))
+        fr2 = 0.17 * s2 / (s2 + 0.13) * (1.0 - cos_phi * (two_over_pi * beta) ** 2)
+        albedo = self.albedo.eval(si, active)
+        return (albedo * fr1 + albedo * albedo * fr2) * wo.z / dr.pi
+
+    def to_string(self):
+        return f"TungstenOrenNayar[sigma^2={self.sigma2}]"
+
+
+class TungstenPhong(CosineSampled):
+    def __init__(self, props):
+        CosineSampled.__init__(self, props, mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.GlossyReflection)
+        self.exponent = props.get("exponent", 64.0)
+        self.diffuse_ratio = props.get("diffuse_ratio", 0.2)
+
+    def _cos_mirror(self, si, wo):
+        return dr.dot(mi.Vector3f(-si.wi.x, -si.wi.y, si.wi.z), wo)
+
+    def _value(self, si, wo, active):
+        lobe = dr.power(dr.maximum(self._cos_mirror(si, wo), 0.0), self.exponent) * (self.exponent + 2.0) / (2.0 * dr.pi)
+        return self.albedo.eval(si, active) * wo.z * (self.diffuse_ratio / dr.pi + lobe * (1.0 - self.diffuse_ratio))
+
+    def _lobe_pdf(self, si, wo):
+        glossy = dr.power(dr.maximum(self._cos_mirror(si, wo), 0.0), self.exponent) * (self.exponent + 1.0) / (2.0 * dr.pi)
+        diffuse = mi.warp.square_to_cosine_hemisphere_pdf(wo)
+        return self.diffuse_ratio * diffuse + (1.0 - self.diffuse_ratio) * glossy
+
+    def _lobe_sample(self, si, sample1, sample2):
+        """Tungsten's choice: the cos^n lobe about the mirror direction with probability
+        1 - diffuse_ratio, else the cosine hemisphere."""
+        cos_theta = dr.power(sample2.y, 1.0 / (self.exponent + 1.0))
+        sin_theta = dr.safe_sqrt(1.0 - cos_theta * cos_theta)
+        phi = 2.0 * dr.pi * sample2.x
+        local = mi.Vector3f(dr.cos(phi) * sin_theta, dr.sin(phi) * sin_theta, cos_theta)
+        glossy = mi.Frame3f(mi.Vector3f(-si.wi.x, -si.wi.y, si.wi.z)).to_world(local)
+        diffuse = mi.warp.square_to_cosine_hemisphere(sample2)
+        return dr.select(sample1 < 1.0 - self.diffuse_ratio, glossy, diffuse)
+
+    def to_string(self):
+        return f"TungstenPhong[exponent={self.exponent}, diffuse_ratio={self.diffuse_ratio}]"
+
+
 def register():
     mi.register_bsdf("tungsten_coat", lambda props: TungstenCoat(props))
     mi.register_bsdf("tungsten_plastic", lambda props: TungstenPlastic(props))
+    mi.register_bsdf("tungsten_oren_nayar", lambda props: TungstenOrenNayar(props))
+    mi.register_bsdf("tungsten_phong", lambda props: TungstenPhong(props))

@@ -38,8 +38,8 @@ pub struct Translation {
 /// `variant`. `asset_dir` is where generated mesh and curve files will be written (see
 /// [`Asset::write`]).
 pub fn translate(scene: &Scene, asset_dir: &Path, variant: &str) -> Translation {
-    let python_plastics = !variant.starts_with("scalar");
-    let mut t = Translator { scene, asset_dir, assets: BTreeMap::new(), approximations: Vec::new(), python_plastics };
+    let python_bsdfs = !variant.starts_with("scalar");
+    let mut t = Translator { scene, asset_dir, assets: BTreeMap::new(), approximations: Vec::new(), python_bsdfs };
     let mut dict = Map::new();
     dict.insert("type".into(), json!("scene"));
     dict.insert("integrator".into(), t.integrator());
@@ -120,11 +120,12 @@ struct Translator<'a> {
     /// Keyed by path so that each file is listed once, in a stable order.
     assets: BTreeMap<PathBuf, Asset>,
     approximations: Vec<String>,
-    /// Whether plastics use the worker's exact `tungsten_plastic`. A Python BSDF is traced into
-    /// the vectorised variants' kernels, but the scalar ones call into Python at every
-    /// scattering: the kitchen at 96×60 and 16 spp took 13.1 s against 1.5 s with its plastics
-    /// made Lambertian, so there plastics are Mitsuba's own.
-    python_plastics: bool,
+    /// Whether plastics, Oren–Nayar and Phong use the worker's exact Python plugins. A Python
+    /// BSDF is traced into the vectorised variants' kernels, but the scalar ones call into
+    /// Python at every scattering: the kitchen at 96×60 and 16 spp took 13.1 s against 1.5 s
+    /// with its plastics made Lambertian, so there these are Mitsuba's own, approximated. (Coats
+    /// have no Mitsuba equivalent and are rare: they stay exact, and slow, in every variant.)
+    python_bsdfs: bool,
 }
 
 /// The 4×4 as rows, the form the worker turns into a transform.
@@ -410,8 +411,18 @@ impl Translator<'_> {
         let name = name.as_str();
         let (inner, opaque) = match &material.bsdf {
             Bsdf::Lambert { albedo } => (json!({"type": "diffuse", "reflectance": self.color_texture(albedo)}), true),
+            Bsdf::OrenNayar { albedo, roughness } if self.python_bsdfs => {
+                let roughness = self.scalar(name, "roughness", roughness);
+                (
+                    json!({"type": "tungsten_oren_nayar", "albedo": self.color_texture(albedo), "roughness": roughness}),
+                    true,
+                )
+            }
             Bsdf::OrenNayar { albedo, .. } => {
-                self.approximate(name, "Oren–Nayar is rendered as Lambertian (Mitsuba 3 has no rough diffuse)");
+                self.approximate(
+                    name,
+                    "the scalar variant renders Oren–Nayar as Lambertian, about 5 % brighter; with libLLVM it is exact",
+                );
                 (json!({"type": "diffuse", "reflectance": self.color_texture(albedo)}), true)
             }
             Bsdf::Absorber => (json!({"type": "diffuse", "reflectance": rgb(DVec3::ZERO)}), true),
@@ -497,10 +508,14 @@ impl Translator<'_> {
                 coat["alpha"] = json!(self.alpha(name, roughness));
                 (coat, true)
             }
+            Bsdf::Phong { albedo, exponent, diffuse_ratio } if self.python_bsdfs => (
+                json!({"type": "tungsten_phong", "albedo": self.color_texture(albedo), "exponent": exponent, "diffuse_ratio": diffuse_ratio}),
+                true,
+            ),
             Bsdf::Phong { albedo, exponent, diffuse_ratio } => {
                 self.approximate(
                     name,
-                    "Phong is rendered as a blend of Lambertian and a Beckmann lobe of alpha √(2/(n+2))",
+                    "the scalar variant renders Phong as a blend of Lambertian and a Beckmann lobe of alpha √(2/(n+2)), about 2 % brighter; with libLLVM it is exact",
                 );
                 let tint = self.color_texture(albedo);
                 let glossy = json!({
@@ -581,7 +596,7 @@ impl Translator<'_> {
         rough: Option<(&str, f64)>,
     ) -> Value {
         let albedo = self.color_texture(albedo);
-        if self.python_plastics {
+        if self.python_bsdfs {
             let mut plastic = json!({"type": "tungsten_plastic", "albedo": albedo, "ior": ior, "sigma_a": (sigma_a * thickness).to_array()});
             if let Some((distribution, alpha)) = rough {
                 plastic["distribution"] = json!(distribution);
