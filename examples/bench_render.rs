@@ -10,7 +10,8 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use quintet::render::{variant, Blender, ColorPass, Mitsuba, Renderer, Request};
+use quintet::render::mitsuba::variant;
+use quintet::render::{Blender, ColorPass, Mitsuba, Renderer, Request};
 
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);
@@ -42,11 +43,11 @@ fn main() -> Result<()> {
     println!("|---|---|---|---|---|---|");
     for name in &variants {
         let mut renderer = if name == "blender" {
-            Renderer::Blender(Blender::start()?)
+            Box::new(Blender::start()?) as Box<dyn Renderer>
         } else {
             let libllvm = variant::find_libllvm();
             let chosen = variant::Variant { name: name.clone(), libllvm, note: String::new() };
-            Renderer::Mitsuba(Mitsuba::start_variant(chosen)?)
+            Box::new(Mitsuba::start_variant(chosen)?)
         };
         for path in &scenes {
             let scene = quintet::commands::load_scene(path, Some(resolution))?;

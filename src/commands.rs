@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use crate::frame::WriteStats;
-use crate::render::{Backend, ColorPass, PassSeconds, Renderer, Request};
+use crate::render::{Backend, ColorPass, PassSeconds, Request};
 use crate::scene::{self, Scene};
 
 /// A `WxH` resolution argument.
@@ -63,7 +63,7 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
         bail!("--spp must be at least 1");
     }
     progress(&format!("starting the {} worker", options.backend.name()));
-    let mut renderer = Renderer::start(options.backend)?;
+    let mut renderer = options.backend.start()?;
     let approximations = options.backend.approximations(&scene);
     let (variant, variant_note) = renderer.configuration();
     let (w, h) = scene.camera.resolution;

@@ -18,7 +18,7 @@ use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::package::{self, Summary};
 use crate::progress::Progress;
 use crate::recipe::{LoadedRecipe, Recipe, Split};
-use crate::render::{self, Backend, ColorPass, Denoise, Fault, Renderer, Request};
+use crate::render::{Backend, ColorPass, Denoise, Fault, Renderer, Request};
 use crate::variant::{self, BaseScene, Rejection, Variant};
 
 /// Options of `quintet generate` beyond the recipe.
@@ -129,10 +129,7 @@ fn generate_shard(
     }
 
     let backend = options.backend;
-    let configuration = match backend {
-        Backend::Mitsuba => render::variant::choose().name,
-        Backend::Blender => "cycles".to_string(),
-    };
+    let configuration = backend.expected_configuration();
     let renderer =
         json!({"backend": backend.name(), "backend_version": backend.pinned_version(), "variant": configuration});
     let split = json!({
@@ -329,7 +326,7 @@ async fn render_loop(
     to_packager: tokio::sync::mpsc::Sender<RenderedVariant>,
     progress: Progress,
 ) -> Result<()> {
-    let mut backend: Option<Renderer> = None;
+    let mut backend: Option<Box<dyn Renderer>> = None;
     loop {
         if shared.cancelled.load(Ordering::SeqCst) {
             return Ok(());
@@ -372,7 +369,7 @@ fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) ->
 fn draw_and_render(
     shared: &Shared,
     planned: &Planned,
-    backend: &mut Option<Renderer>,
+    backend: &mut Option<Box<dyn Renderer>>,
 ) -> Result<Result<RenderedVariant, Rejection>> {
     let recipe = &shared.recipe;
     let variant = match variant::draw(&shared.scenes[planned.scene].0, recipe, planned.seed) {
@@ -383,11 +380,11 @@ fn draw_and_render(
     let mut last_error = String::new();
     for _attempt in 0..=recipe.worker.retries {
         if backend.is_none() {
-            let mut renderer = Renderer::start(shared.backend)?;
+            let mut renderer = shared.backend.start()?;
             renderer.set_timeout(Duration::from_secs_f64(recipe.worker.timeout_s));
             *backend = Some(renderer);
         }
-        let renderer = backend.as_mut().expect("started above");
+        let renderer = backend.as_deref_mut().expect("started above");
         match render_frames(renderer, recipe, planned, &variant, fault, &shared.renderer_seconds) {
             Ok(frames) => {
                 return Ok(Ok(RenderedVariant {
@@ -418,7 +415,7 @@ struct Frames {
 }
 
 fn render_frames(
-    renderer: &mut Renderer,
+    renderer: &mut dyn Renderer,
     recipe: &Recipe,
     planned: &Planned,
     variant: &Variant,

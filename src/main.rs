@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use quintet::render::Backend;
 
 #[derive(Parser)]
 #[command(name = "quintet", version, about = "Synthetic training data for frame interpolation of rendered content")]
@@ -248,23 +249,6 @@ struct StudyArgs {
     backend: Backend,
 }
 
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-enum Backend {
-    /// Mitsuba 3 (through its Python package, in quintet's own environment).
-    Mitsuba,
-    /// Blender's Cycles (through the `bpy` package, in its own environment; needs CPython 3.11).
-    Blender,
-}
-
-impl From<Backend> for quintet::render::Backend {
-    fn from(backend: Backend) -> Self {
-        match backend {
-            Backend::Mitsuba => quintet::render::Backend::Mitsuba,
-            Backend::Blender => quintet::render::Backend::Blender,
-        }
-    }
-}
-
 #[derive(Subcommand)]
 enum Command {
     /// Load a Tungsten scene (meshes and textures included) and print what it contains:
@@ -376,7 +360,7 @@ fn main() -> ExitCode {
         }
         Command::Finalize { out } => quintet::package::finalize(&out).map(|summary| print_summary(&out, &summary)),
         Command::Render { scene, out, resolution, spp, seed, backend } => {
-            render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed, backend: backend.into() })
+            render(&quintet::commands::RenderOptions { scene, out, resolution, spp, seed, backend })
         }
     };
     match result {
@@ -400,7 +384,7 @@ fn emit(text: &str) -> anyhow::Result<()> {
 fn inspect(scene: &std::path::Path) -> anyhow::Result<()> {
     let scene = quintet::scene::load(scene)?;
     let mut text = quintet::inspect::summary(&scene);
-    let backend = quintet::render::Backend::Mitsuba.approximations(&scene);
+    let backend = Backend::Mitsuba.approximations(&scene);
     text.push_str(&format!("mitsuba approximations {}\n", backend.len()));
     for line in backend {
         text.push_str(&format!("  - {line}\n"));
@@ -441,7 +425,7 @@ fn study(args: StudyArgs) -> anyhow::Result<()> {
         aux_repeats: args.aux_repeats,
         seed: args.seed,
         keep_sequence: args.keep_sequence,
-        backend: args.backend.into(),
+        backend: args.backend,
         ..quintet::study::StudyOptions::new(args.scene, args.out.clone())
     };
     let study = quintet::study::run(&options, |line| eprintln!("{line}"))?;
@@ -464,7 +448,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         jobs: args.jobs,
         shard: args.shard,
         finalize: !args.no_finalize,
-        backend: args.backend.into(),
+        backend: args.backend,
     };
     let summary = quintet::generate::generate(&recipe, &options)?;
     if args.no_finalize {

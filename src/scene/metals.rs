@@ -4,6 +4,8 @@
 
 use glam::DVec3;
 
+use super::model::Metal;
+
 /// (name, eta, k), sorted by name for binary search.
 const METALS: &[(&str, [f64; 3], [f64; 3])] = &[
     ("Ag", [0.1552646489, 0.1167232965, 0.1383806959], [4.8283433224, 3.1222459278, 2.1469504455]),
@@ -85,6 +87,23 @@ pub fn lookup(name: &str) -> Option<(DVec3, DVec3)> {
         let (_, eta, k) = METALS[i];
         (DVec3::from_array(eta), DVec3::from_array(k))
     })
+}
+
+impl Metal {
+    /// The metal's RGB complex index of refraction, (eta, k).
+    pub fn ior(&self) -> (DVec3, DVec3) {
+        match self {
+            Metal::Named(name) => lookup(name).expect("the loader accepts only known metals"),
+            Metal::Explicit { eta, k } => (*eta, *k),
+        }
+    }
+
+    /// The reflectance at normal incidence, ((η−1)² + k²) / ((η+1)² + k²).
+    pub fn normal_reflectance(&self) -> DVec3 {
+        let (eta, k) = self.ior();
+        let one = DVec3::ONE;
+        ((eta - one) * (eta - one) + k * k) / ((eta + one) * (eta + one) + k * k)
+    }
 }
 
 #[cfg(test)]

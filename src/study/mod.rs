@@ -263,7 +263,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     );
 
     progress.say(&format!("starting the {} worker", options.backend.name()));
-    let mut renderer = Renderer::start(options.backend)?;
+    let mut renderer = options.backend.start()?;
     let renderer_info = json!({
         "backend": options.backend.name(),
         "variant": renderer.configuration().0,
@@ -273,7 +273,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
 
     // Compile the kernels at this resolution before anything is timed.
     progress.say("warming up (kernel compilation, not timed)");
-    warm_up(&mut renderer, &middle)?;
+    warm_up(renderer.as_mut(), &middle)?;
 
     // The reference.
     let passes = options.reference_spp.div_ceil(REFERENCE_PASS_SPP);
@@ -338,7 +338,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         let mut scene = middle.clone();
         scene.camera.resolution = (rw, rh);
         progress.say(&format!("resolution {rw}×{rh}: warm-up, then {} spp timed", options.sequence_spp));
-        warm_up(&mut renderer, &scene)?;
+        warm_up(renderer.as_mut(), &scene)?;
         let color = ColorPass { spp: options.sequence_spp, seed: 0 };
         let request = Request { color: Some(color), auxiliary: true, denoise, fault: None };
         let s = renderer.render(&scene, request)?.seconds;
@@ -453,7 +453,7 @@ fn make_sequence(
 }
 
 /// One untimed render of every pass, so that the timed ones find their kernels compiled.
-fn warm_up(renderer: &mut Renderer, scene: &Scene) -> Result<()> {
+fn warm_up(renderer: &mut dyn Renderer, scene: &Scene) -> Result<()> {
     let denoise = Some(Denoise { quality: DENOISE_QUALITY, keep_noisy: true });
     let color = Some(ColorPass { spp: 1, seed: 0 });
     renderer.render(scene, Request { color, auxiliary: true, denoise, fault: None })?;

@@ -14,12 +14,13 @@ use std::path::{Path, PathBuf};
 use glam::{DMat3, DMat4, DVec3};
 use serde_json::{json, Map, Value};
 
-pub use super::asset::Asset;
-use super::fibres;
+pub use crate::render::asset::Asset;
+use crate::render::fibres;
+use crate::render::placement::{camera_to_world, clip_range, orthonormal_part};
 use crate::scene::mesh::Mesh;
 use crate::scene::{
-    metals, Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Metal, Phase,
-    PixelFilter, PrimitiveKind, Scene, Shape, Texture,
+    Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Phase, PixelFilter,
+    PrimitiveKind, Scene, Shape, Texture,
 };
 
 /// A translated scene: the dictionary, the files it refers to, and what had to be approximated.
@@ -104,14 +105,6 @@ pub fn sampler(stratified: bool, spp: u32) -> &'static str {
     } else {
         "independent"
     }
-}
-
-/// Mitsuba's `look_at` matrix: columns left, up, forward, origin (image-left is local +x).
-pub fn camera_to_world(camera: &Camera) -> DMat4 {
-    let forward = (camera.look_at - camera.position).normalize();
-    let left = camera.up.cross(forward).normalize();
-    let up = forward.cross(left);
-    DMat4::from_cols(left.extend(0.0), up.extend(0.0), forward.extend(0.0), camera.position.extend(1.0))
 }
 
 struct Translator<'a> {
@@ -434,14 +427,14 @@ impl Translator<'_> {
                 (self.plastic(name, albedo, *ior, *thickness, *sigma_a, Some(rough)), true)
             }
             Bsdf::Conductor { albedo, metal } => {
-                let (eta, k) = metal_ior(metal);
+                let (eta, k) = metal.ior();
                 (
                     json!({"type": "conductor", "eta": rgb(eta), "k": rgb(k), "specular_reflectance": self.color_texture(albedo)}),
                     true,
                 )
             }
             Bsdf::RoughConductor { albedo, metal, distribution, roughness } => {
-                let (eta, k) = metal_ior(metal);
+                let (eta, k) = metal.ior();
                 let conductor = json!({
                     "type": "roughconductor",
                     "distribution": self.distribution(name, *distribution),
@@ -534,7 +527,7 @@ impl Translator<'_> {
             }
             Bsdf::RoughWire { albedo, metal, roughness } => {
                 self.approximate(name, fibres::wire_message("Mitsuba's `roughconductor`", *roughness));
-                let (eta, k) = metal_ior(metal);
+                let (eta, k) = metal.ior();
                 let conductor = json!({
                     "type": "roughconductor", "distribution": "beckmann", "alpha": fibres::wire_alpha(*roughness),
                     "eta": rgb(eta), "k": rgb(k), "specular_reflectance": self.color_texture(albedo),
@@ -631,39 +624,6 @@ impl Translator<'_> {
             "sigma_a": (sigma_a * thickness).to_array(),
         })
     }
-}
-
-/// Near and far clip distances that contain the whole scene, whatever its scale (Mitsuba's
-/// defaults, 0.01 and 10⁴, would clip scenes modelled in kilometres or micrometres).
-pub(crate) fn clip_range(scene: &Scene, camera: &Camera) -> (f64, f64) {
-    let bounds = scene.bounds();
-    let reach = if bounds.is_empty() {
-        (camera.look_at - camera.position).length()
-    } else {
-        let centre = (bounds.min + bounds.max) * 0.5;
-        (centre - camera.position).length() + bounds.diagonal()
-    };
-    let far = 2.0 * reach.max(f64::MIN_POSITIVE);
-    (far * 1e-7, far)
-}
-
-/// The part of a linear map with its columns normalised (Tungsten's `extractRotation`).
-pub(crate) fn orthonormal_part(m: DMat3) -> DMat3 {
-    DMat3::from_cols(m.x_axis.normalize(), m.y_axis.normalize(), m.z_axis.normalize())
-}
-
-pub(crate) fn metal_ior(metal: &Metal) -> (DVec3, DVec3) {
-    match metal {
-        Metal::Named(name) => metals::lookup(name).expect("the loader accepts only known metals"),
-        Metal::Explicit { eta, k } => (*eta, *k),
-    }
-}
-
-/// A conductor's reflectance at normal incidence, ((η−1)² + k²) / ((η+1)² + k²).
-pub(crate) fn normal_reflectance(metal: &Metal) -> DVec3 {
-    let (eta, k) = metal_ior(metal);
-    let one = DVec3::ONE;
-    ((eta - one) * (eta - one) + k * k) / ((eta + one) * (eta + one) + k * k)
 }
 
 fn medium_dict(medium: &Medium) -> Value {

@@ -16,9 +16,9 @@ use std::path::{Path, PathBuf};
 use glam::{DMat3, DMat4, DVec3};
 use serde_json::{json, Value};
 
-use super::asset::Asset;
-use super::fibres;
-use super::mitsuba::{camera_to_world, clip_range, metal_ior, normal_reflectance, orthonormal_part};
+use crate::render::asset::Asset;
+use crate::render::fibres;
+use crate::render::placement::{camera_to_world, clip_range, orthonormal_part};
 use crate::scene::mesh::Mesh;
 use crate::scene::{
     Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, PixelFilter, PrimitiveKind, Scene, Shape,
@@ -636,12 +636,12 @@ impl Translator<'_> {
         roughness: f64,
         distribution: &str,
     ) -> Value {
-        let (eta, k) = metal_ior(metal);
+        let (eta, k) = metal.ior();
         if albedo.constant() == Some(DVec3::ONE) {
             return json!({"type": "conductor", "eta": eta.to_array(), "k": k.to_array(), "roughness": roughness, "distribution": distribution});
         }
         self.approximate(name, "a tinted conductor is rendered as a Principled metal of base colour = its normal-incidence reflectance × albedo");
-        let f0 = normal_reflectance(metal) * albedo.constant().unwrap_or(DVec3::ONE);
+        let f0 = metal.normal_reflectance() * albedo.constant().unwrap_or(DVec3::ONE);
         json!({"type": "principled", "base_color": {"type": "constant", "value": f0.to_array()}, "metallic": 1.0, "roughness": roughness})
     }
 
@@ -700,10 +700,10 @@ fn coat_substrate(bsdf: &Bsdf) -> CoatSubstrate<'_> {
     let constant = |t: &Texture| t.constant().unwrap_or(DVec3::splat(0.5));
     let (base, metallic, surface) = match bsdf {
         Bsdf::Conductor { albedo, metal } => {
-            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Smooth)
+            (metal.normal_reflectance() * constant(albedo), 1.0, SubstrateSurface::Smooth)
         }
         Bsdf::RoughConductor { albedo, metal, roughness, .. } => {
-            (normal_reflectance(metal) * constant(albedo), 1.0, SubstrateSurface::Rough(roughness))
+            (metal.normal_reflectance() * constant(albedo), 1.0, SubstrateSurface::Rough(roughness))
         }
         Bsdf::Lambert { albedo } | Bsdf::OrenNayar { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Diffuse),
         Bsdf::Plastic { albedo, .. } => (constant(albedo), 0.0, SubstrateSurface::Smooth),
