@@ -154,7 +154,8 @@ fn degenerate_cameras() {
 }
 
 /// What the loader does not read is said, by JSON path, once per key (a key repeated over an
-/// array's elements once, with its count); what Tungsten means is what quintet reads: `null`
+/// array's elements once, with its count); Tungsten's settings that quintet does not take over
+/// are said with what quintet does instead; what Tungsten means is what quintet reads: `null`
 /// an absorber, `forward` the pass-through, the `tent` filter and stratified samples by default;
 /// and a scene without any light says it will render black.
 #[test]
@@ -174,8 +175,9 @@ fn unread_keys_tungstens_defaults_and_unlit_scenes_are_said() {
     for expected in [
         "`bsdfs[2].glow`: quintet does not read this key",
         "`primitives[…].backface_culling` (2 places, first `primitives[0].backface_culling`)",
-        "`camera.tonemap`: quintet does not read",
-        "`renderer.output_file`: quintet does not read",
+        "`camera.tonemap`: `filmic` is not applied",
+        "`renderer.output_file`: Tungsten's own output and run control",
+        "`renderer.adaptive_sampling` (Tungsten's default: on)",
         "`lights`: quintet does not read",
         "scene: no emitter and no environment: every frame renders black",
     ] {

@@ -21,6 +21,7 @@ use super::{cylinder, fiber, refused, transform};
 mod camera;
 mod instances;
 mod media;
+mod settings;
 #[cfg(test)]
 mod tests;
 
@@ -151,6 +152,7 @@ impl Loader {
             .collect();
         let camera_medium = root.with("camera", |c| c.with("medium", |m| self.medium_ref(m)))?.flatten();
         let camera = root.with("camera", |c| self.camera(c))?.map_or_else(default_camera, Ok)?;
+        self.audit_settings(&root)?;
         let render = RenderSettings {
             spp: root.with("renderer", |r| r.get_or("spp", 32, |n| whole_number(n, 1)))?.unwrap_or(32),
             max_bounces: root.with("integrator", |i| self.integrator(i))?.unwrap_or(Some(64)),

@@ -67,7 +67,11 @@ mod tests {
     use super::*;
 
     fn cornell_with(medium: &str) -> String {
-        format!(r#"{{"media": [{medium}], "primitives": [{{"type": "sphere", "int_medium": "m", "emission": 1}}]}}"#)
+        // Tungsten's adaptive sampling off, so that only the medium's warnings remain.
+        format!(
+            r#"{{"media": [{medium}], "primitives": [{{"type": "sphere", "int_medium": "m", "emission": 1}}],
+                "renderer": {{"adaptive_sampling": false}}}}"#
+        )
     }
 
     #[test]
