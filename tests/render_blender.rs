@@ -60,6 +60,11 @@ fn textures_are_the_right_way_up() {
     with_blender(contract::textures_are_the_right_way_up);
 }
 
+#[test]
+fn skydome_extremes() {
+    with_blender(contract::skydome_extremes);
+}
+
 /// The scenes both backends are compared on: the shipped ones and the shared Cornell box.
 fn comparison_scenes() -> Vec<std::path::PathBuf> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

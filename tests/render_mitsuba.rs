@@ -97,29 +97,9 @@ fn native_warnings_do_not_break_the_worker() {
     }
 }
 
-/// Tungsten's `skydome` at its extremes: the sun at the zenith, at the horizon and below it,
-/// turbidity at and past its limits. Never a worker error, a NaN or a black frame.
 #[test]
 fn skydome_extremes() {
-    for (elevation, turbidity) in
-        [(90.0, 3.0), (0.0, 3.0), (-30.0, 3.0), (45.0, 1.0), (45.0, 10.0), (45.0, 0.2), (45.0, 40.0)]
-    {
-        let scene = contract::load(&format!(
-            r#"{{"bsdfs": [{{"name": "ground", "type": "lambert", "albedo": 0.5}}],
-                "primitives": [{{"type": "quad", "bsdf": "ground", "transform": {{"scale": 20}}}},
-                               {{"type": "skydome", "turbidity": {turbidity}, "intensity": 2,
-                                 "transform": {{"rotation": [{tilt}, 0, 0]}}}}],
-                "camera": {{"fov": 90, "resolution": [16, 12],
-                            "transform": {{"position": [0, 2, 6], "look_at": [0, 1, 0]}}}}}}"#,
-            tilt = 90.0 - elevation,
-        ));
-        let frame = common::mitsuba().render(&scene, contract::BOTH).expect("the skydome renders");
-        let what = format!("sun elevation {elevation}°, turbidity {turbidity}");
-        contract::assert_finite(&frame.buffers, &what);
-        let color = frame.buffers.color.unwrap();
-        let mean = color.iter().flatten().map(|&v| f64::from(v)).sum::<f64>() / (color.len() * 3) as f64;
-        assert!(mean > 1e-4, "{what}: not black (mean {mean})");
-    }
+    contract::skydome_extremes(&mut render);
 }
 
 #[test]

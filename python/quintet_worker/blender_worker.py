@@ -347,6 +347,20 @@ def matrix(Matrix, rows):
     return Matrix([list(r) for r in rows])
 
 
+
+def rotated_directions(nodes, links, rows):
+    """The world direction turned by the description's 3×3 (`rows`) into the frame a world
+    texture looks up (an environment map's, the sky's): the vector, and its z as a value."""
+    coords = nodes.new("ShaderNodeTexCoord")
+    combine = nodes.new("ShaderNodeCombineXYZ")
+    for i, row in enumerate(rows):
+        dot = nodes.new("ShaderNodeVectorMath")
+        dot.operation = "DOT_PRODUCT"
+        links.new(coords.outputs["Generated"], dot.inputs[0])
+        dot.inputs[1].default_value = row
+        links.new(dot.outputs["Value"], combine.inputs[i])
+    return combine.outputs[0], dot.outputs["Value"]
+
 def build(bpy, np, mathutils, description, job):
     """A fresh Blender scene for the description; returns it."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -399,24 +413,30 @@ def build(bpy, np, mathutils, description, job):
     elif env["type"] == "constant":
         background.inputs["Color"].default_value = (*env["radiance"], 1.0)
     elif env["type"] == "envmap":
-        coords = nodes.new("ShaderNodeTexCoord")
-        # The description's 3×3 maps a world direction to Blender's equirectangular frame.
-        rows = env["rotation"]
-        dots = []
-        for r in rows:
-            dot = nodes.new("ShaderNodeVectorMath")
-            dot.operation = "DOT_PRODUCT"
-            links.new(coords.outputs["Generated"], dot.inputs[0])
-            dot.inputs[1].default_value = r
-            dots.append(dot)
-        combine = nodes.new("ShaderNodeCombineXYZ")
-        for i, dot in enumerate(dots):
-            links.new(dot.outputs["Value"], combine.inputs[i])
         texture = nodes.new("ShaderNodeTexEnvironment")
         texture.image = builder.image({"file": env["file"], "color_space": "Non-Color"})
-        links.new(combine.outputs[0], texture.inputs["Vector"])
+        links.new(rotated_directions(nodes, links, env["rotation"])[0], texture.inputs["Vector"])
         links.new(texture.outputs["Color"], background.inputs["Color"])
         background.inputs["Strength"].default_value = env["scale"]
+    elif env["type"] == "sky":
+        sky = nodes.new("ShaderNodeTexSky")
+        sky.sky_type = "HOSEK_WILKIE"
+        sky.sun_direction = env["sun_direction"]
+        sky.turbidity = env["turbidity"]
+        sky.ground_albedo = env["ground_albedo"]
+        direction, up = rotated_directions(nodes, links, env["rotation"])
+        links.new(direction, sky.inputs["Vector"])
+        # Tungsten's sky is black below the horizon; Cycles' continues it.
+        above = nodes.new("ShaderNodeMath")
+        above.operation = "GREATER_THAN"
+        above.inputs[1].default_value = 0.0
+        links.new(up, above.inputs[0])
+        masked = nodes.new("ShaderNodeVectorMath")
+        masked.operation = "SCALE"
+        links.new(sky.outputs["Color"], masked.inputs[0])
+        links.new(above.outputs["Value"], masked.inputs["Scale"])
+        links.new(masked.outputs["Vector"], background.inputs["Color"])
+        background.inputs["Strength"].default_value = env["strength"]
     out = nodes.new("ShaderNodeOutputWorld")
     links.new(background.outputs[0], out.inputs["Surface"])
     scene.world = world

@@ -13,6 +13,7 @@ pub mod job;
 pub mod mitsuba;
 pub mod placement;
 pub mod python_env;
+pub mod sky;
 pub mod worker;
 
 pub use blender::Blender;

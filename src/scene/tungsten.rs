@@ -458,12 +458,17 @@ impl Loader {
                     cap_angle_deg: node.f64_or("cap_angle", 10.0)?,
                 })
             }
-            "skydome" => PrimitiveKind::Environment(Environment::Sky {
-                turbidity: node.f64_or("turbidity", 3.0)?,
-                intensity: node.f64_or("intensity", 2.0)?,
-                temperature: node.f64_or("temperature", 5777.0)?,
-                gamma_scale: node.f64_or("gamma_scale", 1.0)?,
-            }),
+            "skydome" => {
+                // `sample` (importance sampling of the sky, on by default) changes only the
+                // noise: both renderers sample their skies.
+                node.bool_or("sample", true)?;
+                PrimitiveKind::Environment(Environment::Sky {
+                    turbidity: node.f64_or("turbidity", 3.0)?,
+                    intensity: node.f64_or("intensity", 2.0)?,
+                    temperature: node.f64_or("temperature", 5777.0)?,
+                    gamma_scale: node.f64_or("gamma_scale", 1.0)?,
+                })
+            }
             "point" => match emission {
                 None => PrimitiveKind::PointLight { intensity: DVec3::ZERO },
                 Some(Texture::Constant(intensity)) => PrimitiveKind::PointLight { intensity },

@@ -19,6 +19,7 @@ use serde_json::{json, Value};
 use crate::render::asset::Asset;
 use crate::render::fibres;
 use crate::render::placement::{camera_to_world, clip_range, orthonormal_part};
+use crate::render::sky::Sky;
 use crate::scene::mesh::Mesh;
 use crate::scene::{
     Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, PixelFilter, PrimitiveKind, Scene, Shape,
@@ -28,6 +29,10 @@ use crate::scene::{
 /// Segments of a disk's rim and around a sphere (twice the sphere's rings): a 256-gon's radius
 /// is within 1 − cos(π/256) ≈ 7.5·10⁻⁵ of the circle's, well inside the cross-check's 0.1 %.
 pub const SEGMENTS: usize = 256;
+
+/// Cycles' Sky Texture strength per unit of Tungsten's skydome `intensity`, measured on the
+/// three skies of `../shared/references/skydome/` (green mean radiance).
+const CYCLES_SKY_SCALE: f64 = 0.985;
 
 /// A translated scene: the description, the mesh files it refers to, and the approximations.
 #[derive(Debug, Clone)]
@@ -435,8 +440,19 @@ impl Translator<'_> {
                     "angle_deg": 2.0 * cap_angle_deg, "irradiance": (*radiance * solid_angle).to_array(),
                 }));
             }
-            Environment::Sky { .. } => {
-                self.approximate(name, "Tungsten's `skydome` is not rendered by the Blender backend yet (black)");
+            Environment::Sky { turbidity, intensity, temperature, gamma_scale } => {
+                self.approximate(name, "Tungsten's `skydome` is rendered with Cycles' Hosek–Wilkie Sky Texture");
+                let Sky { sun, turbidity, changes } = Sky::new(to_world, *turbidity, *temperature, *gamma_scale);
+                for change in changes {
+                    self.approximate(name, change);
+                }
+                // Cycles' sky is Z-up: the scene's (x, y, z) is the sky's (x, −z, y).
+                let to_sky = DMat3::from_cols(DVec3::X, DVec3::Z, -DVec3::Y);
+                let rows: Vec<[f64; 3]> = (0..3).map(|r| to_sky.row(r).to_array()).collect();
+                *world = json!({
+                    "type": "sky", "rotation": rows, "sun_direction": (to_sky * sun).to_array(),
+                    "turbidity": turbidity, "ground_albedo": 0.2, "strength": intensity * CYCLES_SKY_SCALE,
+                });
             }
         }
         None

@@ -17,6 +17,7 @@ use serde_json::{json, Map, Value};
 pub use crate::render::asset::Asset;
 use crate::render::fibres;
 use crate::render::placement::{camera_to_world, clip_range, orthonormal_part};
+use crate::render::sky::Sky;
 use crate::scene::mesh::Mesh;
 use crate::scene::{
     Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Phase, PixelFilter,
@@ -135,9 +136,6 @@ fn rgb(c: DVec3) -> Value {
 /// `../shared/references/skydome/` then have Tungsten's mean radiance within 0.4 % in green
 /// (red 9–12 % lower, blue 7–9 % higher: Tungsten's sky is the spectral model's).
 const SKY_SCALE: f64 = 0.97;
-
-/// The lowest sun Mitsuba's `sunsky` is given: sin(0.5°) above the horizon.
-const LOWEST_SUN: f64 = 0.008_726_535;
 
 fn rx_minus_90() -> DMat4 {
     DMat4::from_rotation_x(-std::f64::consts::FRAC_PI_2)
@@ -311,33 +309,15 @@ impl Translator<'_> {
                 let towards_light = to_world.transform_vector3(DVec3::Y).normalize();
                 json!({"type": "directional", "direction": (-towards_light).to_array(), "irradiance": rgb(*radiance * solid_angle)})
             }
-            Environment::Sky { turbidity, intensity, temperature, .. } => {
-                if *temperature != 5777.0 {
-                    self.approximate(
-                        name,
-                        format!("the sun's `temperature` {temperature} K is not rendered: Mitsuba's sky is the Sun's (5777 K)"),
-                    );
-                }
+            Environment::Sky { turbidity, intensity, temperature, gamma_scale } => {
                 self.approximate(name, "Tungsten's `skydome` is rendered with Mitsuba's Hosek–Wilkie `sunsky`");
-                // Tungsten's sun is the transform's +Y; Mitsuba's sky is Z-up in its own frame,
-                // turned here to the scene's Y-up. No solar disc: Tungsten's sky has none.
-                let mut sun = to_world.transform_vector3(DVec3::Y).normalize_or(DVec3::Y);
-                if sun.y < LOWEST_SUN {
-                    self.approximate(
-                        name,
-                        "the sun is below the horizon, where Tungsten's sky model has no data (the cube root of a \
-                         negative elevation): rendered with the sun at the horizon",
-                    );
-                    let flat = DVec3::new(sun.x, 0.0, sun.z).normalize_or(DVec3::X);
-                    sun = (flat * (1.0 - LOWEST_SUN * LOWEST_SUN).sqrt() + DVec3::Y * LOWEST_SUN).normalize();
+                let Sky { sun, turbidity: clamped, changes } =
+                    Sky::new(to_world, *turbidity, *temperature, *gamma_scale);
+                for change in changes {
+                    self.approximate(name, change);
                 }
-                let clamped = turbidity.clamp(1.0, 10.0);
-                if clamped != *turbidity {
-                    self.approximate(
-                        name,
-                        format!("turbidity {turbidity} is clamped to {clamped}: the model's range is 1 to 10"),
-                    );
-                }
+                // Mitsuba's sky is Z-up in its own frame, turned here to the scene's Y-up. No
+                // solar disc: Tungsten's sky has none.
                 json!({"type": "sunsky", "to_world": matrix(rx_minus_90()), "sun_direction": sun.to_array(),
                        "turbidity": clamped, "albedo": 0.2, "sun_scale": 0.0, "sky_scale": intensity * SKY_SCALE})
             }
