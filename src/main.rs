@@ -290,8 +290,9 @@ enum Command {
     /// Interpolate a frame of a quintuplet from two key frames (and, for the aux methods, the
     /// in-between frame's auxiliary buffers).
     Interp(quintet_interp::cli::InterpArgs),
-    /// Run every interpolation method on every quintuplet of a dataset split and write
-    /// DIR/report.json, DIR/report.md (the table) and DIR/pictures/<id>.png.
+    /// Run every interpolation method (and, with --predictions, your model's frames) on every
+    /// quintuplet of a dataset split and write DIR/report.json, DIR/report.md (the table) and
+    /// DIR/pictures/<id>.png.
     Eval(quintet_interp::cli::EvalArgs),
     /// Generate the layered synthetic optical-flow data set (supplementary Algorithm 1) as
     /// files, or stream it to a training job (`--stream`).

@@ -96,6 +96,14 @@ pub struct EvalArgs {
     /// first use installs their pinned packages into quintet's cache (about 1 GB, once).
     #[arg(long)]
     pub extra_metrics: bool,
+    /// Also score your model's frames, as the method `predictions` (after the others, untimed):
+    /// DIR/<sample id>/frame_<k>.exr, linear colour in half or float R, G, B (the colour space
+    /// of the dataset's frames, tonemapped like the methods' results), or frame_<k>.png, 8-bit
+    /// sRGB compared as it is; one file per sample of --split and frame of --frames (`all`:
+    /// 1, 2 and 3), each the sample's size; other files are ignored. All are checked first:
+    /// every missing, unreadable, mis-sized or NaN file is listed in one error.
+    #[arg(long, value_name = "DIR")]
+    pub predictions: Option<PathBuf>,
 }
 
 /// Runs `quintet eval`: progress on stderr, the table and the ordering on stdout.
@@ -107,6 +115,7 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
         split: args.split.clone(),
         frames: args.frames,
         extra_metrics: args.extra_metrics,
+        predictions: args.predictions.clone(),
     };
     let report = crate::eval::run(&options, |line| eprintln!("{line}"))?;
     println!("{}", crate::eval::table(&report.methods));

@@ -23,7 +23,7 @@ const PNG_PIXELS_ALLOWANCE: u64 = 1 << 22;
 pub fn load_display_image(path: &Path) -> Result<Image> {
     let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match extension.as_deref() {
-        Some("exr") => Ok(tonemap(&ExrChannels::read(path)?.image(&["R", "G", "B"])?)),
+        Some("exr") => Ok(tonemap(&read_linear_color(path)?)),
         Some("png") => {
             let context = || format!("cannot read PNG file {}", path.display());
             let file = std::fs::File::open(path).with_context(context)?;
@@ -44,4 +44,9 @@ pub fn load_display_image(path: &Path) -> Result<Image> {
         }
         _ => bail!("{}: unsupported image type; give an .exr (linear, tonemapped first) or a .png", path.display()),
     }
+}
+
+/// An EXR's half/float `R`, `G`, `B`: the linear colour the fixed operator maps for display.
+pub fn read_linear_color(path: &Path) -> Result<Image> {
+    ExrChannels::read(path)?.image(&["R", "G", "B"])
 }

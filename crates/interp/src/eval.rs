@@ -1,6 +1,6 @@
-//! `quintet eval`: every interpolation method on every quintuplet of a dataset split, scored
-//! against the rendered in-between frames, written as `report.json`, `report.md` and one
-//! picture per sample.
+//! `quintet eval`: every interpolation method (and a user's predictions) on every quintuplet
+//! of a dataset split, scored against the rendered in-between frames, written as
+//! `report.json`, `report.md` and one picture per sample.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -10,10 +10,12 @@ use anyhow::{bail, ensure, Context, Result};
 use serde::Deserialize;
 use serde_json::{json, Value};
 
+use crate::candidate::Candidate;
 use crate::extra_metrics::{ExtraMetrics, Job, Scored};
 use crate::image::Image;
 use crate::methods::Method;
 use crate::metrics::Metrics;
+use crate::predictions::Predictions;
 use crate::quintuplet::Quintuplet;
 use crate::tonemap::{tonemap, TONEMAP_NAME};
 
@@ -58,6 +60,8 @@ pub struct EvalOptions {
     /// Also LPIPS and VMAF, through the Python helper of [`crate::extra_metrics`] (sets up its
     /// venv on first use).
     pub extra_metrics: bool,
+    /// A folder of predicted frames ([`crate::predictions`]), scored after the methods.
+    pub predictions: Option<PathBuf>,
 }
 
 /// One line of `manifest.jsonl` (other fields ignored).
@@ -86,8 +90,8 @@ pub struct Summary {
     pub flip: f64,
     /// Mean SMAPE.
     pub smape: f64,
-    /// Mean wall time of the interpolation, seconds per frame.
-    pub seconds_per_frame: f64,
+    /// Mean wall time of the interpolation, seconds per frame; `None` for predictions.
+    pub seconds_per_frame: Option<f64>,
     /// Mean LPIPS (AlexNet), with `extra_metrics`.
     pub lpips: Option<f64>,
     /// Median VMAF over sequences (frame triplets), with `extra_metrics`.
@@ -97,8 +101,8 @@ pub struct Summary {
 /// What [`run`] wrote.
 #[derive(Debug, Clone)]
 pub struct Report {
-    /// The methods, cheapest first, with their summaries.
-    pub methods: Vec<(Method, Summary)>,
+    /// The methods, cheapest first, then the predictions, with their summaries.
+    pub methods: Vec<(Candidate, Summary)>,
     /// Samples evaluated.
     pub samples: usize,
     /// The in-between frames of every sample.
@@ -150,21 +154,25 @@ pub fn cheapest_first(methods: &[Method]) -> Vec<Method> {
     Method::ALL.into_iter().filter(|m| methods.contains(m)).collect()
 }
 
-/// One method's scores on one frame.
+/// One candidate's scores on one frame.
 #[derive(Debug, Clone, Copy)]
 struct Score {
     metrics: Metrics,
-    seconds: f64,
+    seconds: Option<f64>,
 }
 
 /// Runs the evaluation and writes `report.json`, `report.md` and `pictures/<id>.png` under
 /// `options.out`; `progress` gets one line per sample.
 pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Report> {
-    let methods = cheapest_first(&options.methods);
-    ensure!(!methods.is_empty(), "no methods to evaluate");
     let manifest = options.dataset.join("manifest.jsonl");
     let entries = select_split(read_manifest(&options.dataset)?, &options.split, &manifest)?;
     let frames = options.frames.indices();
+    let mut methods: Vec<Candidate> = cheapest_first(&options.methods).into_iter().map(Candidate::Method).collect();
+    if let Some(dir) = &options.predictions {
+        progress(&format!("eval: checking the predictions in {}", dir.display()));
+        methods.push(Candidate::Predictions(Predictions::check(dir, &options.dataset, &entries, &frames)?));
+    }
+    ensure!(!methods.is_empty(), "no methods to evaluate");
     let pictures = options.out.join("pictures");
     std::fs::create_dir_all(&pictures).with_context(|| format!("cannot create {}", pictures.display()))?;
     // Set up (once) and check the extra metrics before the long part, so a missing package
@@ -202,11 +210,10 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
             let mut results = Vec::new();
             let mut frame_methods = serde_json::Map::new();
             let mut test_pngs = Vec::new();
-            for (m, &method) in methods.iter().enumerate() {
-                let (color, seconds) = method
-                    .run(&quintuplet, KEYS, k)
+            for (m, method) in methods.iter().enumerate() {
+                let (display, seconds) = method
+                    .display_frame(&quintuplet, &entry.id, k)
                     .with_context(|| format!("{method} on frame {k} of sample {}", entry.id))?;
-                let display = tonemap(&color);
                 if let Some(job) = job.as_mut() {
                     test_pngs.push((method.name(), job.image(&display)?));
                 }
@@ -283,7 +290,7 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
     std::fs::write(&json_path, serde_json::to_string_pretty(&report_json)? + "\n")
         .with_context(|| format!("cannot write {}", json_path.display()))?;
 
-    let with_summaries: Vec<(Method, Summary)> = methods.into_iter().zip(summaries).collect();
+    let with_summaries: Vec<(Candidate, Summary)> = methods.into_iter().zip(summaries).collect();
     let markdown = markdown(options, &with_summaries, entries.len(), &frames, scored.as_ref());
     let md_path = options.out.join("report.md");
     std::fs::write(&md_path, &markdown).with_context(|| format!("cannot write {}", md_path.display()))?;
@@ -303,7 +310,7 @@ fn summarize(scores: &[Score]) -> Summary {
         ssim: mean(scores.iter().map(|s| s.metrics.ssim).collect()),
         flip: mean(scores.iter().map(|s| s.metrics.flip).collect()),
         smape: mean(scores.iter().map(|s| s.metrics.smape).collect()),
-        seconds_per_frame: mean(scores.iter().map(|s| s.seconds).collect()),
+        seconds_per_frame: scores.iter().map(|s| s.seconds).collect::<Option<Vec<f64>>>().map(mean),
         lpips: None,
         vmaf: None,
     }
@@ -318,7 +325,7 @@ fn sequence_id(sample: &str, frame: usize) -> String {
 /// `per_sample`.
 fn merge_extra(
     scored: &Scored,
-    methods: &[Method],
+    methods: &[Candidate],
     entries: &[ManifestEntry],
     frames: &[usize],
     summaries: &mut [Summary],
@@ -361,12 +368,13 @@ fn psnr_json(psnr: f64) -> Value {
     }
 }
 
+/// Seconds, or null where there are none (predictions).
 fn score_json(score: &Score) -> Value {
     let m = &score.metrics;
     json!({"psnr": psnr_json(m.psnr), "ssim": m.ssim, "flip": m.flip, "smape": m.smape, "seconds": score.seconds})
 }
 
-fn methods_json(methods: &[Method], summaries: &[Summary]) -> Value {
+fn methods_json(methods: &[Candidate], summaries: &[Summary]) -> Value {
     let map: serde_json::Map<String, Value> = methods
         .iter()
         .zip(summaries)
@@ -401,7 +409,7 @@ fn format_psnr(psnr: f64) -> String {
 /// The report: the table, cheapest method first, and what ordering the numbers show.
 fn markdown(
     options: &EvalOptions,
-    methods: &[(Method, Summary)],
+    methods: &[(Candidate, Summary)],
     samples: usize,
     frames: &[usize],
     extra: Option<&Scored>,
@@ -413,7 +421,7 @@ fn markdown(
         text,
         "Split `{}`: {samples} sample{}; frame{} {} interpolated from key frames {} and {}. Metrics on colour \
          tonemapped by {TONEMAP_NAME}; means over every evaluated frame (PSNR: over the frames with finite \
-         PSNR). Methods cheapest first.\n",
+         PSNR). Methods cheapest first, then any predictions.\n",
         options.split,
         if samples == 1 { "" } else { "s" },
         if frames.len() == 1 { "" } else { "s" },
@@ -423,6 +431,15 @@ fn markdown(
     );
     text.push_str(&table(methods));
     text.push('\n');
+    for (candidate, _) in methods {
+        if let Candidate::Predictions(predictions) = candidate {
+            let _ = writeln!(
+                text,
+                "{candidate}: the frames read from {} (made elsewhere, so not timed: —).\n",
+                predictions.dir().display()
+            );
+        }
+    }
     if let Some(scored) = extra {
         text.push_str(&extra_sentence(&scored.settings));
         text.push_str("\n\n");
@@ -464,7 +481,7 @@ fn extra_sentence(settings: &Value) -> String {
 }
 
 /// The Markdown table alone; with LPIPS and VMAF columns when every method has them.
-pub fn table(methods: &[(Method, Summary)]) -> String {
+pub fn table(methods: &[(Candidate, Summary)]) -> String {
     let extra = !methods.is_empty() && methods.iter().all(|(_, s)| s.lpips.is_some() && s.vmaf.is_some());
     let mut text = String::from("| method | PSNR (dB) ↑ | SSIM ↑ | ꟻLIP ↓ | SMAPE ↓ |");
     text.push_str(if extra { " LPIPS ↓ | VMAF ↑ | seconds per frame |\n" } else { " seconds per frame |\n" });
@@ -478,14 +495,15 @@ pub fn table(methods: &[(Method, Summary)]) -> String {
         if let (true, Some(lpips), Some(vmaf)) = (extra, s.lpips, s.vmaf) {
             let _ = write!(text, " {lpips:.4} | {vmaf:.2} |");
         }
-        let _ = writeln!(text, " {:.4} |", s.seconds_per_frame);
+        let seconds = s.seconds_per_frame.map_or("—".to_owned(), |seconds| format!("{seconds:.4}"));
+        let _ = writeln!(text, " {seconds} |");
     }
     text
 }
 
 /// States the PSNR ordering found and whether the expected aux-mv > color-flow > blend holds.
-pub fn ordering_sentence(methods: &[(Method, Summary)]) -> String {
-    let mut ranked: Vec<&(Method, Summary)> = methods.iter().collect();
+pub fn ordering_sentence(methods: &[(Candidate, Summary)]) -> String {
+    let mut ranked: Vec<&(Candidate, Summary)> = methods.iter().collect();
     ranked.sort_by(|a, b| b.1.psnr.total_cmp(&a.1.psnr));
     let mut text = String::from("By mean PSNR, ");
     if let [(only, _)] = ranked.as_slice() {
@@ -505,7 +523,7 @@ pub fn ordering_sentence(methods: &[(Method, Summary)]) -> String {
         text.push('.');
     }
     let expected = [Method::AuxMv, Method::ColorFlow, Method::Blend];
-    let psnr_of = |m: Method| methods.iter().find(|(n, _)| *n == m).map(|(_, s)| s.psnr);
+    let psnr_of = |m: Method| methods.iter().find(|(n, _)| *n == Candidate::Method(m)).map(|(_, s)| s.psnr);
     let found: Vec<Option<f64>> = expected.iter().map(|&m| psnr_of(m)).collect();
     if found.iter().any(Option::is_none) {
         let missing: Vec<&str> =

@@ -122,6 +122,14 @@ impl ExrChannels {
     }
 }
 
+/// Width and height of the first layer's data window, from the header alone (no pixels read).
+pub fn read_size(path: &Path) -> Result<(usize, usize)> {
+    let context = || format!("cannot read EXR file {}", path.display());
+    let meta = exr::meta::MetaData::read_from_file(path, false).with_context(context)?;
+    let header = meta.headers.first().with_context(|| format!("{}: the EXR file has no layer", path.display()))?;
+    Ok((header.layer_size.width(), header.layer_size.height()))
+}
+
 /// No EXR compression packs more than about 1032 bytes of pixels into one byte of file
 /// (deflate's limit; RLE, PIZ and B44 pack less), so a header that promises more decoded
 /// samples than this many bytes per byte of file, beyond a fixed allowance, is refused before

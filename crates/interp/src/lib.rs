@@ -5,6 +5,7 @@
 //! quintuplets ([`quintuplet::Quintuplet`]), runs interpolation [`methods::Method`]s and
 //! scores the results with [`metrics::Metrics`] on colour mapped by [`tonemap`].
 
+pub mod candidate;
 pub mod cli;
 pub mod display;
 pub mod eval;
@@ -14,6 +15,7 @@ pub mod flow;
 pub mod image;
 pub mod methods;
 pub mod metrics;
+pub mod predictions;
 pub mod quintuplet;
 pub mod synthetic;
 pub mod tonemap;

@@ -2,10 +2,14 @@
 
 use std::path::Path;
 
-use quintet_interp::eval::{ordering_sentence, run, table, EvalOptions, Frames, Summary};
+use quintet_interp::eval::{ordering_sentence, run, table, EvalOptions, Frames, Summary, KEYS};
+use quintet_interp::exr_io::write_color;
+use quintet_interp::extra_metrics::write_png;
+use quintet_interp::image::Image;
 use quintet_interp::methods::Method;
+use quintet_interp::quintuplet::Quintuplet;
 use quintet_interp::synthetic::Scene;
-use quintet_interp::tonemap::TONEMAP_NAME;
+use quintet_interp::tonemap::{tonemap, TONEMAP_NAME};
 use serde_json::Value;
 
 /// Writes `samples/<id>/frame_*.exr` and a manifest line for each (id, split, speed).
@@ -30,6 +34,7 @@ fn options(dataset: &Path, out: &Path, split: &str, frames: Frames) -> EvalOptio
         split: split.to_owned(),
         frames,
         extra_metrics: false,
+        predictions: None,
     }
 }
 
@@ -139,11 +144,15 @@ fn a_broken_ordering_is_said_plainly() {
         ssim: 0.9,
         flip: 0.1,
         smape: 0.1,
-        seconds_per_frame: 0.0,
+        seconds_per_frame: Some(0.0),
         lpips: None,
         vmaf: None,
     };
-    let methods = [(Method::Blend, summary(30.0)), (Method::ColorFlow, summary(28.0)), (Method::AuxMv, summary(33.0))];
+    let methods = [
+        (Method::Blend.into(), summary(30.0)),
+        (Method::ColorFlow.into(), summary(28.0)),
+        (Method::AuxMv.into(), summary(33.0)),
+    ];
     let sentence = ordering_sentence(&methods);
     assert!(
         sentence.starts_with("By mean PSNR, aux-mv beats blend by 3.00 dB PSNR, which beats color-flow by 2.00 dB.")
@@ -162,18 +171,131 @@ fn the_table_has_lpips_and_vmaf_columns_only_when_every_method_has_them() {
         ssim: 0.9,
         flip: 0.1,
         smape: 0.1,
-        seconds_per_frame: 0.5,
+        seconds_per_frame: Some(0.5),
         lpips: None,
         vmaf: None,
     };
     let with = Summary { lpips: Some(0.0123), vmaf: Some(87.654), ..base };
-    let full = table(&[(Method::Blend, with), (Method::AuxMv, with)]);
+    let full = table(&[(Method::Blend.into(), with), (Method::AuxMv.into(), with)]);
     assert!(full
         .starts_with("| method | PSNR (dB) ↑ | SSIM ↑ | ꟻLIP ↓ | SMAPE ↓ | LPIPS ↓ | VMAF ↑ | seconds per frame |\n"));
     assert!(full.contains("| blend | 30.00 | 0.9000 | 0.1000 | 0.1000 | 0.0123 | 87.65 | 0.5000 |"), "{full}");
-    let plain = table(&[(Method::Blend, with), (Method::AuxMv, base)]);
+    let plain = table(&[(Method::Blend.into(), with), (Method::AuxMv.into(), base)]);
     assert!(
         !plain.contains("LPIPS") && plain.contains("| blend | 30.00 | 0.9000 | 0.1000 | 0.1000 | 0.5000 |"),
         "{plain}"
     );
+}
+
+/// Writes `Method::Blend`'s result for every (sample, frame) under `dir` as `<id>/frame_<k>.exr`
+/// (half colour, as `quintet interp` writes it), or as the PNG of its tonemapped colour.
+fn blend_predictions(data: &Path, dir: &Path, ids: &[&str], frames: Frames, png: bool) {
+    for id in ids {
+        let quintuplet = Quintuplet::load(&data.join("samples").join(id)).unwrap();
+        std::fs::create_dir_all(dir.join(id)).unwrap();
+        for k in frames.indices() {
+            let (color, _) = Method::Blend.run(&quintuplet, KEYS, k).unwrap();
+            if png {
+                write_png(&dir.join(id).join(format!("frame_{k}.png")), &tonemap(&color)).unwrap();
+            } else {
+                write_color(&dir.join(id).join(format!("frame_{k}.exr")), &color).unwrap();
+            }
+        }
+    }
+}
+
+#[test]
+fn predictions_equal_to_blend_score_blends_psnr() {
+    let temp = tempfile::tempdir().unwrap();
+    let (data, out, predicted) = (temp.path().join("data"), temp.path().join("report"), temp.path().join("pred"));
+    let ids = ["planes-0000", "planes-0001"];
+    dataset(&data, &[(ids[0], "eval", 2.0), (ids[1], "eval", 1.5), ("planes-0002", "train", 1.0)]);
+    blend_predictions(&data, &predicted, &ids, Frames::All, false);
+    let mut options = options(&data, &out, "eval", Frames::All);
+    options.methods = vec![Method::Blend];
+    options.predictions = Some(predicted.clone());
+    let report = run(&options, |_| {}).unwrap();
+
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let methods = &json["methods"];
+    let (blend, predictions) = (number(&methods["blend"]["psnr"]), number(&methods["predictions"]["psnr"]));
+    assert!((blend - predictions).abs() < 0.01, "blend {blend} dB, predictions {predictions} dB");
+    for sample in json["per_sample"].as_array().unwrap() {
+        for frame in sample["frames"].as_array().unwrap() {
+            let psnr = |name: &str| number(&frame["methods"][name]["psnr"]);
+            assert!((psnr("blend") - psnr("predictions")).abs() < 0.01, "{frame}");
+            assert!(frame["methods"]["predictions"]["seconds"].is_null(), "{frame}");
+        }
+    }
+    assert!(methods["predictions"]["seconds_per_frame"].is_null());
+    assert!((number(&methods["blend"]["ssim"]) - number(&methods["predictions"]["ssim"])).abs() < 1e-3);
+
+    let names: Vec<&str> = report.methods.iter().map(|(c, _)| c.name()).collect();
+    assert_eq!(names, ["blend", "predictions"]);
+    assert!(report.markdown.contains(&format!("| predictions | {predictions:.2} |")), "{}", report.markdown);
+    assert!(report.markdown.contains(" — |\n"), "{}", report.markdown);
+    assert!(report.markdown.contains(&format!("the frames read from {}", predicted.display())), "{}", report.markdown);
+    // Key frames row plus three frame rows; reference plus result and error map for blend and
+    // the predictions.
+    let picture = image::open(out.join("pictures/planes-0000.png")).unwrap();
+    assert_eq!((picture.width(), picture.height()), (5 * 160 + 4 * 2, 4 * 96 + 3 * 2));
+}
+
+#[test]
+fn png_predictions_are_compared_as_display_values() {
+    let temp = tempfile::tempdir().unwrap();
+    let (data, out, predicted) = (temp.path().join("data"), temp.path().join("report"), temp.path().join("pred"));
+    dataset(&data, &[("planes-0000", "eval", 2.0)]);
+    blend_predictions(&data, &predicted, &["planes-0000"], Frames::Middle, true);
+    let mut options = options(&data, &out, "eval", Frames::Middle);
+    options.methods = vec![Method::Blend];
+    options.predictions = Some(predicted);
+    let report = run(&options, |_| {}).unwrap();
+    let [(_, blend), (_, predictions)] = report.methods.as_slice() else { panic!("{:?}", report.methods) };
+    // Only the 8-bit rounding of the display values differs.
+    assert!((blend.psnr - predictions.psnr).abs() < 0.05, "blend {} dB, PNG {} dB", blend.psnr, predictions.psnr);
+}
+
+#[test]
+fn every_unusable_prediction_is_listed_in_one_error() {
+    let temp = tempfile::tempdir().unwrap();
+    let (data, out, predicted) = (temp.path().join("data"), temp.path().join("report"), temp.path().join("pred"));
+    let ids = ["planes-0000", "planes-0001"];
+    dataset(&data, &[(ids[0], "eval", 2.0), (ids[1], "eval", 1.5)]);
+    blend_predictions(&data, &predicted, &ids, Frames::All, false);
+    let file = |id: &str, name: &str| predicted.join(id).join(name);
+    // Sample 0: frame 1 good, frame 2 of the wrong size, frame 3 missing.
+    write_color(&file(ids[0], "frame_2.exr"), &Image::new(80, 48, 3)).unwrap();
+    std::fs::remove_file(file(ids[0], "frame_3.exr")).unwrap();
+    // Sample 1: frame 1 with a NaN, frame 2 as both EXR and PNG, frame 3 not an EXR at all.
+    let mut nan = Image::new(160, 96, 3);
+    nan.data_mut()[3 * (160 * 5 + 7) + 1] = f32::NAN;
+    write_color(&file(ids[1], "frame_1.exr"), &nan).unwrap();
+    write_png(&file(ids[1], "frame_2.png"), &Image::new(160, 96, 3)).unwrap();
+    std::fs::write(file(ids[1], "frame_3.exr"), b"not an EXR").unwrap();
+
+    let mut options = options(&data, &out, "eval", Frames::All);
+    options.predictions = Some(predicted.clone());
+    let error = format!("{:#}", run(&options, |_| {}).unwrap_err());
+    let lines: Vec<&str> = error.lines().collect();
+    assert_eq!(lines.len(), 6, "{error}");
+    assert!(lines[0].contains("5 of the 6 predicted frames are missing or unusable"), "{error}");
+    assert!(lines[0].contains("DIR/<sample id>/frame_<k>.exr (linear colour in half or float R, G, B"), "{error}");
+    let expect = |needle: String| assert!(lines[1..].iter().any(|l| l.contains(&needle)), "{needle}:\n{error}");
+    let shown = |id: &str, name: &str| file(id, name).display().to_string();
+    expect(format!("{}: 80x48, expected 160x96 (the size of sample planes-0000)", shown(ids[0], "frame_2.exr")));
+    expect(format!("{}.exr (or .png): missing", shown(ids[0], "frame_3")));
+    expect(format!(
+        "{}: 1 colour value(s) are NaN or infinite, the first at pixel (7, 5)",
+        shown(ids[1], "frame_1.exr")
+    ));
+    expect(format!("{}.exr and .png: both exist, keep one", shown(ids[1], "frame_2")));
+    expect(format!("cannot read EXR file {}", shown(ids[1], "frame_3.exr")));
+    assert!(!out.join("report.json").exists());
+
+    let error = format!(
+        "{:#}",
+        run(&EvalOptions { predictions: Some(temp.path().join("none")), ..options }, |_| {}).unwrap_err()
+    );
+    assert!(error.contains("none: not a folder; expected DIR/<sample id>/frame_<k>.exr"), "{error}");
 }

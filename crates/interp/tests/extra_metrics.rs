@@ -57,6 +57,7 @@ fn lpips_and_vmaf_join_the_report() {
         split: "eval".into(),
         frames: Frames::All,
         extra_metrics: true,
+        predictions: None,
     };
     let report = run(&options, |line| eprintln!("{line}")).unwrap();
     let json: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
