@@ -48,5 +48,7 @@ mkdir -p "$cache"
 ) 9>"$cache/test-venv.lock"
 rm -rf target/python-tests && mkdir -p target/python-tests && cp python/quintet/tests/*.py target/python-tests/
 cargo build --release --bin quintet
-QUINTET_BIN="$PWD/target/release/quintet" QUINTET_TEST_INSTALLED=1 "$venv/bin/python" -P -m pytest -v \
+# QUINTET_EXAMPLES: test_examples.py runs the training examples of examples/ for a few steps.
+QUINTET_BIN="$PWD/target/release/quintet" QUINTET_EXAMPLES="$PWD/examples" QUINTET_TEST_INSTALLED=1 \
+  "$venv/bin/python" -P -m pytest -v \
   --rootdir="$PWD" --import-mode=importlib -p no:cacheprovider -rs target/python-tests python/quintet_metrics/tests
