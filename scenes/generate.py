@@ -944,7 +944,10 @@ class Scene:
         self.add("window_transom", "cube", fb, pos, sc)
 
     def ceiling_light(self, name, x, z, sx, sz, radiance, height):
-        self.add(name, "quad", "LightFixture", [x, height - 0.01, z], [sx, 1, sz], [180, 0, 0], emission=rnd(radiance))
+        """A downward emitting panel 2 mm below its 1 cm housing. Not on the housing's face:
+        a coplanar pair is a z-fight, and Cycles' shadow rays to the panel hit the housing
+        (Mitsuba's stop short of it), so the backends disagreed by 10 dB (docs/benchmarks.md)."""
+        self.add(name, "quad", "LightFixture", [x, height - 0.012, z], [sx, 1, sz], [180, 0, 0], emission=rnd(radiance))
         self.add(name + "_housing", "cube", "LightFixture", [x, height - 0.005, z], [sx + 0.06, 0.01, sz + 0.06])
 
     def environment(self, radiance):
