@@ -60,6 +60,11 @@ fn textures_are_the_right_way_up() {
     with_blender(contract::textures_are_the_right_way_up);
 }
 
+#[test]
+fn checkers_have_tungstens_parity() {
+    with_blender(contract::checkers_have_tungstens_parity);
+}
+
 /// The scenes both backends are compared on: the shipped ones and the shared Cornell box.
 fn comparison_scenes() -> Vec<std::path::PathBuf> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -58,6 +58,11 @@ fn textures_are_the_right_way_up() {
     contract::textures_are_the_right_way_up(&mut render);
 }
 
+#[test]
+fn checkers_have_tungstens_parity() {
+    contract::checkers_have_tungstens_parity(&mut render);
+}
+
 /// Mitsuba's C++ logger writes its warnings to file descriptor 1, the worker's original
 /// stdout: they must reach the renderer's messages, not the reply channel. A smooth mesh whose
 /// vertex normals cancel makes the scalar variants (the fallback without libLLVM) warn

@@ -151,7 +151,8 @@ class Builder:
             node.extension = texture["extension"]
             return node.outputs["Color"]
         if kind == "checker":
-            # `on` where floor(u·res_u) + floor(v·res_v) is even (Tungsten's definition).
+            # `on` where trunc(u·res_u) + trunc(v·res_v) is odd: Tungsten's (iu XOR iv) & 1 with
+            # C++'s truncating casts, so cell (0, 0) is `off` (CheckerTexture.cpp).
             uv = nodes.new("ShaderNodeTexCoord")
             split = nodes.new("ShaderNodeSeparateXYZ")
             links.new(uv.outputs["UV"], split.inputs[0])
@@ -161,10 +162,10 @@ class Builder:
                 scaled.operation = "MULTIPLY"
                 links.new(split.outputs[axis], scaled.inputs[0])
                 scaled.inputs[1].default_value = res
-                floor = nodes.new("ShaderNodeMath")
-                floor.operation = "FLOOR"
-                links.new(scaled.outputs[0], floor.inputs[0])
-                cells.append(floor.outputs[0])
+                cell = nodes.new("ShaderNodeMath")
+                cell.operation = "TRUNC"
+                links.new(scaled.outputs[0], cell.inputs[0])
+                cells.append(cell.outputs[0])
             total = nodes.new("ShaderNodeMath")
             total.operation = "ADD"
             links.new(cells[0], total.inputs[0])
@@ -176,8 +177,8 @@ class Builder:
             mix = nodes.new("ShaderNodeMix")
             mix.data_type = "RGBA"
             links.new(parity.outputs[0], mix.inputs["Factor"])
-            mix.inputs[6].default_value = (*texture["on"], 1.0)
-            mix.inputs[7].default_value = (*texture["off"], 1.0)
+            mix.inputs[6].default_value = (*texture["off"], 1.0)
+            mix.inputs[7].default_value = (*texture["on"], 1.0)
             return mix.outputs[2]
         raise ValueError(f"unknown texture type {kind}")
 

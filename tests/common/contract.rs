@@ -215,3 +215,28 @@ pub fn textures_are_the_right_way_up(render: &mut dyn FnMut(&Scene, Request) -> 
         assert_eq!(albedo[bottom], bottom_colour, "primitive {id}: bottom");
     }
 }
+
+/// A 2×2 checker on a `quad` facing the camera, in the albedo buffer. Tungsten's texel is `on`
+/// where (int(u·res_u) XOR int(v·res_v)) & 1, so cell (0, 0) is `off`; the quad's u is local
+/// x + ½ and `rotation` [90, 0, 0] puts v = 0 at the top, so the top-left cell is `off` (blue),
+/// the top-right and bottom-left `on` (red).
+pub fn checkers_have_tungstens_parity(render: &mut dyn FnMut(&Scene, Request) -> FrameBuffers) {
+    let scene = load(
+        r#"{"bsdfs": [{"name": "c", "type": "lambert", "albedo": {"type": "checker", "on_color": [1, 0, 0], "off_color": [0, 0, 1], "res_u": 2, "res_v": 2}}],
+            "primitives": [{"type": "quad", "bsdf": "c", "transform": {"scale": 2, "rotation": [90, 0, 0]}}],
+            "camera": {"fov": 60, "resolution": [32, 32], "transform": {"position": [0, 0, 4], "look_at": [0, 0, 0]}}}"#,
+    );
+    let frame = render(&scene, AUX);
+    let (albedo, ids) = (frame.albedo.unwrap(), frame.id.unwrap());
+    let (on, off) = ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+    for (x, y, colour, cell) in [
+        (12, 12, off, "top left"),
+        (20, 12, on, "top right"),
+        (12, 20, on, "bottom left"),
+        (20, 20, off, "bottom right"),
+    ] {
+        let i = y * 32 + x;
+        assert_eq!(ids[i], 0, "the quad covers the {cell} pixel");
+        assert_eq!(albedo[i], colour, "{cell} cell");
+    }
+}
