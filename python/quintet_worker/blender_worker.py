@@ -217,6 +217,8 @@ class Builder:
                 node.inputs["Coat Tint"].default_value = (*desc["coat_tint"], 1.0)
             node.distribution = desc.get("distribution", "MULTI_GGX")
             return node.outputs[0]
+        if kind == "plastic":
+            return self.plastic(nodes, links, desc)
         if kind == "conductor":
             node = nodes.new("ShaderNodeBsdfMetallic")
             node.distribution = desc["distribution"]
@@ -260,6 +262,68 @@ class Builder:
             links.new(self.shader(nodes, links, desc["second"]), node.inputs[2])
             return node.outputs[0]
         raise ValueError(f"unknown BSDF type {kind}")
+
+    def plastic(self, nodes, links, desc):
+        """Tungsten's plastic (PlasticBsdf, RoughPlasticBsdf): the interface's reflection plus a
+        Lambertian base seen through the smooth interface,
+            (1 - Fi)(1 - Fo) / ior^2 * albedo / (1 - albedo * F_dr) / pi.
+        The interface is a Metallic BSDF with the dielectric's Fresnel (its IOR, no extinction:
+        exact dielectric reflectance per microfacet, GGX or Beckmann, single scattering). A
+        shader sees the view direction but not the light's, so (1 - Fo) becomes its
+        cosine-weighted mean ior^2 (1 - F_dr): the base is a Diffuse BSDF of colour
+        (1 - Fi) * albedo (1 - F_dr) / (1 - albedo F_dr), Tungsten's directional albedo for every
+        view direction. The auxiliary render (view layer property `quintet_aux` = 1) shows the
+        albedo itself in the Diffuse Color pass, as Mitsuba's albedo buffer does."""
+        ior, internal = desc["ior"], desc["internal_reflectance"]
+        interface = nodes.new("ShaderNodeBsdfMetallic")
+        interface.distribution = desc["distribution"]
+        interface.fresnel_type = "PHYSICAL_CONDUCTOR"
+        interface.inputs["IOR"].default_value = (ior, ior, ior)
+        interface.inputs["Extinction"].default_value = (0.0, 0.0, 0.0)
+        interface.inputs["Roughness"].default_value = desc["roughness"]
+        # The Fresnel node uses 1/IOR on back faces: give it 1/ior there, so that both sides
+        # are the outside (Tungsten shades two-sided).
+        geometry = nodes.new("ShaderNodeNewGeometry")
+        side_ior = nodes.new("ShaderNodeMath")
+        side_ior.operation = "MULTIPLY_ADD"
+        links.new(geometry.outputs["Backfacing"], side_ior.inputs[0])
+        side_ior.inputs[1].default_value = 1.0 / ior - ior
+        side_ior.inputs[2].default_value = ior
+        fresnel = nodes.new("ShaderNodeFresnel")
+        links.new(side_ior.outputs[0], fresnel.inputs["IOR"])
+        through = nodes.new("ShaderNodeMath")
+        through.operation = "MULTIPLY_ADD"  # (1 - Fi)(1 - F_dr) = Fi * (F_dr - 1) + (1 - F_dr)
+        links.new(fresnel.outputs[0], through.inputs[0])
+        through.inputs[1].default_value = internal - 1.0
+        through.inputs[2].default_value = 1.0 - internal
+        albedo = self.texture(nodes, links, desc["albedo"])
+        bounces = nodes.new("ShaderNodeVectorMath")
+        bounces.operation = "MULTIPLY_ADD"  # 1 - albedo * F_dr
+        links.new(albedo, bounces.inputs[0])
+        bounces.inputs[1].default_value = (-internal, -internal, -internal)
+        bounces.inputs[2].default_value = (1.0, 1.0, 1.0)
+        base = nodes.new("ShaderNodeVectorMath")
+        base.operation = "DIVIDE"
+        links.new(albedo, base.inputs[0])
+        links.new(bounces.outputs[0], base.inputs[1])
+        scaled = nodes.new("ShaderNodeVectorMath")
+        scaled.operation = "SCALE"
+        links.new(base.outputs[0], scaled.inputs[0])
+        links.new(through.outputs[0], scaled.inputs["Scale"])
+        aux = nodes.new("ShaderNodeAttribute")
+        aux.attribute_type = "VIEW_LAYER"
+        aux.attribute_name = "quintet_aux"
+        colour = nodes.new("ShaderNodeMix")
+        colour.data_type = "RGBA"
+        links.new(aux.outputs["Fac"], colour.inputs["Factor"])
+        links.new(scaled.outputs[0], colour.inputs[6])
+        links.new(albedo, colour.inputs[7])
+        diffuse = nodes.new("ShaderNodeBsdfDiffuse")
+        links.new(colour.outputs[2], diffuse.inputs["Color"])
+        both = nodes.new("ShaderNodeAddShader")
+        links.new(interface.outputs[0], both.inputs[0])
+        links.new(diffuse.outputs[0], both.inputs[1])
+        return both.outputs[0]
 
     def material(self, desc, emission):
         key = json.dumps([desc, emission], sort_keys=True)
@@ -549,6 +613,7 @@ def render(bpy, np, mathutils, job):
         for name in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces", "volume_bounces"):
             setattr(cycles, name, 0)
         scene.camera.data.dof.use_dof = False
+        layer["quintet_aux"] = 1.0  # plastics show their albedo (Builder.plastic)
         layer.use_pass_z = True
         layer.use_pass_normal = True
         layer.use_pass_diffuse_color = True

@@ -515,15 +515,20 @@ impl Translator<'_> {
         if material.bump.is_some() {
             self.approximate(name, "bump maps are not rendered by the Blender backend yet");
         }
-        let plastic = |t: &mut Self, albedo: &Texture, ior: f64, roughness: f64, sigma_a: DVec3| {
+        // Tungsten's plastic (the worker's `plastic`): the interface's reflection and a
+        // Lambertian base through it, exact but for the base's exit Fresnel term.
+        let plastic = |t: &mut Self, albedo: &Texture, ior: f64, roughness: f64, distribution: &str, sigma_a: DVec3| {
             if sigma_a != DVec3::ZERO {
                 t.approximate(name, "the coating's absorption `sigma_a` is not rendered");
             }
             t.approximate(
                 name,
-                "a plastic (diffuse base under a dielectric coat) is rendered as a Principled BSDF with a dielectric specular layer of the same IOR",
+                "a plastic's diffuse base is rendered with its exit Fresnel term (1 − Fo) replaced by its cosine-weighted mean (a Cycles shader does not see the light's direction): each view direction gets Tungsten's reflected total, but light arriving along the normal is reflected 5 % less (IOR 1.5), grazing light more",
             );
-            json!({"type": "principled", "base_color": t.texture(albedo), "metallic": 0.0, "roughness": roughness, "ior": ior, "specular_ior_level": 0.5})
+            json!({
+                "type": "plastic", "albedo": t.texture(albedo), "ior": ior, "roughness": roughness,
+                "distribution": distribution, "internal_reflectance": diffuse_fresnel(ior),
+            })
         };
         match &material.bsdf {
             Bsdf::Lambert { albedo } => json!({"type": "diffuse", "color": self.texture(albedo)}),
@@ -536,11 +541,11 @@ impl Translator<'_> {
                 json!({"type": "diffuse", "color": self.texture(albedo), "roughness": sigma})
             }
             Bsdf::Absorber => json!({"type": "black"}),
-            Bsdf::Plastic { albedo, ior, sigma_a, .. } => plastic(self, albedo, *ior, 0.0, *sigma_a),
+            Bsdf::Plastic { albedo, ior, sigma_a, .. } => plastic(self, albedo, *ior, 0.0, "GGX", *sigma_a),
             Bsdf::RoughPlastic { albedo, ior, distribution, roughness, sigma_a, .. } => {
-                self.distribution(name, *distribution, false);
+                let d = self.distribution(name, *distribution, true);
                 let r = self.roughness(name, roughness);
-                plastic(self, albedo, *ior, r, *sigma_a)
+                plastic(self, albedo, *ior, r, d, *sigma_a)
             }
             Bsdf::Conductor { albedo, metal } => self.conductor(name, albedo, metal, 0.0, "GGX"),
             Bsdf::RoughConductor { albedo, metal, distribution, roughness } => {
@@ -679,6 +684,34 @@ impl Translator<'_> {
     }
 }
 
+/// Tungsten's `_diffuseFresnel` (`Fresnel::computeDiffuseFresnel`): the Fresnel reflectance
+/// met from inside a dielectric of index `ior`, averaged over the cosine-weighted hemisphere,
+/// by Tungsten's trapezoids uniform in cos²θ. Light that enters a plastic's base bounces off the
+/// interface from inside with this probability, hence its albedo / (1 − albedo·F_dr).
+fn diffuse_fresnel(ior: f64) -> f64 {
+    cosine_weighted_mean(|cos| dielectric_reflectance(ior, cos))
+}
+
+/// Tungsten's `Fresnel::dielectricReflectance`: the reflectance from a medium into one of
+/// index 1/`eta` relative to it (total internal reflection past the critical angle).
+fn dielectric_reflectance(eta: f64, cos: f64) -> f64 {
+    let sin_t2 = eta * eta * (1.0 - cos * cos);
+    if sin_t2 >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin_t2).sqrt();
+    let rs = (eta * cos - cos_t) / (eta * cos + cos_t);
+    let rp = (eta * cos_t - cos) / (eta * cos_t + cos);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// ∫ f(cos θ) 2 cos θ dcos θ over the hemisphere, by trapezoids uniform in cos²θ.
+fn cosine_weighted_mean(f: impl Fn(f64) -> f64) -> f64 {
+    let steps = 100_000;
+    let at = |i: usize| f((i as f64 / steps as f64).sqrt());
+    (0..steps).map(|i| 0.5 * (at(i) + at(i + 1))).sum::<f64>() / steps as f64
+}
+
 /// A coat's substrate reduced to the base of a Principled-style BSDF, as Cycles renders
 /// a coat: base colour, metallic, and how rough the surface is (each backend turns that into
 /// its own roughness parameter). Textured colours count as their constant or 0.5 grey; BSDFs
@@ -757,6 +790,17 @@ mod tests {
         assert!(m.transform_vector3(-DVec3::Z).abs_diff_eq(DVec3::new(0.0, 0.0, -1.0), 1e-12));
         assert!(m.transform_vector3(DVec3::X).abs_diff_eq(DVec3::X, 1e-12), "image right is world +x");
         assert!(m.transform_vector3(DVec3::Y).abs_diff_eq(DVec3::Y, 1e-12));
+    }
+
+    /// 0.5963 for ior 1.5, and 1 − F_dr = (1 − F̄)/ior² with F̄ the mean reflectance from
+    /// outside (the worker's plastic relies on it).
+    #[test]
+    fn diffuse_fresnel_is_tungstens() {
+        assert!((diffuse_fresnel(1.5) - 0.5963).abs() < 1e-4, "{}", diffuse_fresnel(1.5));
+        for ior in [1.33, 1.5, 2.4] {
+            let outside = cosine_weighted_mean(|cos| dielectric_reflectance(1.0 / ior, cos));
+            assert!(((1.0 - diffuse_fresnel(ior)) * ior * ior - (1.0 - outside)).abs() < 1e-4, "ior {ior}");
+        }
     }
 
     #[test]
