@@ -568,10 +568,12 @@ def m_chair():
 
 
 def m_sofa(width, depth=0.9, seats=3):
+    """The arms stand 5 mm proud of the base at the sides, front and back, and the back is 5 mm
+    inside the base at the sides: no two of the overlapping boxes share a face's plane."""
     m = Mesh()
     arm = 0.16
-    m.box((0, 0.25, 0.02), (width, 0.3, depth - 0.04))          # base
-    m.box((0, 0.62, -depth / 2 + 0.11), (width, 0.5, 0.22), rot_x_axes(-8))  # back
+    m.box((0, 0.25, 0.02), (width - 0.01, 0.3, depth - 0.05))          # base
+    m.box((0, 0.62, -depth / 2 + 0.11), (width - 0.02, 0.5, 0.22), rot_x_axes(-8))  # back
     for sx in (-1, 1):
         m.box((sx * (width / 2 - arm / 2), 0.45, 0.02), (arm, 0.32, depth - 0.04))  # arms
         for sz in (-1, 1):
@@ -595,7 +597,8 @@ def m_bookshelf(width, depth, height, shelves, board=0.025):
         m.box((sx * (width / 2 - board / 2), height / 2, 0), (board, height, depth))
     m.box((0, height - board / 2, 0), (width - 2 * board, board, depth))
     m.box((0, 0.04, 0), (width - 2 * board, 0.08, depth))  # plinth + bottom
-    m.box((0, height / 2, -depth / 2 + 0.005), (width - 2 * board, height, 0.01))  # back panel
+    # back panel, between the plinth and the top board (not level with their faces)
+    m.box((0, (0.08 + height - board) / 2, -depth / 2 + 0.005), (width - 2 * board, height - board - 0.08, 0.01))
     for y in shelves:
         m.box((0, y - board / 2, 0.005), (width - 2 * board, board, depth - 0.01))
     return m
@@ -638,9 +641,10 @@ def m_office_chair():
         ang = 72.0 * k + 18.0
         axes = rot_y_axes(ang)
         ez = axes[2]
-        c = (ez[0] * 0.16, 0.09, ez[2] * 0.16)
-        m.box(c, (0.05, 0.035, 0.32), axes)
+        c = (ez[0] * 0.1775, 0.09, ez[2] * 0.1775)
+        m.box(c, (0.05, 0.035, 0.285), axes)  # from inside the hub, where no two legs overlap
         m.box((ez[0] * 0.31, 0.03, ez[2] * 0.31), (0.04, 0.06, 0.05), axes)  # caster
+    m.cylinder((0, 0.07, 0), 0.045, 0.045, 16)                     # hub over the legs' overlap
     m.cylinder((0, 0.09, 0), 0.03, 0.36, 16)
     m.box((0, 0.47, 0.02), (0.48, 0.08, 0.46))                     # seat
     m.box((0, 0.82, -0.22), (0.44, 0.5, 0.06), rot_x_axes(-10))    # back
@@ -740,7 +744,7 @@ def m_mug():
     m = Mesh()
     m.lathe([(0, 0), (0.04, 0), (0.04, 0.095), (0.036, 0.095), (0.036, 0.008), (0, 0.008)], 32)
     m.box((0.048, 0.078, 0), (0.02, 0.012, 0.014))
-    m.box((0.058, 0.048, 0), (0.012, 0.05, 0.014))
+    m.box((0.058, 0.048, 0), (0.012, 0.05, 0.012))
     m.box((0.048, 0.02, 0), (0.02, 0.012, 0.014))
     return m
 
@@ -757,7 +761,7 @@ def m_faucet():
 
 def m_sink(width, depth, height, wall=0.012):
     m = Mesh()
-    m.box((0, wall / 2, 0), (width, wall, depth))
+    m.box((0, wall / 2, 0), (width - 2 * wall, wall, depth - 2 * wall))  # the bottom, between the walls
     m.box((0, height / 2, depth / 2 - wall / 2), (width, height, wall))
     m.box((0, height / 2, -depth / 2 + wall / 2), (width, height, wall))
     m.box((width / 2 - wall / 2, height / 2, 0), (wall, height, depth - 2 * wall))
@@ -802,6 +806,37 @@ def m_handles(positions, vertical):
             off = (0, s * 0.06, 0) if vertical else (s * 0.06, 0, 0)
             m.box((x + off[0], y + off[1], z - 0.014), (0.01, 0.01, 0.02))
     return m
+
+
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def polygon_area(poly):
+    return 0.5 * abs(sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(poly, poly[1:] + poly[:1])))
+
+
+def clip_convex(poly, clip):
+    """The part of 2D polygon `poly` inside the convex polygon `clip` (Sutherland-Hodgman)."""
+    if (clip[1][0] - clip[0][0]) * (clip[2][1] - clip[0][1]) - (clip[1][1] - clip[0][1]) * (clip[2][0] - clip[0][0]) < 0:
+        clip = clip[::-1]
+    for a, b in zip(clip, clip[1:] + clip[:1]):
+        side = lambda p: (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+        kept = []
+        for p, q in zip(poly, poly[1:] + poly[:1]):
+            if side(p) >= 0:
+                kept.append(p)
+            if (side(p) >= 0) != (side(q) >= 0):
+                t = side(p) / (side(p) - side(q))
+                kept.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+        poly = kept
+        if not poly:
+            return []
+    return poly
 
 
 # --------------------------------------------------------------------------
@@ -934,13 +969,13 @@ class Scene:
             self.add("wall_%s_%s" % (wall, label), "cube", wall_bsdf, pos, sc)
         # sill and a mullion/transom cross in the opening
         fb = frame_bsdf or wall_bsdf
-        pos, sc = place(a0 - 0.05, a1 + 0.05, y0 - 0.03, y0, 0.02, t + 0.12)
+        pos, sc = place(a0 - 0.05, a1 + 0.05, y0 - 0.02, y0 + 0.01, 0.02, t + 0.12)  # 1 cm above the wall
         self.add("window_sill", "cube", fb, pos, sc)
         mid = (a0 + a1) / 2
         pos, sc = place(mid - 0.025, mid + 0.025, y0, y1, t * 0.6, 0.05)
         self.add("window_mullion", "cube", fb, pos, sc)
         ym = y0 + (y1 - y0) * 0.62
-        pos, sc = place(a0, a1, ym - 0.025, ym + 0.025, t * 0.6, 0.05)
+        pos, sc = place(a0, a1, ym - 0.025, ym + 0.025, t * 0.6, 0.04)  # thinner than the mullion it crosses
         self.add("window_transom", "cube", fb, pos, sc)
 
     def ceiling_light(self, name, x, z, sx, sz, radiance, height):
@@ -1021,6 +1056,7 @@ class Scene:
             if not structural and (lo[0] < x0 - eps or hi[0] > x1 + eps or lo[1] < y0 - eps or hi[1] > y1 + eps
                                    or lo[2] < z0 - eps or hi[2] > z1 + eps):
                 problems.append("%s leaves the room: %s %s" % (p["name"], lo, hi))
+        problems += self.coplanar_overlaps()
         cam = self.camera["transform"]["position"]
         if not (x0 < cam[0] < x1 and y0 < cam[1] < y1 and z0 < cam[2] < z1):
             problems.append("camera outside the room")
@@ -1031,6 +1067,61 @@ class Scene:
                 if all(lo[k] - 0.05 < cam[k] < hi[k] + 0.05 for k in range(3)):
                     problems.append("camera inside/near " + p["name"])
         return problems
+
+    def world_triangles(self, p):
+        """The world-space triangles of a mesh, quad or cube, wound so that they face outward."""
+        mat = tungsten_matrix(p.get("transform", {}))
+        if p["type"] == "mesh":
+            mesh = self.meshes[p["file"]]
+            points = [tuple(float(c) for c in v) for v in mesh.v]
+            return [[apply(mat, points[k[0] - 1]) for k in f] for f in mesh.faces]
+        if p["type"] == "quad":
+            a, b, c, d = [apply(mat, q) for q in ((-0.5, 0, -0.5), (-0.5, 0, 0.5), (0.5, 0, 0.5), (0.5, 0, -0.5))]
+            return [[a, b, c], [a, c, d]]
+        if p["type"] != "cube":
+            return []
+        triangles = []
+        for axis in range(3):
+            u, w = [k for k in range(3) if k != axis]
+            for sign in (-0.5, 0.5):
+                corners = []
+                for cu, cw in ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)):
+                    q = [0.0, 0.0, 0.0]
+                    q[axis], q[u], q[w] = sign, cu, cw
+                    corners.append(apply(mat, q))
+                outward = vsub(vmul(vadd(corners[0], corners[2]), 0.5), apply(mat, (0, 0, 0)))
+                if dot(cross(vsub(corners[1], corners[0]), vsub(corners[2], corners[0])), outward) < 0:
+                    corners.reverse()
+                triangles += [[corners[0], corners[1], corners[2]], [corners[0], corners[2], corners[3]]]
+        return triangles
+
+    def coplanar_overlaps(self, min_area=1e-6):
+        """Pairs of surfaces in one plane, facing the same way, that overlap: a z-fight, and in
+        Cycles (which skips only the triangle a ray leaves, with no distance offset) the next
+        ray hits the other surface at once from behind, so light is trapped or shadowed.
+        The ceiling lights on their housings' faces cost the Blender backend 10 dB against
+        Mitsuba (docs/benchmarks.md). Faces in contact (facing each other) are allowed."""
+        planes = {}
+        for p in self.prims:
+            for tri in self.world_triangles(p):
+                n = cross(vsub(tri[1], tri[0]), vsub(tri[2], tri[0]))
+                if dot(n, n) < 1e-20:
+                    continue
+                n = vnorm(n)
+                key = tuple(round(c, 3) for c in n) + (round(dot(n, tri[0]), 4),)
+                planes.setdefault(key, []).append((p["name"], tri, n))
+        areas = {}
+        for items in planes.values():
+            for i, (name_a, tri_a, n) in enumerate(items):
+                drop = max(range(3), key=lambda k: abs(n[k]))
+                flat = lambda tri: [tuple(q[k] for k in range(3) if k != drop) for q in tri]
+                for name_b, tri_b, _ in items[i + 1:]:
+                    overlap = polygon_area(clip_convex(flat(tri_a), flat(tri_b)))
+                    if overlap > min_area:
+                        pair = tuple(sorted((name_a, name_b)))
+                        areas[pair] = areas.get(pair, 0.0) + overlap
+        return ["%s and %s overlap in one plane, facing the same way (%.5f m²)" % (a, b, area)
+                for (a, b), area in sorted(areas.items())]
 
     def write(self, root):
         out = os.path.join(root, self.name)
