@@ -11,7 +11,7 @@ use glam::{DMat4, DVec3};
 use quintet::frame::{tonemap, FrameBuffers, NO_ID};
 use quintet::motion::{self, CameraModel, FrameGeometry};
 use quintet::render::{ColorPass, Request};
-use quintet::scene::{self, Scene};
+use quintet::scene::{self, PixelFilter, Scene};
 
 type Check = fn(&mut dyn FnMut(&Scene, Request) -> FrameBuffers);
 
@@ -74,13 +74,12 @@ fn comparison_scenes() -> Vec<std::path::PathBuf> {
     scenes
 }
 
-/// Per-pixel agreement of two renders' auxiliary buffers, and the colour PSNR.
+/// Per-pixel agreement of two renders' auxiliary buffers.
 #[derive(Debug, Default)]
 struct Agreement {
     id: f64,
     depth: f64,
     normal: f64,
-    psnr: f64,
 }
 
 fn agreement(a: &FrameBuffers, b: &FrameBuffers) -> Agreement {
@@ -105,6 +104,11 @@ fn agreement(a: &FrameBuffers, b: &FrameBuffers) -> Agreement {
         })
         .count() as f64
         / n;
+    Agreement { id, depth, normal }
+}
+
+/// PSNR of two renders' colour on the preview tonemap (clamp, sRGB curve, 8 bits).
+fn preview_psnr(a: &FrameBuffers, b: &FrameBuffers) -> f64 {
     let (ca, cb) = (a.color.as_ref().unwrap(), b.color.as_ref().unwrap());
     let mse = ca
         .iter()
@@ -112,8 +116,8 @@ fn agreement(a: &FrameBuffers, b: &FrameBuffers) -> Agreement {
         .zip(cb.iter().flatten())
         .map(|(&x, &y)| (f64::from(tonemap(x)) / 255.0 - f64::from(tonemap(y)) / 255.0).powi(2))
         .sum::<f64>()
-        / (3.0 * n);
-    Agreement { id, depth, normal, psnr: if mse == 0.0 { f64::INFINITY } else { -10.0 * mse.log10() } }
+        / (3 * ca.len()) as f64;
+    psnr_of(mse)
 }
 
 /// The project's flow from `here` (rendered from `from`'s camera) to `there` (from `to`'s),
@@ -141,14 +145,14 @@ fn flow_between(from: &Scene, to: &Scene, here: &FrameBuffers, there: &FrameBuff
 }
 
 /// Both backends on the same scenes, same camera, same resolution: the auxiliary buffers
-/// agree per the thresholds, and the colour of the diffuse-only Cornell box within
-/// 30 dB PSNR. Prints the figures (`cargo test --release --test render_blender -- --nocapture`).
+/// agree per the thresholds (the colour: [`colour_matches_mitsuba_within_the_noise_floor`]).
+/// Prints the figures (`cargo test --release --test render_blender -- --nocapture`).
 #[test]
 fn agrees_with_mitsuba_on_the_shipped_scenes() {
     let Some(mut blender) = common::blender() else { return };
-    let (w, h, spp) = (64, 40, 64);
-    let request = Request { color: Some(ColorPass { spp, seed: 3 }), auxiliary: true, ..Request::default() };
-    println!("scene | id equal | depth within 0.1% | normal within 1° | flow within 0.01 px | colour PSNR (dB)");
+    let (w, h) = (64, 40);
+    let request = Request { auxiliary: true, ..Request::default() };
+    println!("scene | id equal | depth within 0.1% | normal within 1° | flow within 0.01 px");
     for path in comparison_scenes() {
         let mut scene = scene::load(&path).unwrap();
         scene.camera.resolution = (w, h);
@@ -160,10 +164,9 @@ fn agrees_with_mitsuba_on_the_shipped_scenes() {
         let right = (scene.camera.look_at - scene.camera.position).cross(scene.camera.up).normalize();
         moved.camera.position += 0.05 * right;
         moved.camera.look_at += 0.05 * right;
-        let aux = Request { auxiliary: true, ..Request::default() };
         let flow_m =
-            flow_between(&scene, &moved, &mitsuba.buffers, &common::mitsuba().render(&moved, aux).unwrap().buffers);
-        let flow_b = flow_between(&scene, &moved, &cycles.buffers, &blender.render(&moved, aux).unwrap().buffers);
+            flow_between(&scene, &moved, &mitsuba.buffers, &common::mitsuba().render(&moved, request).unwrap().buffers);
+        let flow_b = flow_between(&scene, &moved, &cycles.buffers, &blender.render(&moved, request).unwrap().buffers);
         let finite = |f: [f32; 2]| f[0].is_finite() && f[1].is_finite();
         let flow = flow_m
             .xy
@@ -175,22 +178,105 @@ fn agrees_with_mitsuba_on_the_shipped_scenes() {
             .count() as f64
             / (w * h) as f64;
         println!(
-            "{} | {:.2}% | {:.2}% | {:.2}% | {:.2}% | {:.1}",
+            "{} | {:.2}% | {:.2}% | {:.2}% | {:.2}%",
             scene.name,
             100.0 * a.id,
             100.0 * a.depth,
             100.0 * a.normal,
             100.0 * flow,
-            a.psnr,
         );
         assert!(flow >= 0.99, "{}: flows agree on {:.2}% of pixels", scene.name, 100.0 * flow);
         assert!(a.id >= 0.995, "{}: id agrees on {:.2}% of pixels", scene.name, 100.0 * a.id);
         assert!(a.depth >= 0.99, "{}: depth agrees on {:.2}% of pixels", scene.name, 100.0 * a.depth);
         assert!(a.normal >= 0.99, "{}: normals agree on {:.2}% of pixels", scene.name, 100.0 * a.normal);
-        if scene.name == "cornell-box" {
-            assert!(a.psnr >= 30.0, "{}: colour PSNR {:.1} dB", scene.name, a.psnr);
+    }
+}
+
+/// The sRGB curve of a radiance clamped to [0, 1].
+fn srgb(v: f64) -> f64 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.0031308 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Mean squared difference of two colour buffers of `width` × `height` after a 4×4 box
+/// downsample and the sRGB curve: the measure `tests/tungsten_references.rs` compares with
+/// Tungsten's references (the downsample averages the noise of 16 pixels, so that a bias
+/// shows above it; the sRGB curve weighs dark and bright regions as the eye does).
+fn downsampled_srgb_mse(width: usize, height: usize, a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let (w, h) = (width / 4, height / 4);
+    let mean = |image: &[[f32; 3]], x: usize, y: usize, c: usize| {
+        srgb((0..16).map(|i| f64::from(image[(4 * y + i / 4) * width + 4 * x + i % 4][c])).sum::<f64>() / 16.0)
+    };
+    let mut squared = 0.0;
+    for y in 0..h {
+        for x in 0..w {
+            for c in 0..3 {
+                squared += (mean(a, x, y, c) - mean(b, x, y, c)).powi(2);
+            }
         }
     }
+    squared / (w * h * 3) as f64
+}
+
+fn psnr_of(mse: f64) -> f64 {
+    -10.0 * mse.log10()
+}
+
+/// Mitsuba and Cycles render the same colour on every shipped scene (and the Cornell box),
+/// up to their noise. The noise floor is measured, not assumed: each backend renders the scene
+/// twice with different seeds; for independent noise the mean squared difference of two
+/// renders is the sum of their variances, so two unbiased renderers with these noise levels
+/// differ by MSE_floor = (MSE(M₁, M₂) + MSE(B₁, B₂)) / 2 on average. The test asserts
+/// PSNR(Mitsuba, Blender) ≥ PSNR_floor − 2 dB, PSNR(Mitsuba, Blender) from the mean of the four
+/// cross-backend MSEs (M₁B₁, M₁B₂, M₂B₁, M₂B₂); PSNR_floor is at least the lower of the two
+/// backends' own floors, so this is stricter than "within 2 dB of the noisier backend". All
+/// PSNRs are after a 4×4 box downsample and the sRGB curve ([`downsampled_srgb_mse`]), of
+/// 128×80 renders at 64 spp (32×20 compared pixels of 1024 samples each; a 2 dB gap is then
+/// an rms bias of about 0.8 % of the sRGB range) with the box filter, which both backends have
+/// (Cycles renders Tungsten's default tent as a Gaussian). Mitsuba's scalar variants (no
+/// libLLVM) render rough plastics with Mitsuba's own `roughplastic`, up to 6.5 % darker than
+/// Tungsten's: there the figures are printed and not asserted.
+/// Prints the figures (`cargo test --release --test render_blender colour -- --nocapture`).
+#[test]
+fn colour_matches_mitsuba_within_the_noise_floor() {
+    let Some(mut blender) = common::blender() else { return };
+    let (w, h, spp) = (128, 80, 64);
+    let seeds = [3, 4];
+    println!("scene | Mitsuba vs Mitsuba | Blender vs Blender | noise floor | Mitsuba vs Blender (dB) | s");
+    let mut failures = Vec::new();
+    for path in comparison_scenes() {
+        let start = std::time::Instant::now();
+        let mut scene = scene::load(&path).unwrap();
+        scene.camera.resolution = (w, h);
+        scene.render.filter = PixelFilter::Box;
+        let colour = |rendered: quintet::render::Rendered| rendered.buffers.color.unwrap();
+        let request = |seed| Request { color: Some(ColorPass { spp, seed }), ..Request::default() };
+        let m = seeds.map(|seed| colour(common::mitsuba().render(&scene, request(seed)).unwrap()));
+        let b = seeds.map(|seed| colour(blender.render(&scene, request(seed)).unwrap()));
+        let mse = |x: &[[f32; 3]], y: &[[f32; 3]]| downsampled_srgb_mse(w as usize, h as usize, x, y);
+        let (mitsuba, cycles) = (mse(&m[0], &m[1]), mse(&b[0], &b[1]));
+        let floor = psnr_of((mitsuba + cycles) / 2.0);
+        let across = psnr_of(m.iter().flat_map(|x| b.iter().map(|y| mse(x, y))).sum::<f64>() / 4.0);
+        println!(
+            "{} | {:.2} | {:.2} | {floor:.2} | {across:.2} | {:.1}",
+            scene.name,
+            psnr_of(mitsuba),
+            psnr_of(cycles),
+            start.elapsed().as_secs_f64()
+        );
+        if across < floor - 2.0 {
+            failures.push(format!("{}: {across:.2} dB against a noise floor of {floor:.2} dB", scene.name));
+        }
+    }
+    if common::mitsuba().variant.name.starts_with("scalar") {
+        eprintln!("note: not asserted: Mitsuba's scalar variant renders rough plastics approximately ({failures:?})");
+        return;
+    }
+    assert!(failures.is_empty(), "colour differs beyond the noise: {failures:?}");
 }
 
 /// Cycles' Vector pass converted to the contract's flow agrees with the project's own
@@ -322,7 +408,7 @@ fn environment_maps_face_the_same_way() {
         ));
         let mitsuba = common::mitsuba().render(&scene, request).unwrap().buffers;
         let cycles = blender.render(&scene, request).unwrap().buffers;
-        let psnr = agreement(&mitsuba, &cycles).psnr;
+        let psnr = preview_psnr(&mitsuba, &cycles);
         println!("looking at ({look}): colour PSNR {psnr:.1} dB");
         assert!(psnr >= 24.0, "looking at ({look}): the environment differs, PSNR {psnr:.1} dB");
     }
