@@ -1,0 +1,11 @@
+//! The data contract of quintet's two products, in one place: the quintuplet dataset and the
+//! layered synthetic flow set (`docs/dataset-format.md`). Every channel name, pixel type and
+//! contract constant is spelt here and nowhere else; the generator, the interpolation crate,
+//! flowgen and (through `quintet contract --json`) the Python loader take them from here, and
+//! a test holds the doc's tables to [`channels`].
+
+pub mod channels;
+pub mod constants;
+
+pub use channels::{ChannelGroup, Frames, PixelType};
+pub use constants::*;
