@@ -7,13 +7,12 @@ use anyhow::{bail, Context, Result};
 use exr::prelude::*;
 use half::f16;
 
+use quintet_contract::channels::quintuplet::{self as channels, flow_to};
+#[cfg(test)]
+use quintet_contract::NO_ID;
+use quintet_contract::{ENVIRONMENT_DEPTH, HALF_MAX};
+
 use crate::render::Request;
-
-/// The largest finite half value; colour beyond it is clamped (and counted).
-pub const HALF_MAX: f32 = 65504.0;
-
-/// The `id` of pixels that see no surface.
-pub const NO_ID: u32 = u32::MAX;
 
 /// Per-pixel buffers of one frame, row 0 at the top, row-major. Each is present only when it
 /// was asked for.
@@ -28,7 +27,7 @@ pub struct FrameBuffers {
     pub normal: Option<Vec<[f32; 3]>>,
     /// Camera-space depth along the forward axis, `+inf` where no surface.
     pub depth: Option<Vec<f32>>,
-    /// Primitive index of the first hit, [`NO_ID`] where no surface.
+    /// Primitive index of the first hit, [`quintet_contract::NO_ID`] where no surface.
     pub id: Option<Vec<u32>>,
     /// The colour before denoising, when kept.
     pub noisy: Option<Vec<[f32; 3]>>,
@@ -95,8 +94,8 @@ impl FrameBuffers {
     /// Writes the frame's buffers as one EXR, atomically (a temporary file renamed into place).
     pub fn write_exr(&self, path: &Path) -> Result<WriteStats> {
         let mut stats = WriteStats::default();
-        let mut channels: Vec<AnyChannel<FlatSamples>> = Vec::new();
-        let mut add_rgb = |names: [&str; 3], data: &[[f32; 3]], stats: &mut WriteStats| {
+        let mut exr_channels: Vec<AnyChannel<FlatSamples>> = Vec::new();
+        let mut add_rgb = |names: &[&str], data: &[[f32; 3]], stats: &mut WriteStats| {
             let mut planes = [Vec::new(), Vec::new(), Vec::new()];
             for pixel in data {
                 let (safe, clamped) = clamp_to_half(*pixel);
@@ -105,46 +104,47 @@ impl FrameBuffers {
                     plane.push(f16::from_f32(value));
                 }
             }
-            for (name, plane) in names.into_iter().zip(planes) {
-                channels.push(AnyChannel::new(name, FlatSamples::F16(plane)));
+            for (&name, plane) in names.iter().zip(planes) {
+                exr_channels.push(AnyChannel::new(name, FlatSamples::F16(plane)));
             }
         };
         if let Some(color) = &self.color {
-            add_rgb(["R", "G", "B"], color, &mut stats);
+            add_rgb(channels::COLOR.names, color, &mut stats);
         }
         if let Some(noisy) = &self.noisy {
-            add_rgb(["noisy.R", "noisy.G", "noisy.B"], noisy, &mut stats);
+            add_rgb(channels::NOISY.names, noisy, &mut stats);
         }
         let mut ignored = WriteStats::default();
         if let Some(albedo) = &self.albedo {
-            add_rgb(["albedo.R", "albedo.G", "albedo.B"], albedo, &mut ignored);
+            add_rgb(channels::ALBEDO.names, albedo, &mut ignored);
         }
         if let Some(normal) = &self.normal {
-            add_rgb(["normal.X", "normal.Y", "normal.Z"], normal, &mut ignored);
+            add_rgb(channels::NORMAL.names, normal, &mut ignored);
         }
         if let Some(depth) = &self.depth {
-            let safe = depth.iter().map(|&z| if z.is_nan() { f32::INFINITY } else { z }).collect();
-            channels.push(AnyChannel::new("Z", FlatSamples::F32(safe)));
+            let safe = depth.iter().map(|&z| if z.is_nan() { ENVIRONMENT_DEPTH } else { z }).collect();
+            exr_channels.push(AnyChannel::new(channels::DEPTH.names[0], FlatSamples::F32(safe)));
         }
         if let Some(id) = &self.id {
-            channels.push(AnyChannel::new("id", FlatSamples::U32(id.clone())));
+            exr_channels.push(AnyChannel::new(channels::ID.names[0], FlatSamples::U32(id.clone())));
         }
         for flow in &self.flows {
             let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
             let x = flow.xy.iter().map(|f| finite(f[0])).collect();
             let y = flow.xy.iter().map(|f| finite(f[1])).collect();
             let v = flow.visible.iter().map(|&v| f16::from_f32(if v > 0.5 { 1.0 } else { 0.0 })).collect();
-            channels.push(AnyChannel::new(format!("flow_to_{}.X", flow.to).as_str(), FlatSamples::F32(x)));
-            channels.push(AnyChannel::new(format!("flow_to_{}.Y", flow.to).as_str(), FlatSamples::F32(y)));
-            channels.push(AnyChannel::new(format!("flow_to_{}.V", flow.to).as_str(), FlatSamples::F16(v)));
+            let [x_name, y_name, v_name] = flow_to(flow.to as usize);
+            exr_channels.push(AnyChannel::new(x_name.as_str(), FlatSamples::F32(x)));
+            exr_channels.push(AnyChannel::new(y_name.as_str(), FlatSamples::F32(y)));
+            exr_channels.push(AnyChannel::new(v_name.as_str(), FlatSamples::F16(v)));
         }
-        if channels.is_empty() {
+        if exr_channels.is_empty() {
             bail!("nothing to write: the frame has no buffers");
         }
         let size = (self.width as usize, self.height as usize);
         let encoding =
             Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
-        let layer = Layer::new(size, LayerAttributes::default(), encoding, AnyChannels::sort(channels.into()));
+        let layer = Layer::new(size, LayerAttributes::default(), encoding, AnyChannels::sort(exr_channels.into()));
         let image = Image::from_layer(layer);
         let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -213,11 +213,13 @@ mod tests {
         let image = read_all_data_from_file(&path).unwrap();
         let layer = &image.layer_data[0];
         let names: Vec<String> = layer.channel_data.list.iter().map(|c| c.name.to_string()).collect();
-        assert_eq!(names, ["B", "G", "R", "Z", "id"]);
+        let mut expected = [channels::COLOR.names, channels::DEPTH.names, channels::ID.names].concat();
+        expected.sort();
+        assert_eq!(names, expected);
         assert_eq!(layer.encoding.compression, Compression::ZIP16);
-        let z = layer.channel_data.list.iter().find(|c| c.name.to_string() == "Z").unwrap();
+        let z = layer.channel_data.list.iter().find(|c| c.name.to_string() == channels::DEPTH.names[0]).unwrap();
         assert!(matches!(&z.sample_data, Levels::Singular(FlatSamples::F32(v)) if v[1] == f32::INFINITY));
-        let r = layer.channel_data.list.iter().find(|c| c.name.to_string() == "R").unwrap();
+        let r = layer.channel_data.list.iter().find(|c| c.name.to_string() == channels::COLOR.names[0]).unwrap();
         assert!(matches!(&r.sample_data, Levels::Singular(FlatSamples::F16(v)) if v[0].to_f32() == HALF_MAX));
     }
 }

@@ -13,7 +13,9 @@ use anyhow::{bail, Context, Result};
 use glam::DMat4;
 use serde_json::{json, Value};
 
-use crate::frame::{FlowBuffer, FrameBuffers, NO_ID};
+use quintet_contract::NO_ID;
+
+use crate::frame::{FlowBuffer, FrameBuffers};
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::package::{self, Summary};
 use crate::progress::Progress;
@@ -589,7 +591,7 @@ fn sample_meta(
         .collect();
     let recipe = &shared.recipe;
     json!({
-        "format": "quintuplet/1",
+        "format": quintet_contract::QUINTUPLET_FORMAT,
         "id": planned.id,
         "scene": base.scene.name,
         "variant": planned.variant,

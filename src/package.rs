@@ -11,7 +11,9 @@ use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 
-use crate::frame::{tonemap, FrameBuffers, NO_ID};
+use quintet_contract::NO_ID;
+
+use crate::frame::{tonemap, FrameBuffers};
 
 /// `samples/` under the output folder.
 pub fn samples_dir(out: &Path) -> PathBuf {
@@ -62,7 +64,7 @@ pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: Val
     let mut files = serde_json::Map::new();
     let mut clamped = 0;
     for (k, frame) in frames.iter().enumerate() {
-        let name = format!("frame_{k}.exr");
+        let name = quintet_contract::frame_file(k);
         clamped += frame.write_exr(&tmp.join(&name))?.clamped_pixels;
         let bytes = std::fs::read(tmp.join(&name))?;
         files.insert(name, json!({"sha256": sha256_hex(&bytes), "bytes": bytes.len()}));
@@ -210,7 +212,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         rejected_by_reason: by_reason,
     };
     let card = json!({
-        "format": "quintuplet/1",
+        "format": quintet_contract::QUINTUPLET_FORMAT,
         "generator": {"name": "quintet", "version": env!("CARGO_PKG_VERSION")},
         "recipe": plan["recipe"],
         "seed": plan["recipe"]["seed"],
@@ -219,14 +221,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         "scene_warnings": plan["scene_warnings"],
         "counts": summary,
         "renderer_messages": messages.card(),
-        "conventions": {
-            "flow": "pixels, x right, y down, from this frame to frame J",
-            "depth": "camera z",
-            "pixel_centre": "(x + 0.5, y + 0.5), row 0 at the top",
-            "world_to_camera": "x right, y down, z forward (OpenCV)",
-            "world": "the scene file's own (Tungsten: y up, right-handed)",
-            "visibility": "V = 1 where the point is inside frame J and not occluded there",
-        },
+        "conventions": quintet_contract::channels::conventions(),
     });
     write_atomic(&out.join("dataset.json"), &serde_json::to_vec_pretty(&card)?)?;
     Ok(summary)

@@ -8,10 +8,11 @@ mod common;
 
 use common::contract;
 use glam::{DMat4, DVec3};
-use quintet::frame::{tonemap, FrameBuffers, NO_ID};
+use quintet::frame::{tonemap, FrameBuffers};
 use quintet::motion::{self, CameraModel, FrameGeometry};
 use quintet::render::{ColorPass, Request};
 use quintet::scene::{self, Scene};
+use quintet_contract::NO_ID;
 
 type Check = fn(&mut dyn FnMut(&Scene, Request) -> FrameBuffers);
 

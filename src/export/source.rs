@@ -9,6 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use quintet_contract::QUINTUPLET_FORMAT;
 use serde_json::Value;
 
 use crate::package::sha256_hex;
@@ -86,8 +87,8 @@ pub fn read_samples(dataset: &Path) -> Result<Vec<Sample>> {
             })?;
             let meta: Value =
                 serde_json::from_slice(&bytes).with_context(|| format!("{} is not valid JSON", path.display()))?;
-            if meta["format"] != "quintuplet/1" {
-                bail!("{}: format {}, this quintet exports \"quintuplet/1\"", path.display(), meta["format"]);
+            if meta["format"] != QUINTUPLET_FORMAT {
+                bail!("{}: format {}, this quintet exports {QUINTUPLET_FORMAT:?}", path.display(), meta["format"]);
             }
             if meta["id"] != entry.id.as_str() {
                 bail!("{}: id {}, manifest.jsonl says {:?}", path.display(), meta["id"], entry.id);
@@ -107,7 +108,7 @@ fn frame_records(meta: &Value, path: &Path) -> Result<Vec<FileRecord>> {
     }
     (0..count)
         .map(|k| {
-            let name = format!("frame_{k}.exr");
+            let name = quintet_contract::frame_file(k);
             let entry = &meta["files"][&name];
             match (entry["bytes"].as_u64(), entry["sha256"].as_str()) {
                 (Some(bytes), Some(sha256)) => Ok(FileRecord { name, bytes, sha256: sha256.to_string() }),

@@ -162,7 +162,7 @@ pub fn export(dataset: &Path, out: &Path, limits: ShardLimits, progress: &mut dy
     let earlier = earlier_index(out)?;
     let mut index = Index {
         format: FORMAT.into(),
-        contract: "quintuplet/1".into(),
+        contract: quintet_contract::QUINTUPLET_FORMAT.into(),
         key: "the sample id with % written %25 and . written %2E".into(),
         members: "<key>.sample.json, then <key>.frame_0.exr … <key>.frame_4.exr".into(),
         shard_limits: limits,

@@ -6,9 +6,6 @@ use glam::DMat4;
 
 use super::camera::{check_affine, CameraModel};
 
-/// The `id` of a pixel that sees no primitive.
-pub const NO_PRIMITIVE: u32 = u32::MAX;
-
 /// What one frame contributes: its camera, depth and id buffers (row-major, row 0 at the top,
 /// `width × height` each) and each primitive's pose.
 #[derive(Debug, Clone, Copy)]
@@ -17,7 +14,7 @@ pub struct FrameGeometry<'a> {
     /// Camera-space depth `Z = X_cam.z` of the first hit through each pixel centre, `+inf` where
     /// the pixel sees the environment.
     pub depth: &'a [f32],
-    /// The primitive of the first hit, [`NO_PRIMITIVE`] for none (ignored where depth is `+inf`).
+    /// The primitive of the first hit, [`quintet_contract::NO_ID`] for none (ignored where depth is `+inf`).
     pub id: &'a [u32],
     /// Object-to-world pose of every primitive in this frame, indexed by primitive id.
     pub object_to_world: &'a [DMat4],

@@ -16,4 +16,4 @@ mod tests;
 
 pub use camera::CameraModel;
 pub use flow::{flow, Flow, DEPTH_TOLERANCE, MAX_FLOW_PX};
-pub use frame::{FrameGeometry, NO_PRIMITIVE};
+pub use frame::FrameGeometry;

@@ -2,9 +2,10 @@
 //! backend's test binary (`render_mitsuba`, `render_blender`) runs them on its own renderer.
 #![allow(dead_code)] // each test binary uses a different subset
 
-use quintet::frame::{FrameBuffers, NO_ID};
+use quintet::frame::FrameBuffers;
 use quintet::render::{ColorPass, Request};
 use quintet::scene::{self, Scene};
+use quintet_contract::NO_ID;
 
 pub const BOTH: Request =
     Request { color: Some(ColorPass { spp: 4, seed: 0 }), auxiliary: true, denoise: None, fault: None };
@@ -177,7 +178,7 @@ pub fn zero_and_huge_emission(render: &mut dyn FnMut(&Scene, Request) -> FrameBu
     let image = exr::prelude::read_all_flat_layers_from_file(&path).unwrap();
     for channel in &image.layer_data[0].channel_data.list {
         if ["R", "G", "B"].contains(&channel.name.to_string().as_str()) {
-            assert!(channel.sample_data.values_as_f32().all(|v| v.is_finite() && v <= quintet::frame::HALF_MAX));
+            assert!(channel.sample_data.values_as_f32().all(|v| v.is_finite() && v <= quintet_contract::HALF_MAX));
         }
     }
 }

@@ -5,9 +5,10 @@
 use std::sync::Arc;
 
 use glam::DVec3;
-use quintet::frame::{FrameBuffers, NO_ID};
+use quintet::frame::FrameBuffers;
 use quintet::render::{ColorPass, Request};
 use quintet::scene::{Curves, PrimitiveKind, Scene, Shape};
+use quintet_contract::NO_ID;
 
 use super::contract::{assert_finite, load};
 

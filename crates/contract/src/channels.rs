@@ -265,6 +265,11 @@ fn written(names: &[String]) -> String {
     }
 }
 
+/// [`crate::CONVENTIONS`] as a JSON object.
+pub fn conventions() -> serde_json::Value {
+    crate::CONVENTIONS.iter().map(|&(name, text)| (name.to_string(), serde_json::Value::from(text))).collect()
+}
+
 /// The contract as JSON, for `quintet contract --json` and the Python loader's test.
 pub fn json() -> serde_json::Value {
     use crate::constants::*;
@@ -275,7 +280,7 @@ pub fn json() -> serde_json::Value {
             "no_id": NO_ID,
             "environment_depth": ENVIRONMENT_DEPTH.to_string(),
             "half_max": HALF_MAX,
-            "conventions": {"flow": FLOW_CONVENTION, "depth": DEPTH_CONVENTION},
+            "conventions": conventions(),
             "channels": quintuplet::TABLE,
         },
         "flowset": {

@@ -11,12 +11,27 @@ pub const NO_ID: u32 = u32::MAX;
 pub const ENVIRONMENT_DEPTH: f32 = f32::INFINITY;
 /// The largest finite half value; half channels are clamped to ±this (colour clamps counted).
 pub const HALF_MAX: f32 = 65504.0;
-/// The flow convention, by name, as the dataset card states it.
-pub const FLOW_CONVENTION: &str = "pixels, x right, y down, from this frame to frame J";
-/// The depth convention, by name, as the dataset card states it.
-pub const DEPTH_CONVENTION: &str = "camera z";
+/// The conventions by name, as the dataset card (`conventions`) states them.
+pub const CONVENTIONS: [(&str, &str); 6] = [
+    ("flow", "pixels, x right, y down, from this frame to frame J"),
+    ("depth", "camera z"),
+    ("pixel_centre", "(x + 0.5, y + 0.5), row 0 at the top"),
+    ("world_to_camera", "x right, y down, z forward (OpenCV)"),
+    ("world", "the scene file's own (Tungsten: y up, right-handed)"),
+    ("visibility", "V = 1 where the point is inside frame J and not occluded there"),
+];
 
 /// The card's `format` of the layered synthetic flow set (`flowset.json`).
 pub const FLOWSET_FORMAT: &str = "quintet-flowset";
 /// The card's `version` of the layered synthetic flow set.
 pub const FLOWSET_VERSION: u32 = 1;
+
+/// The file of frame `k` in a sample folder: `frame_K.exr`.
+pub fn frame_file(k: usize) -> String {
+    format!("frame_{k}.exr")
+}
+
+/// Whether a file name in a sample folder is a frame's (`frame_K.exr`).
+pub fn is_frame_file(name: &str) -> bool {
+    name.strip_prefix("frame_").and_then(|rest| rest.strip_suffix(".exr")).is_some_and(|k| k.parse::<usize>().is_ok())
+}

@@ -1,17 +1,23 @@
 //! Static images (SampleStaticCGImage's result): colour, albedo, depth and optional normals.
 
+use quintet_contract::channels::flowset::FRAME_PLANES;
+use quintet_contract::channels::quintuplet::{ALBEDO, COLOR, DEPTH as DEPTH_CHANNEL, NORMAL};
+
 use crate::grid::{Size, Window};
 
-/// Names of the planes of an [`Appearance`], in order; the last three only when it has normals.
-pub const PLANE_NAMES: [&str; 10] =
-    ["R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "Z", "normal.X", "normal.Y", "normal.Z"];
-/// Index of the depth plane.
-pub const DEPTH: usize = 6;
-/// Number of planes without and with normals.
-pub const PLANES_WITHOUT_NORMALS: usize = 7;
-pub const PLANES_WITH_NORMALS: usize = 10;
+/// Index of the depth plane: after colour and albedo, as in [`FRAME_PLANES`].
+pub const DEPTH: usize = COLOR.names.len() + ALBEDO.names.len();
+/// Number of planes without and with normals (which come last, being optional).
+pub const PLANES_WITHOUT_NORMALS: usize = DEPTH + DEPTH_CHANNEL.names.len();
+pub const PLANES_WITH_NORMALS: usize = PLANES_WITHOUT_NORMALS + NORMAL.names.len();
 
-/// A static frame: pixels row-major, each with its channels named by [`PLANE_NAMES`]
+/// The quintuplet channel names of an [`Appearance`]'s planes, in order (the contract's
+/// [`FRAME_PLANES`]); the last three only when it has normals.
+pub fn plane_names() -> impl Iterator<Item = &'static str> {
+    FRAME_PLANES.into_iter().flat_map(|(source, _)| source.names.iter().copied())
+}
+
+/// A static frame: pixels row-major, each with its channels named by [`plane_names`]
 /// interleaved (7, or 10 with normals), so one bilinear tap reads one pixel's channels
 /// together.
 #[derive(Debug, Clone, PartialEq)]

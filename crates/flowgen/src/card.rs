@@ -1,10 +1,11 @@
 //! `flowset.json`: the data set's card — the recipe as resolved, seed, resolution, channels,
 //! sources, and which index ranges the directory holds.
 
-use crate::channels::{layout, Storage};
+use crate::channels::layout;
 use crate::generator::{Generator, Outlines, Textures};
 use crate::recipe::Recipe;
 use anyhow::{bail, Context};
+use quintet_contract::{FLOWSET_FORMAT, FLOWSET_VERSION};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -60,18 +61,11 @@ impl Card {
         };
         let channels = layout(generator.has_normals())
             .into_iter()
-            .map(|(name, storage)| ChannelEntry {
-                name,
-                storage: match storage {
-                    Storage::Half => "half",
-                    Storage::Float => "float",
-                }
-                .into(),
-            })
+            .map(|(name, storage)| ChannelEntry { name, storage: storage.pixel_type().name().into() })
             .collect();
         let mut card = Card {
-            format: "quintet-flowset".into(),
-            version: 1,
+            format: FLOWSET_FORMAT.into(),
+            version: FLOWSET_VERSION,
             seed: generator.seed,
             resolution: [generator.size.w, generator.size.h],
             recipe: generator.recipe.clone(),

@@ -1,10 +1,13 @@
-//! The output channels of a sample (the file contract), in one canonical order shared by the
-//! EXR writer (which sorts them, as EXR requires) and the stream.
+//! The output channels of a sample (the contract's `flowset` table), in one canonical order
+//! shared by the EXR writer (which sorts them, as EXR requires) and the stream.
 
-use crate::appearance::PLANE_NAMES;
+use quintet_contract::channels::flowset::{FLOW, FRAME_PLANES, FRAME_TAGS, KEY_FRAME_TAGS, MASK};
+use quintet_contract::{PixelType, HALF_MAX};
+
 use crate::compose::Composite;
 
-/// Storage type of a channel in the EXR files.
+/// Storage type of a channel in the EXR files: the contract's pixel types the flow set uses,
+/// which are the ones the encoder writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Storage {
     Half,
@@ -12,6 +15,24 @@ pub enum Storage {
 }
 
 impl Storage {
+    /// The storage of a contract pixel type. The flow set's table has no uint channel (a test
+    /// holds it to that), so none reaches here.
+    pub fn of(pixel: PixelType) -> Storage {
+        match pixel {
+            PixelType::Half => Storage::Half,
+            PixelType::Float => Storage::Float,
+            PixelType::Uint => panic!("the flow set's channels are half or float; the encoder writes no uint"),
+        }
+    }
+
+    /// The contract's name of this type.
+    pub fn pixel_type(self) -> PixelType {
+        match self {
+            Storage::Half => PixelType::Half,
+            Storage::Float => PixelType::Float,
+        }
+    }
+
     /// The value as output: NaN becomes 0 and values past the type's range are clamped (±65504
     /// for half). A last guard: the generator itself produces only finite values. Plain
     /// comparisons and selects, so that loops over it vectorize.
@@ -30,7 +51,7 @@ impl Storage {
     /// The largest magnitude the type holds.
     pub fn limit(self) -> f32 {
         match self {
-            Storage::Half => 65504.0,
+            Storage::Half => HALF_MAX,
             Storage::Float => f32::MAX,
         }
     }
@@ -47,27 +68,27 @@ pub struct Channel<'a> {
 /// when present, `A*.normal.X/Y/Z`; then `flow_0_to_t.X/Y`, `flow_1_to_t.X/Y` and `mask_t`.
 pub fn channels(c: &Composite) -> Vec<Channel<'_>> {
     let mut out = Vec::new();
-    for (frame, tag) in c.frames.iter().zip(["0", "t", "1"]) {
-        for (plane, name) in frame.iter().zip(PLANE_NAMES) {
-            let (name, storage) = match name {
-                "R" | "G" | "B" => (format!("I{tag}.{name}"), Storage::Half),
-                "Z" => (format!("A{tag}.Z"), Storage::Float),
-                _ => (format!("A{tag}.{name}"), Storage::Half),
-            };
+    for (frame, tag) in c.frames.iter().zip(FRAME_TAGS) {
+        let names = FRAME_PLANES
+            .iter()
+            .flat_map(|(_, group)| group.names_at(tag).into_iter().map(|name| (name, Storage::of(group.pixel))));
+        for (plane, (name, storage)) in frame.iter().zip(names) {
             out.push(Channel { name, storage, pixels: plane });
         }
     }
-    for (flow, tag) in [(&c.flow_0_to_t, "0"), (&c.flow_1_to_t, "1")] {
-        out.push(Channel { name: format!("flow_{tag}_to_t.X"), storage: Storage::Float, pixels: &flow.x });
-        out.push(Channel { name: format!("flow_{tag}_to_t.Y"), storage: Storage::Float, pixels: &flow.y });
+    for (flow, tag) in [&c.flow_0_to_t, &c.flow_1_to_t].into_iter().zip(KEY_FRAME_TAGS) {
+        let [x, y] = <[String; 2]>::try_from(FLOW.names_at(tag)).expect("a flow is X and Y");
+        out.push(Channel { name: x, storage: Storage::of(FLOW.pixel), pixels: &flow.x });
+        out.push(Channel { name: y, storage: Storage::of(FLOW.pixel), pixels: &flow.y });
     }
-    out.push(Channel { name: "mask_t".into(), storage: Storage::Half, pixels: &c.mask_t });
+    out.push(Channel { name: MASK.names[0].into(), storage: Storage::of(MASK.pixel), pixels: &c.mask_t });
     out
 }
 
 /// The channel names and storage of samples with or without normals, in canonical order.
 pub fn layout(has_normals: bool) -> Vec<(String, Storage)> {
-    let planes = if has_normals { PLANE_NAMES.len() } else { crate::appearance::PLANES_WITHOUT_NORMALS };
+    let planes =
+        if has_normals { crate::appearance::PLANES_WITH_NORMALS } else { crate::appearance::PLANES_WITHOUT_NORMALS };
     let composite = Composite {
         size: crate::grid::Size { w: 0, h: 0 },
         frames: std::array::from_fn(|_| vec![Vec::new(); planes]),
@@ -77,4 +98,16 @@ pub fn layout(has_normals: bool) -> Vec<(String, Storage)> {
         top: None,
     };
     channels(&composite).into_iter().map(|c| (c.name, c.storage)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_flow_set_channel_has_a_storage() {
+        for group in quintet_contract::channels::flowset::TABLE {
+            assert_eq!(Storage::of(group.pixel).pixel_type(), group.pixel, "{}", group.key);
+        }
+    }
 }

@@ -112,7 +112,7 @@ impl Layer<'_> {
 #[derive(Debug, Clone)]
 pub struct Composite {
     pub size: Size,
-    /// Per frame, the planes of [`crate::appearance::PLANE_NAMES`].
+    /// Per frame, the planes of [`crate::appearance::plane_names`].
     pub frames: [Vec<Vec<f32>>; 3],
     pub flow_0_to_t: Flow,
     pub flow_1_to_t: Flow,

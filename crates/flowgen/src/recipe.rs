@@ -111,7 +111,7 @@ impl Recipe {
             std::fs::read_to_string(path).with_context(|| format!("cannot read recipe file {}", path.display()))?;
         let mut value: serde_json::Value =
             serde_json::from_str(&text).with_context(|| format!("recipe file {} is not JSON", path.display()))?;
-        if value.get("format").and_then(|f| f.as_str()) == Some("quintet-flowset") {
+        if value.get("format").and_then(|f| f.as_str()) == Some(quintet_contract::FLOWSET_FORMAT) {
             value = value["recipe"].take();
         }
         let recipe: Recipe = serde_json::from_value(value).with_context(|| {

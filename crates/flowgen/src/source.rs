@@ -2,9 +2,11 @@
 //! `DIR/samples/<id>/frame_K.exr` with half `R,G,B`, `albedo.R/G/B`, optional `normal.X/Y/Z`
 //! and float `Z` (where `+inf` marks the environment).
 
-use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS, PLANE_NAMES};
+use crate::appearance::{plane_names, Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::grid::Size;
 use anyhow::{bail, Context};
+use quintet_contract::channels::quintuplet::NORMAL;
+use quintet_contract::is_frame_file;
 use std::path::{Path, PathBuf};
 
 /// The frames of a source data set, in sorted path order (draws index into this list).
@@ -37,7 +39,7 @@ impl Dataset {
             for file in std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))? {
                 let path = file?.path();
                 let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-                if name.starts_with("frame_") && name.ends_with(".exr") {
+                if is_frame_file(name) {
                     frames.push(path.strip_prefix(root).expect("listed under root").to_path_buf());
                 }
             }
@@ -48,7 +50,7 @@ impl Dataset {
         };
         let meta = exr::meta::MetaData::read_from_file(root.join(first), false)
             .with_context(|| format!("--source: cannot read the EXR header of {}", root.join(first).display()))?;
-        let has_normals = meta.headers[0].channels.list.iter().any(|c| c.name.to_string() == "normal.X");
+        let has_normals = meta.headers[0].channels.list.iter().any(|c| c.name.to_string() == NORMAL.names[0]);
         Ok(Dataset { root: root.to_path_buf(), frames, has_normals })
     }
 
@@ -95,11 +97,16 @@ fn read_frame(path: &Path, with_normals: bool) -> anyhow::Result<Appearance> {
     let layer = image.layer_data;
     let size = Size { w: layer.size.0, h: layer.size.1 };
     let count = if with_normals { PLANES_WITH_NORMALS } else { PLANES_WITHOUT_NORMALS };
-    let planes = PLANE_NAMES[..count]
-        .iter()
-        .map(|&name| {
+    let planes = plane_names()
+        .take(count)
+        .map(|name| {
             let channel = layer.channel_data.list.iter().find(|c| c.name.to_string() == name).with_context(|| {
-                format!("--source: {} has no channel `{name}` (needs R,G,B, albedo.R/G/B, Z and, like the first frame, normal.X/Y/Z)", path.display())
+                let needed: Vec<&str> = plane_names().collect();
+                format!(
+                    "--source: {} has no channel `{name}` (needs {}, the normals only when the first frame has them)",
+                    path.display(),
+                    needed.join(", ")
+                )
             })?;
             Ok(channel.sample_data.values_as_f32().collect())
         })

@@ -7,6 +7,7 @@ use std::io::BufReader;
 use anyhow::{bail, Context, Result};
 use image::codecs::png::PngDecoder;
 use image::{DynamicImage, ImageDecoder, Limits};
+use quintet_contract::channels::quintuplet::COLOR;
 
 use crate::exr_io::ExrChannels;
 use crate::image::Image;
@@ -23,7 +24,7 @@ const PNG_PIXELS_ALLOWANCE: u64 = 1 << 22;
 pub fn load_display_image(path: &Path) -> Result<Image> {
     let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match extension.as_deref() {
-        Some("exr") => Ok(tonemap(&ExrChannels::read(path)?.image(&["R", "G", "B"])?)),
+        Some("exr") => Ok(tonemap(&ExrChannels::read(path)?.image(COLOR.names)?)),
         Some("png") => {
             let context = || format!("cannot read PNG file {}", path.display());
             let file = std::fs::File::open(path).with_context(context)?;

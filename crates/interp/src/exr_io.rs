@@ -9,6 +9,7 @@ use exr::prelude::{
     LayerAttributes, LineOrder, ReadChannels, ReadLayers, WritableImage,
 };
 use half::f16;
+use quintet_contract::channels::quintuplet::COLOR;
 
 use crate::image::Image;
 
@@ -226,7 +227,7 @@ impl ExrWriter {
 
 /// Writes a linear-light colour image as half `R`, `G`, `B`.
 pub fn write_color(path: &Path, color: &Image) -> Result<()> {
-    ExrWriter::new(color.width(), color.height()).half_image(&["R", "G", "B"], color).write(path)
+    ExrWriter::new(color.width(), color.height()).half_image(COLOR.names, color).write(path)
 }
 
 #[cfg(test)]

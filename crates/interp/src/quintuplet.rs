@@ -5,15 +5,13 @@ use std::path::Path;
 
 use anyhow::{ensure, Context, Result};
 
+use quintet_contract::channels::quintuplet::{flow_to, ALBEDO, COLOR, DEPTH, FLOW, ID, NORMAL, VISIBLE};
+use quintet_contract::{frame_file, ENVIRONMENT_DEPTH, HALF_MAX};
+
 use crate::exr_io::{ExrChannels, ExrWriter};
 use crate::image::Image;
 
-/// Frames in a quintuplet.
-pub const FRAME_COUNT: usize = 5;
-/// The `id` of a pixel that sees no surface.
-pub const NO_PRIMITIVE: u32 = u32::MAX;
-/// Largest finite half float; colour beyond it is clamped when a quintuplet is built.
-const HALF_MAX: f32 = 65504.0;
+pub use quintet_contract::FRAME_COUNT;
 
 /// Motion of the surface seen at each pixel of one frame to another frame J.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,7 +33,7 @@ pub struct Frame {
     pub normal: Image,
     /// Camera-space depth along the forward axis (1 channel), `+inf` for the environment.
     pub depth: Image,
-    /// Primitive index per pixel, [`NO_PRIMITIVE`] for none.
+    /// Primitive index per pixel, [`quintet_contract::NO_ID`] for none.
     pub id: Vec<u32>,
     /// `motion[j]`: motion to frame j, `None` for the frame itself or when not rendered.
     pub motion: Vec<Option<Motion>>,
@@ -57,7 +55,7 @@ impl Frame {
         let file = ExrChannels::read(path)?;
         let motion = (0..FRAME_COUNT)
             .map(|j| {
-                let [x, y, v] = flow_channel_names(j);
+                let [x, y, v] = flow_to(j);
                 if j == index || !(file.has(&x) || file.has(&y) || file.has(&v)) {
                     return Ok(None);
                 }
@@ -65,11 +63,11 @@ impl Frame {
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
-            color: file.image(&["R", "G", "B"])?,
-            albedo: file.image(&["albedo.R", "albedo.G", "albedo.B"])?,
-            normal: file.image(&["normal.X", "normal.Y", "normal.Z"])?,
-            depth: file.image(&["Z"])?,
-            id: file.uint("id")?.to_vec(),
+            color: file.image(COLOR.names)?,
+            albedo: file.image(ALBEDO.names)?,
+            normal: file.image(NORMAL.names)?,
+            depth: file.image(DEPTH.names)?,
+            id: file.uint(ID.names[0])?.to_vec(),
             motion,
         })
     }
@@ -77,14 +75,14 @@ impl Frame {
     /// Writes the frame as a contract EXR (half colour and buffers, float depth and flow).
     pub fn save(&self, path: &Path) -> Result<()> {
         let mut writer = ExrWriter::new(self.width(), self.height())
-            .half_image(&["R", "G", "B"], &self.color)
-            .half_image(&["albedo.R", "albedo.G", "albedo.B"], &self.albedo)
-            .half_image(&["normal.X", "normal.Y", "normal.Z"], &self.normal)
-            .float("Z", self.depth.data())
-            .uint("id", &self.id);
+            .half_image(COLOR.names, &self.color)
+            .half_image(ALBEDO.names, &self.albedo)
+            .half_image(NORMAL.names, &self.normal)
+            .float(DEPTH.names[0], self.depth.data())
+            .uint(ID.names[0], &self.id);
         for (j, motion) in self.motion.iter().enumerate() {
             if let Some(motion) = motion {
-                let [x, y, v] = flow_channel_names(j);
+                let [x, y, v] = flow_to(j);
                 writer = writer
                     .float(&x, &motion.flow.plane(0))
                     .float(&y, &motion.flow.plane(1))
@@ -107,10 +105,10 @@ impl Frame {
             );
             Ok(())
         };
-        expect("color", &self.color, 3)?;
-        expect("albedo", &self.albedo, 3)?;
-        expect("normal", &self.normal, 3)?;
-        expect("depth", &self.depth, 1)?;
+        expect(COLOR.key, &self.color, COLOR.names.len())?;
+        expect(ALBEDO.key, &self.albedo, ALBEDO.names.len())?;
+        expect(NORMAL.key, &self.normal, NORMAL.names.len())?;
+        expect(DEPTH.key, &self.depth, DEPTH.names.len())?;
         ensure!(self.id.len() == w * h, "frame {index}: id has {} values, expected {}", self.id.len(), w * h);
         ensure!(
             self.motion.len() == FRAME_COUNT,
@@ -119,8 +117,9 @@ impl Frame {
         );
         for (j, motion) in self.motion.iter().enumerate() {
             if let Some(motion) = motion {
-                expect(&format!("flow_to_{j}"), &motion.flow, 2)?;
-                expect(&format!("flow_to_{j}.V"), &motion.visible, 1)?;
+                let [.., v] = flow_to(j);
+                expect(&format!("{} to frame {j}", FLOW.key), &motion.flow, FLOW.names.len())?;
+                expect(&v, &motion.visible, VISIBLE.names.len())?;
             }
         }
         Ok(())
@@ -135,7 +134,7 @@ impl Frame {
         self.normal.data_mut().iter_mut().for_each(finite);
         for z in self.depth.data_mut() {
             if z.is_nan() {
-                *z = f32::INFINITY;
+                *z = ENVIRONMENT_DEPTH;
             }
         }
         for motion in self.motion.iter_mut().flatten() {
@@ -149,11 +148,6 @@ impl Frame {
             }
         }
     }
-}
-
-/// Channel names of the motion to frame `j`: `flow_to_j.X`, `.Y`, `.V`.
-fn flow_channel_names(j: usize) -> [String; 3] {
-    ["X", "Y", "V"].map(|axis| format!("flow_to_{j}.{axis}"))
 }
 
 /// Five frames of one size, sanitised for the interpolation methods.
@@ -187,7 +181,7 @@ impl Quintuplet {
     pub fn load(dir: &Path) -> Result<Self> {
         let frames = (0..FRAME_COUNT)
             .map(|i| {
-                let path = dir.join(format!("frame_{i}.exr"));
+                let path = dir.join(frame_file(i));
                 Frame::load(&path, i).with_context(|| format!("cannot load frame {i} of {}", dir.display()))
             })
             .collect::<Result<Vec<_>>>()?;
@@ -197,7 +191,7 @@ impl Quintuplet {
     /// Writes the frames as `frame_0.exr` … `frame_4.exr` into an existing directory.
     pub fn save(&self, dir: &Path) -> Result<()> {
         for (i, frame) in self.frames.iter().enumerate() {
-            frame.save(&dir.join(format!("frame_{i}.exr")))?;
+            frame.save(&dir.join(frame_file(i)))?;
         }
         Ok(())
     }

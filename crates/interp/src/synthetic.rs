@@ -5,6 +5,8 @@
 //! time i; every buffer, the motion to every other frame and its visibility follow exactly
 //! from the planes, the way a renderer would write them.
 
+use quintet_contract::{ENVIRONMENT_DEPTH, NO_ID};
+
 use crate::image::Image;
 use crate::quintuplet::{Frame, Motion, Quintuplet, FRAME_COUNT};
 
@@ -89,9 +91,9 @@ impl Scene {
             Image::from_fn(w, h, 3, |x, y, out| surface(x, y, out, |p, s, o| o.copy_from_slice(&texture(p.seed, s))));
         let normal = Image::from_fn(w, h, 3, |x, y, out| surface(x, y, out, |p, _, o| o.copy_from_slice(&p.normal)));
         let depth = Image::from_fn(w, h, 1, |x, y, out| {
-            out[0] = hits(x, y).map_or(f32::INFINITY, |(plane, _)| self.planes[plane].depth);
+            out[0] = hits(x, y).map_or(ENVIRONMENT_DEPTH, |(plane, _)| self.planes[plane].depth);
         });
-        let id = (0..w * h).map(|p| hits(p % w, p / w).map_or(u32::MAX, |(plane, _)| plane as u32)).collect();
+        let id = (0..w * h).map(|p| hits(p % w, p / w).map_or(NO_ID, |(plane, _)| plane as u32)).collect();
         let motion = (0..FRAME_COUNT).map(|j| (j != i).then(|| self.motion(i, j))).collect();
         Frame { color, albedo, normal, depth, id, motion }
     }

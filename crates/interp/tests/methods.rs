@@ -91,5 +91,5 @@ fn identical_keys_reproduce_the_key() {
 fn aux_mv_needs_the_rendered_motion() {
     let quintuplet = altered(8, 8, |f| f.motion[0] = None);
     let error = Method::AuxMv.run(&quintuplet, KEYS, K).unwrap_err().to_string();
-    assert!(error.contains("frame 2 has no flow_to_0 channels"), "{error}");
+    assert!(error.contains("frame 2 has no flow_to_0.X, flow_to_0.Y, flow_to_0.V channels"), "{error}");
 }

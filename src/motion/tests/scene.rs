@@ -4,7 +4,9 @@
 
 use glam::{DAffine3, DMat4, DQuat, DVec2, DVec3, EulerRot};
 
-use crate::motion::{CameraModel, FrameGeometry, NO_PRIMITIVE};
+use quintet_contract::NO_ID;
+
+use crate::motion::{CameraModel, FrameGeometry};
 
 /// An object-space shape.
 #[derive(Debug, Clone, Copy)]
@@ -151,7 +153,7 @@ impl Rendered {
             .map(|centre| scene.cast(&poses, pinhole.position, pinhole.ray(centre)))
             .collect();
         let depth = hits.iter().map(|hit| hit.map_or(f32::INFINITY, |hit| hit.t as f32)).collect();
-        let id = hits.iter().map(|hit| hit.map_or(NO_PRIMITIVE, |hit| hit.id)).collect();
+        let id = hits.iter().map(|hit| hit.map_or(NO_ID, |hit| hit.id)).collect();
         Rendered { pinhole, poses, hits, depth, id }
     }
 

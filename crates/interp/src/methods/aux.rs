@@ -6,6 +6,7 @@
 //! visibility from forward–backward consistency.
 
 use anyhow::{Context, Result};
+use quintet_contract::channels::quintuplet::flow_to;
 
 use super::aux_blend::{blend_by_features, WarpSource};
 use super::features::{depth_scale, feature_image};
@@ -19,8 +20,9 @@ pub(super) fn run_rendered(inputs: &Inputs) -> Result<Image> {
     let target = inputs.quintuplet.frame(inputs.k);
     let [a, b] = inputs.keys.map(|j| {
         target.motion[j].as_ref().with_context(|| {
+            let [x, y, v] = flow_to(j);
             format!(
-                "frame {} has no flow_to_{j} channels; aux-mv needs the rendered motion from \
+                "frame {} has no {x}, {y}, {v} channels; aux-mv needs the rendered motion from \
                  the in-between frame to each key frame",
                 inputs.k
             )
