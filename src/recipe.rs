@@ -26,7 +26,8 @@ pub struct Recipe {
     pub eval_scenes: Vec<PathBuf>,
     /// Static variants drawn per scene.
     pub variants_per_scene: u32,
-    /// Frames per sample, interpolated between the variant and its transformed copy.
+    /// Frames per sample, interpolated between the variant and its transformed copy; the
+    /// contract's [`quintet_contract::FRAME_COUNT`], the only count a recipe accepts.
     pub frames: u32,
     /// Width and height in pixels.
     pub resolution: [u32; 2],
@@ -159,7 +160,7 @@ impl Default for Recipe {
             train_scenes: Vec::new(),
             eval_scenes: Vec::new(),
             variants_per_scene: 4,
-            frames: 5,
+            frames: quintet_contract::FRAME_COUNT as u32,
             resolution: [320, 195],
             spp: 64,
             denoise: true,
@@ -329,8 +330,14 @@ impl Recipe {
             }
             Ok(())
         };
-        if self.frames < 2 {
-            bail!("`frames` = {} must be at least 2", self.frames);
+        if self.frames as usize != quintet_contract::FRAME_COUNT {
+            bail!(
+                "`frames` = {}: a sample has exactly {} frames (the data contract's quintuplets, which \
+                 the interpolation crate and the Python loader read); set `frames` to {} or leave it out",
+                self.frames,
+                quintet_contract::FRAME_COUNT,
+                quintet_contract::FRAME_COUNT
+            );
         }
         if self.resolution[0] == 0 || self.resolution[1] == 0 {
             bail!("`resolution` = {:?} must be at least 1×1", self.resolution);
@@ -369,5 +376,25 @@ impl Recipe {
             bail!("`lights.added` and `objects.added` must be increasing ranges");
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refuses_any_frame_count_but_the_contracts() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("three.json");
+        let mut recipe: serde_json::Value = serde_json::from_str(QUICK).unwrap();
+        recipe["frames"] = 3.into();
+        std::fs::write(&path, recipe.to_string()).unwrap();
+        let error = format!("{:#}", LoadedRecipe::load(Some(&path)).unwrap_err());
+        assert!(
+            error.contains("three.json") && error.contains("`frames` = 3: a sample has exactly 5 frames"),
+            "{error}"
+        );
+        assert!(LoadedRecipe::load(None).is_ok());
     }
 }
