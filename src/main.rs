@@ -320,6 +320,14 @@ enum Command {
     /// The shards of a dataset as a Kubernetes Indexed Job.
     #[command(subcommand)]
     K8s(K8sCommand),
+    /// Print the data contract's channel tables (both products) as docs/dataset-format.md has
+    /// them, or with --json the whole contract (channels, constants, versions) for other readers
+    /// such as the Python loader's tests.
+    Contract {
+        /// Print JSON instead of the Markdown tables.
+        #[arg(long)]
+        json: bool,
+    },
     /// Estimate a recipe's cost before rendering: core-hours from measured per-frame times
     /// (docs/benchmarks.md) and disk from the data contract's channels. Loads no scene.
     Plan {
@@ -350,7 +358,11 @@ fn main() -> ExitCode {
         Command::Metrics(args) => quintet_interp::cli::run_metrics(&args),
         Command::Interp(args) => quintet_interp::cli::run_interp(&args),
         Command::Eval(args) => quintet_interp::cli::run_eval(&args),
-        Command::Flowgen(args) => quintet_flowgen::cli::run(&args),
+        Command::Flowgen(args) => {
+            keep_freed_memory();
+            quintet_flowgen::cli::run(&args)
+        }
+        Command::Contract { json } => contract(json),
         Command::Study(args) => study(args),
         Command::Export(args) => export(args),
         Command::Slurm(command) => slurm(command),
@@ -369,6 +381,43 @@ fn main() -> ExitCode {
             eprintln!("error: {error:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Keeps freed memory in the process instead of handing it back to the kernel, for
+/// `flowgen`: a sample allocates and frees full-frame buffers that glibc serves with fresh
+/// mappings and unmaps when freed, so every sample paid again for the kernel's page faults and
+/// zeroing. Process tuning, so it is the binary's, not the library's.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator settings; it is called before the worker
+    // threads start.
+    unsafe {
+        // 32 MiB is glibc's largest mmap threshold on 64-bit; no buffer of a sample is larger.
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+        // One arena for all threads. A worker's own arena grows in heaps smaller than a sample
+        // needs, and whole heaps are unmapped when freed whatever the trim threshold, so the
+        // faults came back with small changes in the order of allocations; the few hundred
+        // allocations a sample makes do not contend.
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+    }
+}
+
+/// `quintet contract`: the channel tables as Markdown, or the whole contract as JSON.
+fn contract(json: bool) -> anyhow::Result<()> {
+    use quintet_contract::channels::{flowset, markdown, quintuplet};
+    if json {
+        emit(&(serde_json::to_string_pretty(&quintet_contract::channels::json())? + "\n"))
+    } else {
+        emit(&format!(
+            "quintuplet frame_K.exr ({}):\n\n{}\nflow set sample ({}/{}):\n\n{}",
+            quintet_contract::QUINTUPLET_FORMAT,
+            markdown(&quintuplet::TABLE),
+            quintet_contract::FLOWSET_FORMAT,
+            quintet_contract::FLOWSET_VERSION,
+            markdown(&flowset::TABLE)
+        ))
     }
 }
 

@@ -33,13 +33,19 @@ FRAME_COUNT = 5
 NO_ID = 4294967295  # the `id` channel's value where no surface was hit
 
 # Per-frame buffers: the item key, the EXR channel names (looked up by name, never by position).
+# They are crates/contract's channel table; tests/test_contract.py holds them to
+# `quintet contract --json`.
 _VECTOR_BUFFERS = {
     "color": ("R", "G", "B"),
     "noisy": ("noisy.R", "noisy.G", "noisy.B"),
     "albedo": ("albedo.R", "albedo.G", "albedo.B"),
     "normal": ("normal.X", "normal.Y", "normal.Z"),
 }
-_FLOW_CHANNEL = re.compile(r"^flow_to_(\d+)\.([XYV])$")
+_DEPTH = "Z"
+_ID = "id"
+_FLOW_PREFIX = "flow_to_"
+_FLOW_AXES = "XYV"  # flow x, flow y, visibility
+_FLOW_CHANNEL = re.compile(rf"^{_FLOW_PREFIX}(\d+)\.([{_FLOW_AXES}])$")
 ITEM_KEYS = ("color", "noisy", "albedo", "normal", "depth", "id", "flow")
 DEFAULT_FRAMES = (0, 2, 4)  # the key frames around the middle target
 DEFAULT_KEYS = ("color", "albedo", "normal", "depth")
@@ -97,7 +103,7 @@ def _flows(channels: Dict[str, np.ndarray], path: Path) -> Dict[int, Dict[str, n
     targets = sorted({int(m.group(1)) for m in map(_FLOW_CHANNEL.match, channels) if m})
     flows = {}
     for j in targets:
-        names = [f"flow_to_{j}.{axis}" for axis in "XYV"]
+        names = _flow_names(j)
         missing = [name for name in names if name not in channels]
         if missing:
             raise FormatError(f"{path}: flow to frame {j} lacks {missing}")
@@ -106,6 +112,11 @@ def _flows(channels: Dict[str, np.ndarray], path: Path) -> Dict[int, Dict[str, n
             "visible": channels[names[2]] > 0.5,
         }
     return flows
+
+
+def _flow_names(j: int) -> List[str]:
+    """The channels of the motion to frame ``j``: ``flow_to_J.X``, ``.Y`` and ``.V``."""
+    return [f"{_FLOW_PREFIX}{j}.{axis}" for axis in _FLOW_AXES]
 
 
 def read_frame(path, data: Optional[bytes] = None) -> Dict[str, object]:
@@ -123,13 +134,13 @@ def read_frame(path, data: Optional[bytes] = None) -> Dict[str, object]:
         stacked = _stack(channels, names, path)
         if stacked is not None:
             frame[key] = stacked
-    if "Z" in channels:
-        frame["depth"] = channels["Z"].astype(np.float32)
+    if _DEPTH in channels:
+        frame["depth"] = channels[_DEPTH].astype(np.float32)
         frame["depth_valid"] = np.isfinite(frame["depth"])
-    if "id" in channels:
-        if channels["id"].dtype != np.uint32:
-            raise FormatError(f"{path}: channel id is {channels['id'].dtype}, the contract has uint")
-        frame["id"] = channels["id"]
+    if _ID in channels:
+        if channels[_ID].dtype != np.uint32:
+            raise FormatError(f"{path}: channel {_ID} is {channels[_ID].dtype}, the contract has uint")
+        frame["id"] = channels[_ID]
     frame["flows"] = _flows(channels, path)
     return frame
 
@@ -493,8 +504,8 @@ def format_summary(summary: Dict[str, object]) -> str:
     times = summary["frame_times"]
     lines.append(f"  frames: {summary['frames']}" + (f" at times {times}" if times else ""))
     channels = summary["channels"]
-    flows = sorted({c.split(".")[0] for c in channels if c.startswith("flow_to_")})
-    plain = [c for c in channels if not c.startswith("flow_to_")]
+    flows = sorted({c.split(".")[0] for c in channels if c.startswith(_FLOW_PREFIX)})
+    plain = [c for c in channels if not c.startswith(_FLOW_PREFIX)]
     lines.append(f"  channels ({len(channels)}): {' '.join(plain)}" + (f" + {'/'.join(flows)}.X/Y/V" if flows else ""))
     counts = summary["counts"]
     known = [f"{key} {counts[key]}" for key in ("planned", "accepted", "rejected") if key in counts]

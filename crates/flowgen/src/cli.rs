@@ -70,26 +70,6 @@ fn parse_resolution(s: &str) -> Result<Size, String> {
     }
 }
 
-/// Keeps freed memory in the process instead of handing it back to the kernel. A sample
-/// allocates and frees some 100 MB of full-frame buffers; glibc serves buffers of this size
-/// with fresh mappings and unmaps them when freed, so every sample paid again for the page
-/// faults and the zeroing of its memory in the kernel (about 10 ms per sample).
-fn keep_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only changes allocator settings; it is called before the worker
-    // threads start.
-    unsafe {
-        // 32 MiB is glibc's largest mmap threshold on 64-bit; no buffer of a sample is larger.
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
-        // One arena for all threads. A worker's own arena grows in heaps of at most 64 MiB,
-        // fewer than a sample needs, and whole heaps are unmapped when freed whatever the trim
-        // threshold, so the faults came back with small changes in the order of allocations
-        // (3k a sample); the few hundred allocations a sample makes do not contend.
-        libc::mallopt(libc::M_ARENA_MAX, 1);
-    }
-}
-
 /// Runs `quintet flowgen`.
 pub fn run(args: &FlowgenArgs) -> anyhow::Result<()> {
     let generator = generator(args)?;
@@ -99,7 +79,6 @@ pub fn run(args: &FlowgenArgs) -> anyhow::Result<()> {
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
-    keep_freed_memory();
     let totals = Mutex::new(Totals::default());
     let clock = Instant::now();
     match &args.out {
