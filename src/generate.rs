@@ -13,7 +13,7 @@ use anyhow::{bail, Context, Result};
 use glam::DMat4;
 use serde_json::{json, Value};
 
-use quintet_contract::NO_ID;
+use quintet_contract::{RejectionRecord, NO_ID};
 
 use crate::frame::{FlowBuffer, FrameBuffers};
 use crate::motion::{self, CameraModel, FrameGeometry};
@@ -358,12 +358,15 @@ async fn render_loop(
 
 fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) -> Result<()> {
     let scene = &shared.scenes[planned.scene].0.scene.name;
-    package::write_rejection(
-        &shared.out,
-        &planned.id,
-        json!({"id": planned.id, "scene": scene, "variant": planned.variant, "seed": planned.seed,
-               "reason": rejection.reason, "details": rejection.details}),
-    )
+    let record = RejectionRecord {
+        details: rejection.details.clone(),
+        id: planned.id.clone(),
+        reason: rejection.reason.to_string(),
+        scene: scene.clone(),
+        seed: planned.seed,
+        variant: planned.variant,
+    };
+    package::write_rejection(&shared.out, &record)
 }
 
 /// Draws the variant and renders its frames, restarting a crashed or hung worker and

@@ -11,7 +11,7 @@ use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 
-use quintet_contract::NO_ID;
+use quintet_contract::{sample_path, ManifestEntry, RejectionRecord, NO_ID};
 
 use crate::frame::{tonemap, FrameBuffers};
 
@@ -96,8 +96,37 @@ pub fn sample_is_complete(dir: &Path) -> bool {
 }
 
 /// Records that variant `id` was rejected, with a reason code.
-pub fn write_rejection(out: &Path, id: &str, record: Value) -> Result<()> {
-    write_atomic(&rejected_dir(out).join(format!("{id}.json")), &serde_json::to_vec(&record)?)
+pub fn write_rejection(out: &Path, record: &RejectionRecord) -> Result<()> {
+    write_atomic(&rejected_dir(out).join(format!("{}.json", record.id)), &serde_json::to_vec(record)?)
+}
+
+/// Reads a `rejected/<id>.json` record.
+fn read_rejection(path: &Path) -> Result<RejectionRecord> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_slice(&bytes).with_context(|| {
+        format!("{} is not a rejection record (docs/dataset-format.md); remove it to redo that variant", path.display())
+    })
+}
+
+/// The manifest line of a sample, from its `sample.json` (read from `path`).
+fn manifest_entry(meta: &Value, path: &Path) -> Result<ManifestEntry> {
+    let text = |field: &str| -> Result<String> {
+        meta[field].as_str().map(str::to_string).with_context(|| {
+            format!("{}: `{field}` is {}, expected a string; regenerate the sample", path.display(), meta[field])
+        })
+    };
+    let id = text("id")?;
+    let variant = meta["variant"].as_u64().and_then(|v| u32::try_from(v).ok()).with_context(|| {
+        format!("{}: `variant` is {}, expected a whole number; regenerate the sample", path.display(), meta["variant"])
+    })?;
+    Ok(ManifestEntry {
+        camera_path: text("camera_path")?,
+        path: sample_path(&id),
+        scene: text("scene")?,
+        split: text("split")?,
+        variant,
+        id,
+    })
 }
 
 /// Whether variant `id` is already done (kept and verified, or rejected). A sample folder
@@ -130,9 +159,7 @@ pub fn remove_leftover(out: &Path, id: &str) -> Result<()> {
 
 /// The reason code of variant `id`'s rejection record, if it was rejected.
 pub fn rejection_reason(out: &Path, id: &str) -> Option<String> {
-    let bytes = std::fs::read(rejected_dir(out).join(format!("{id}.json"))).ok()?;
-    let record: Value = serde_json::from_slice(&bytes).ok()?;
-    Some(record["reason"].as_str().unwrap_or("unknown").to_string())
+    read_rejection(&rejected_dir(out).join(format!("{id}.json"))).ok().map(|record| record.reason)
 }
 
 /// Counts of a finalized dataset.
@@ -183,13 +210,9 @@ pub fn finalize(out: &Path) -> Result<Summary> {
                 dir.display()
             );
         }
-        let meta: Value = serde_json::from_slice(&std::fs::read(dir.join("sample.json"))?)?;
-        let line = json!({
-            "id": meta["id"], "scene": meta["scene"], "variant": meta["variant"], "split": meta["split"],
-            "path": format!("samples/{}", meta["id"].as_str().unwrap_or_default()),
-            "camera_path": meta["camera_path"],
-        });
-        manifest.push_str(&serde_json::to_string(&line)?);
+        let meta_path = dir.join("sample.json");
+        let meta: Value = serde_json::from_slice(&std::fs::read(&meta_path)?)?;
+        manifest.push_str(&serde_json::to_string(&manifest_entry(&meta, &meta_path)?)?);
         manifest.push('\n');
         accepted += 1;
         messages.add_sample(&meta);
@@ -198,9 +221,9 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     let mut by_reason: BTreeMap<String, u64> = BTreeMap::new();
     let rejected_files = sorted_json_files(&rejected_dir(out))?;
     for file in &rejected_files {
-        let record: Value = serde_json::from_slice(&std::fs::read(file)?)?;
-        *by_reason.entry(record["reason"].as_str().unwrap_or("unknown").to_string()).or_default() += 1;
+        let record = read_rejection(file)?;
         rejected_lines.push_str(&serde_json::to_string(&record)?);
+        *by_reason.entry(record.reason).or_default() += 1;
         rejected_lines.push('\n');
     }
     write_atomic(&out.join("manifest.jsonl"), manifest.as_bytes())?;

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use quintet::package::sha256_hex;
+use quintet_contract::{sample_path, ManifestEntry};
 use serde_json::{json, Value};
 
 /// The test dataset: (id, split, bytes of frame 0; frame K has K more). One id has a dot and a
@@ -54,10 +55,18 @@ fn write_dataset(dir: &Path) {
         let frames: Vec<Value> = (0..FRAMES).map(|k| json!({"index": k, "time": k as f64 / 4.0})).collect();
         let meta = json!({"format": "quintuplet/1", "id": id, "split": split, "frames": frames, "files": files});
         std::fs::write(sample.join("sample.json"), serde_json::to_vec_pretty(&meta).unwrap()).unwrap();
-        manifest.push_str(&format!(
-            "{}\n",
-            json!({"id": id, "scene": "s", "split": split, "path": format!("samples/{id}")})
-        ));
+        manifest.push_str(
+            &(serde_json::to_string(&ManifestEntry {
+                camera_path: "move_camera".into(),
+                id: id.to_string(),
+                path: sample_path(id),
+                scene: "s".into(),
+                split: split.to_string(),
+                variant: 0,
+            })
+            .unwrap()
+                + "\n"),
+        );
     }
     std::fs::write(dir.join("manifest.jsonl"), manifest).unwrap();
     std::fs::write(dir.join("dataset.json"), r#"{"format": "quintuplet/1"}"#).unwrap();

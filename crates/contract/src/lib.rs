@@ -6,6 +6,8 @@
 
 pub mod channels;
 pub mod constants;
+pub mod records;
 
 pub use channels::{ChannelGroup, Frames, PixelType};
 pub use constants::*;
+pub use records::{sample_path, ManifestEntry, RejectionRecord};

@@ -7,7 +7,6 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, ensure, Context, Result};
-use serde::Deserialize;
 use serde_json::{json, Value};
 
 use crate::extra_metrics::{ExtraMetrics, Job, Scored};
@@ -60,18 +59,7 @@ pub struct EvalOptions {
     pub extra_metrics: bool,
 }
 
-/// One line of `manifest.jsonl` (other fields ignored).
-#[derive(Debug, Clone, Deserialize)]
-pub struct ManifestEntry {
-    /// Sample id, e.g. `kitchen-0042`.
-    pub id: String,
-    /// Scene name.
-    pub scene: String,
-    /// `train` or `eval`.
-    pub split: String,
-    /// Sample directory relative to the dataset, e.g. `samples/kitchen-0042`.
-    pub path: String,
-}
+pub use quintet_contract::ManifestEntry;
 
 /// Mean scores of one method over every evaluated frame.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -7,6 +7,7 @@
 use std::io::Write as _;
 use std::path::Path;
 
+use quintet_contract::{sample_path, ManifestEntry};
 use quintet_interp::eval::{run, EvalOptions, Frames};
 use quintet_interp::methods::Method;
 use quintet_interp::synthetic::Scene;
@@ -31,9 +32,18 @@ fn dataset(dir: &Path, samples: &[(&str, f32)]) {
         let sample = dir.join("samples").join(id);
         std::fs::create_dir_all(&sample).unwrap();
         Scene::occluding_planes(160, 96, *speed).quintuplet().save(&sample).unwrap();
-        manifest.push_str(&format!(
-            "{{\"id\": \"{id}\", \"scene\": \"planes\", \"variant\": 0, \"split\": \"eval\", \"path\": \"samples/{id}\"}}\n"
-        ));
+        manifest.push_str(
+            &(serde_json::to_string(&ManifestEntry {
+                camera_path: "move_camera".into(),
+                id: id.to_string(),
+                path: sample_path(id),
+                scene: "planes".into(),
+                split: "eval".to_string(),
+                variant: 0,
+            })
+            .unwrap()
+                + "\n"),
+        );
     }
     std::fs::write(dir.join("manifest.jsonl"), manifest).unwrap();
 }
