@@ -6,6 +6,7 @@
 
 pub mod channels;
 pub mod constants;
+pub mod exr_read;
 pub mod records;
 
 pub use channels::{ChannelGroup, Frames, PixelType};

@@ -6,6 +6,7 @@ use crate::appearance::{plane_names, Appearance, DEPTH, PLANES_WITHOUT_NORMALS, 
 use crate::grid::Size;
 use anyhow::{bail, Context};
 use quintet_contract::channels::quintuplet::NORMAL;
+use quintet_contract::exr_read::ExrChannels;
 use quintet_contract::is_frame_file;
 use std::path::{Path, PathBuf};
 
@@ -83,32 +84,20 @@ impl Dataset {
     }
 }
 
-/// Reads the planes of one source frame.
+/// Reads the planes of one source frame, through the contract's one reader (with its guards
+/// against malformed files).
 fn read_frame(path: &Path, with_normals: bool) -> anyhow::Result<Appearance> {
-    use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .with_context(|| format!("--source: cannot read {}", path.display()))?;
-    let layer = image.layer_data;
-    let size = Size { w: layer.size.0, h: layer.size.1 };
+    let file = ExrChannels::read(path).context("--source")?;
+    let size = Size { w: file.width(), h: file.height() };
     let count = if with_normals { PLANES_WITH_NORMALS } else { PLANES_WITHOUT_NORMALS };
     let planes = plane_names()
         .take(count)
         .map(|name| {
-            let channel = layer.channel_data.list.iter().find(|c| c.name.to_string() == name).with_context(|| {
+            let values = file.float(name).with_context(|| {
                 let needed: Vec<&str> = plane_names().collect();
-                format!(
-                    "--source: {} has no channel `{name}` (needs {}, the normals only when the first frame has them)",
-                    path.display(),
-                    needed.join(", ")
-                )
+                format!("--source: needs {}, the normals only when the first frame has them", needed.join(", "))
             })?;
-            Ok(channel.sample_data.values_as_f32().collect())
+            Ok(values.to_vec())
         })
         .collect::<anyhow::Result<Vec<Vec<f32>>>>()?;
     Ok(Appearance::from_planes(size, &planes))

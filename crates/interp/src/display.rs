@@ -9,7 +9,7 @@ use image::codecs::png::PngDecoder;
 use image::{DynamicImage, ImageDecoder, Limits};
 use quintet_contract::channels::quintuplet::COLOR;
 
-use crate::exr_io::ExrChannels;
+use crate::exr_io::{ChannelImage, ExrChannels};
 use crate::image::Image;
 use crate::tonemap::tonemap;
 
