@@ -4,10 +4,9 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use exr::prelude::*;
-use half::f16;
 
 use quintet_contract::channels::quintuplet::{self as channels, flow_to};
+use quintet_contract::exr_write::ExrWriter;
 #[cfg(test)]
 use quintet_contract::NO_ID;
 use quintet_contract::{ENVIRONMENT_DEPTH, HALF_MAX};
@@ -94,63 +93,39 @@ impl FrameBuffers {
     /// Writes the frame's buffers as one EXR, atomically (a temporary file renamed into place).
     pub fn write_exr(&self, path: &Path) -> Result<WriteStats> {
         let mut stats = WriteStats::default();
-        let mut exr_channels: Vec<AnyChannel<FlatSamples>> = Vec::new();
-        let mut add_rgb = |names: &[&str], data: &[[f32; 3]], stats: &mut WriteStats| {
-            let mut planes = [Vec::new(), Vec::new(), Vec::new()];
-            for pixel in data {
-                let (safe, clamped) = clamp_to_half(*pixel);
-                stats.clamped_pixels += u64::from(clamped);
-                for (plane, value) in planes.iter_mut().zip(safe) {
-                    plane.push(f16::from_f32(value));
-                }
-            }
-            for (&name, plane) in names.iter().zip(planes) {
-                exr_channels.push(AnyChannel::new(name, FlatSamples::F16(plane)));
-            }
-        };
+        let mut writer = ExrWriter::new(self.width as usize, self.height as usize);
         if let Some(color) = &self.color {
-            add_rgb(channels::COLOR.names, color, &mut stats);
+            writer = add_rgb(writer, channels::COLOR.names, color, &mut stats);
         }
         if let Some(noisy) = &self.noisy {
-            add_rgb(channels::NOISY.names, noisy, &mut stats);
+            writer = add_rgb(writer, channels::NOISY.names, noisy, &mut stats);
         }
         let mut ignored = WriteStats::default();
         if let Some(albedo) = &self.albedo {
-            add_rgb(channels::ALBEDO.names, albedo, &mut ignored);
+            writer = add_rgb(writer, channels::ALBEDO.names, albedo, &mut ignored);
         }
         if let Some(normal) = &self.normal {
-            add_rgb(channels::NORMAL.names, normal, &mut ignored);
+            writer = add_rgb(writer, channels::NORMAL.names, normal, &mut ignored);
         }
         if let Some(depth) = &self.depth {
-            let safe = depth.iter().map(|&z| if z.is_nan() { ENVIRONMENT_DEPTH } else { z }).collect();
-            exr_channels.push(AnyChannel::new(channels::DEPTH.names[0], FlatSamples::F32(safe)));
+            let safe: Vec<f32> = depth.iter().map(|&z| if z.is_nan() { ENVIRONMENT_DEPTH } else { z }).collect();
+            writer = writer.float(channels::DEPTH.names[0], &safe);
         }
         if let Some(id) = &self.id {
-            exr_channels.push(AnyChannel::new(channels::ID.names[0], FlatSamples::U32(id.clone())));
+            writer = writer.uint(channels::ID.names[0], id);
         }
         for flow in &self.flows {
             let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
-            let x = flow.xy.iter().map(|f| finite(f[0])).collect();
-            let y = flow.xy.iter().map(|f| finite(f[1])).collect();
-            let v = flow.visible.iter().map(|&v| f16::from_f32(if v > 0.5 { 1.0 } else { 0.0 })).collect();
+            let x: Vec<f32> = flow.xy.iter().map(|f| finite(f[0])).collect();
+            let y: Vec<f32> = flow.xy.iter().map(|f| finite(f[1])).collect();
+            let v: Vec<f32> = flow.visible.iter().map(|&v| if v > 0.5 { 1.0 } else { 0.0 }).collect();
             let [x_name, y_name, v_name] = flow_to(flow.to as usize);
-            exr_channels.push(AnyChannel::new(x_name.as_str(), FlatSamples::F32(x)));
-            exr_channels.push(AnyChannel::new(y_name.as_str(), FlatSamples::F32(y)));
-            exr_channels.push(AnyChannel::new(v_name.as_str(), FlatSamples::F16(v)));
+            writer = writer.float(&x_name, &x).float(&y_name, &y).half(&v_name, &v);
         }
-        if exr_channels.is_empty() {
+        if writer.is_empty() {
             bail!("nothing to write: the frame has no buffers");
         }
-        let size = (self.width as usize, self.height as usize);
-        let encoding =
-            Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
-        let layer = Layer::new(size, LayerAttributes::default(), encoding, AnyChannels::sort(exr_channels.into()));
-        let image = Image::from_layer(layer);
-        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let tmp = tempfile::Builder::new().suffix(".exr").tempfile_in(dir)?;
-        image.write().non_parallel().to_file(tmp.path()).with_context(|| format!("cannot write {}", path.display()))?;
-        tmp.persist(path).map_err(|e| e.error).with_context(|| format!("cannot write {}", path.display()))?;
+        writer.write(path)?;
         Ok(stats)
     }
 
@@ -173,6 +148,20 @@ pub fn tonemap(linear: f32) -> u8 {
     (encoded * 255.0 + 0.5) as u8
 }
 
+/// Adds RGB data as three half channels, clamped to the half range ([`clamp_to_half`]), counting
+/// the pixels that had to change into `stats`.
+fn add_rgb(writer: ExrWriter, names: &[&str], data: &[[f32; 3]], stats: &mut WriteStats) -> ExrWriter {
+    let mut planes: [Vec<f32>; 3] = std::array::from_fn(|_| Vec::with_capacity(data.len()));
+    for pixel in data {
+        let (safe, clamped) = clamp_to_half(*pixel);
+        stats.clamped_pixels += u64::from(clamped);
+        for (plane, value) in planes.iter_mut().zip(safe) {
+            plane.push(value);
+        }
+    }
+    names.iter().zip(&planes).fold(writer, |writer, (name, plane)| writer.half(name, plane))
+}
+
 /// A colour with every channel finite and inside the half range (NaN → 0), and whether any
 /// channel had to change.
 fn clamp_to_half(pixel: [f32; 3]) -> ([f32; 3], bool) {
@@ -187,6 +176,8 @@ fn clamp_to_half(pixel: [f32; 3]) -> ([f32; 3], bool) {
 
 #[cfg(test)]
 mod tests {
+    use exr::prelude::*;
+
     use super::*;
 
     #[test]

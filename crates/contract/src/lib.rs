@@ -7,6 +7,7 @@
 pub mod channels;
 pub mod constants;
 pub mod exr_read;
+pub mod exr_write;
 pub mod records;
 
 pub use channels::{ChannelGroup, Frames, PixelType};

@@ -1,19 +1,15 @@
-//! Writing single-part scanline EXR files of named channels, and reading them as images
-//! through the contract's one reader ([`ExrChannels`]).
+//! Images in and out of EXR files, through the contract's one reader ([`ExrChannels`]) and
+//! writer ([`ExrWriter`]).
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
-use exr::prelude::{
-    AnyChannel, AnyChannels, Blocks, Compression, Encoding, FlatSamples, Image as ExrImage, Layer, LayerAttributes,
-    LineOrder, WritableImage,
-};
-use half::f16;
+use anyhow::Result;
 use quintet_contract::channels::quintuplet::COLOR;
 
 use crate::image::Image;
 
 pub use quintet_contract::exr_read::ExrChannels;
+pub use quintet_contract::exr_write::ExrWriter;
 
 /// A file's half or float channels as one image.
 pub trait ChannelImage {
@@ -28,58 +24,15 @@ impl ChannelImage for ExrChannels {
     }
 }
 
-/// Collects named channels and writes them as one ZIP-compressed scanline EXR.
-#[derive(Default)]
-pub struct ExrWriter {
-    width: usize,
-    height: usize,
-    channels: Vec<AnyChannel<FlatSamples>>,
+/// Adds an image's channels to a writer.
+pub trait HalfImage {
+    /// Adds every channel of `image` as half floats, named by `names` in channel order.
+    fn half_image(self, names: &[&str], image: &Image) -> Self;
 }
 
-impl ExrWriter {
-    /// A writer for a `width` × `height` file.
-    pub fn new(width: usize, height: usize) -> Self {
-        Self { width, height, channels: Vec::new() }
-    }
-
-    /// Adds a channel stored as half floats.
-    pub fn half(mut self, name: &str, values: &[f32]) -> Self {
-        let samples = values.iter().copied().map(f16::from_f32).collect();
-        self.channels.push(AnyChannel::new(name, FlatSamples::F16(samples)));
-        self
-    }
-
-    /// Adds a channel stored as 32-bit floats.
-    pub fn float(mut self, name: &str, values: &[f32]) -> Self {
-        self.channels.push(AnyChannel::new(name, FlatSamples::F32(values.to_vec())));
-        self
-    }
-
-    /// Adds a channel stored as 32-bit unsigned integers.
-    pub fn uint(mut self, name: &str, values: &[u32]) -> Self {
-        self.channels.push(AnyChannel::new(name, FlatSamples::U32(values.to_vec())));
-        self
-    }
-
-    /// Adds every channel of `image` as half floats, named by `names` in channel order.
-    pub fn half_image(self, names: &[&str], image: &Image) -> Self {
+impl HalfImage for ExrWriter {
+    fn half_image(self, names: &[&str], image: &Image) -> Self {
         names.iter().enumerate().fold(self, |writer, (c, name)| writer.half(name, &image.plane(c)))
-    }
-
-    /// Writes the file.
-    pub fn write(self, path: &Path) -> Result<()> {
-        let encoding =
-            Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
-        let layer = Layer::new(
-            (self.width, self.height),
-            LayerAttributes::default(),
-            encoding,
-            AnyChannels::sort(self.channels.into()),
-        );
-        ExrImage::from_layer(layer)
-            .write()
-            .to_file(path)
-            .with_context(|| format!("cannot write EXR file {}", path.display()))
     }
 }
 

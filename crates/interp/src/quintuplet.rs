@@ -8,7 +8,7 @@ use anyhow::{ensure, Context, Result};
 use quintet_contract::channels::quintuplet::{flow_to, ALBEDO, COLOR, DEPTH, FLOW, ID, NORMAL, VISIBLE};
 use quintet_contract::{frame_file, ENVIRONMENT_DEPTH, HALF_MAX};
 
-use crate::exr_io::{ChannelImage, ExrChannels, ExrWriter};
+use crate::exr_io::{ChannelImage, ExrChannels, ExrWriter, HalfImage};
 use crate::image::Image;
 
 pub use quintet_contract::FRAME_COUNT;
