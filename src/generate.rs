@@ -13,7 +13,9 @@ use anyhow::{bail, Context, Result};
 use glam::DMat4;
 use serde_json::{json, Value};
 
-use crate::frame::{FlowBuffer, FrameBuffers, NO_ID};
+use quintet_contract::{RejectionRecord, NO_ID};
+
+use crate::frame::{FlowBuffer, FrameBuffers};
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::package::{self, Summary};
 use crate::progress::Progress;
@@ -356,12 +358,15 @@ async fn render_loop(
 
 fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) -> Result<()> {
     let scene = &shared.scenes[planned.scene].0.scene.name;
-    package::write_rejection(
-        &shared.out,
-        &planned.id,
-        json!({"id": planned.id, "scene": scene, "variant": planned.variant, "seed": planned.seed,
-               "reason": rejection.reason, "details": rejection.details}),
-    )
+    let record = RejectionRecord {
+        details: rejection.details.clone(),
+        id: planned.id.clone(),
+        reason: rejection.reason.to_string(),
+        scene: scene.clone(),
+        seed: planned.seed,
+        variant: planned.variant,
+    };
+    package::write_rejection(&shared.out, &record)
 }
 
 /// Draws the variant and renders its frames, restarting a crashed or hung worker and
@@ -589,7 +594,7 @@ fn sample_meta(
         .collect();
     let recipe = &shared.recipe;
     json!({
-        "format": "quintuplet/1",
+        "format": quintet_contract::QUINTUPLET_FORMAT,
         "id": planned.id,
         "scene": base.scene.name,
         "variant": planned.variant,

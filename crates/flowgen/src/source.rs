@@ -2,9 +2,12 @@
 //! `DIR/samples/<id>/frame_K.exr` with half `R,G,B`, `albedo.R/G/B`, optional `normal.X/Y/Z`
 //! and float `Z` (where `+inf` marks the environment).
 
-use crate::appearance::{Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS, PLANE_NAMES};
+use crate::appearance::{plane_names, Appearance, DEPTH, PLANES_WITHOUT_NORMALS, PLANES_WITH_NORMALS};
 use crate::grid::Size;
 use anyhow::{bail, Context};
+use quintet_contract::channels::quintuplet::NORMAL;
+use quintet_contract::exr_read::ExrChannels;
+use quintet_contract::is_frame_file;
 use std::path::{Path, PathBuf};
 
 /// The frames of a source data set, in sorted path order (draws index into this list).
@@ -37,7 +40,7 @@ impl Dataset {
             for file in std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))? {
                 let path = file?.path();
                 let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-                if name.starts_with("frame_") && name.ends_with(".exr") {
+                if is_frame_file(name) {
                     frames.push(path.strip_prefix(root).expect("listed under root").to_path_buf());
                 }
             }
@@ -48,7 +51,7 @@ impl Dataset {
         };
         let meta = exr::meta::MetaData::read_from_file(root.join(first), false)
             .with_context(|| format!("--source: cannot read the EXR header of {}", root.join(first).display()))?;
-        let has_normals = meta.headers[0].channels.list.iter().any(|c| c.name.to_string() == "normal.X");
+        let has_normals = meta.headers[0].channels.list.iter().any(|c| c.name.to_string() == NORMAL.names[0]);
         Ok(Dataset { root: root.to_path_buf(), frames, has_normals })
     }
 
@@ -81,27 +84,20 @@ impl Dataset {
     }
 }
 
-/// Reads the planes of one source frame.
+/// Reads the planes of one source frame, through the contract's one reader (with its guards
+/// against malformed files).
 fn read_frame(path: &Path, with_normals: bool) -> anyhow::Result<Appearance> {
-    use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .with_context(|| format!("--source: cannot read {}", path.display()))?;
-    let layer = image.layer_data;
-    let size = Size { w: layer.size.0, h: layer.size.1 };
+    let file = ExrChannels::read(path).context("--source")?;
+    let size = Size { w: file.width(), h: file.height() };
     let count = if with_normals { PLANES_WITH_NORMALS } else { PLANES_WITHOUT_NORMALS };
-    let planes = PLANE_NAMES[..count]
-        .iter()
-        .map(|&name| {
-            let channel = layer.channel_data.list.iter().find(|c| c.name.to_string() == name).with_context(|| {
-                format!("--source: {} has no channel `{name}` (needs R,G,B, albedo.R/G/B, Z and, like the first frame, normal.X/Y/Z)", path.display())
+    let planes = plane_names()
+        .take(count)
+        .map(|name| {
+            let values = file.float(name).with_context(|| {
+                let needed: Vec<&str> = plane_names().collect();
+                format!("--source: needs {}, the normals only when the first frame has them", needed.join(", "))
             })?;
-            Ok(channel.sample_data.values_as_f32().collect())
+            Ok(values.to_vec())
         })
         .collect::<anyhow::Result<Vec<Vec<f32>>>>()?;
     Ok(Appearance::from_planes(size, &planes))

@@ -7,8 +7,9 @@ use std::io::BufReader;
 use anyhow::{bail, Context, Result};
 use image::codecs::png::PngDecoder;
 use image::{DynamicImage, ImageDecoder, Limits};
+use quintet_contract::channels::quintuplet::COLOR;
 
-use crate::exr_io::ExrChannels;
+use crate::exr_io::{ChannelImage, ExrChannels};
 use crate::image::Image;
 use crate::tonemap::tonemap;
 
@@ -48,5 +49,5 @@ pub fn load_display_image(path: &Path) -> Result<Image> {
 
 /// An EXR's half/float `R`, `G`, `B`: the linear colour the fixed operator maps for display.
 pub fn read_linear_color(path: &Path) -> Result<Image> {
-    ExrChannels::read(path)?.image(&["R", "G", "B"])
+    ExrChannels::read(path)?.image(COLOR.names)
 }
