@@ -70,8 +70,15 @@ fn eval_prints_the_table_and_names_the_splits() {
     let sample = data.path().join("samples/planes-0000");
     std::fs::create_dir_all(&sample).unwrap();
     quintet_interp::synthetic::Scene::occluding_planes(64, 40, 1.0).quintuplet().save(&sample).unwrap();
-    let line = r#"{"id": "planes-0000", "scene": "planes", "split": "eval", "path": "samples/planes-0000"}"#;
-    std::fs::write(data.path().join("manifest.jsonl"), format!("{line}\n")).unwrap();
+    let entry = quintet_contract::ManifestEntry {
+        camera_path: "move_camera".into(),
+        id: "planes-0000".into(),
+        path: quintet_contract::sample_path("planes-0000"),
+        scene: "planes".into(),
+        split: "eval".into(),
+        variant: 0,
+    };
+    std::fs::write(data.path().join("manifest.jsonl"), serde_json::to_string(&entry).unwrap() + "\n").unwrap();
     let out = tempfile::tempdir().unwrap();
 
     let output = quintet()
