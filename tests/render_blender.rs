@@ -6,6 +6,7 @@
 
 mod common;
 
+use common::compare::{downsampled_srgb_mse, psnr_of};
 use common::contract;
 use glam::{DMat4, DVec3};
 use quintet::frame::{tonemap, FrameBuffers};
@@ -196,40 +197,6 @@ fn agrees_with_mitsuba_on_the_shipped_scenes() {
         assert!(a.depth >= 0.99, "{}: depth agrees on {:.2}% of pixels", scene.name, 100.0 * a.depth);
         assert!(a.normal >= 0.99, "{}: normals agree on {:.2}% of pixels", scene.name, 100.0 * a.normal);
     }
-}
-
-/// The sRGB curve of a radiance clamped to [0, 1].
-fn srgb(v: f64) -> f64 {
-    let v = v.clamp(0.0, 1.0);
-    if v <= 0.0031308 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    }
-}
-
-/// Mean squared difference of two colour buffers of `width` × `height` after a 4×4 box
-/// downsample and the sRGB curve: the measure `tests/tungsten_references.rs` compares with
-/// Tungsten's references (the downsample averages the noise of 16 pixels, so that a bias
-/// shows above it; the sRGB curve weighs dark and bright regions as the eye does).
-fn downsampled_srgb_mse(width: usize, height: usize, a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
-    let (w, h) = (width / 4, height / 4);
-    let mean = |image: &[[f32; 3]], x: usize, y: usize, c: usize| {
-        srgb((0..16).map(|i| f64::from(image[(4 * y + i / 4) * width + 4 * x + i % 4][c])).sum::<f64>() / 16.0)
-    };
-    let mut squared = 0.0;
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                squared += (mean(a, x, y, c) - mean(b, x, y, c)).powi(2);
-            }
-        }
-    }
-    squared / (w * h * 3) as f64
-}
-
-fn psnr_of(mse: f64) -> f64 {
-    -10.0 * mse.log10()
 }
 
 /// Mitsuba and Cycles render the same colour on every shipped scene (and the Cornell box),

@@ -15,6 +15,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use common::compare::{downsampled_srgb_mse, psnr_of};
 use common::{channels, floats};
 use quintet::render::{ColorPass, Request};
 
@@ -69,33 +70,6 @@ fn read_rgb(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
     (size.0, size.1, (0..r.len()).map(|i| [r[i], g[i], b[i]]).collect())
 }
 
-fn srgb(v: f64) -> f64 {
-    let v = v.clamp(0.0, 1.0);
-    if v <= 0.0031308 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    }
-}
-
-/// PSNR after a 4×4 box downsample and the sRGB curve.
-fn psnr(width: usize, height: usize, a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
-    let (w, h) = (width / 4, height / 4);
-    let mut squared = 0.0;
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                let mean = |image: &[[f32; 3]]| {
-                    let sum: f64 = (0..16).map(|i| f64::from(image[(4 * y + i / 4) * width + 4 * x + i % 4][c])).sum();
-                    srgb(sum / 16.0)
-                };
-                squared += (mean(a) - mean(b)).powi(2);
-            }
-        }
-    }
-    -10.0 * (squared / (w * h * 3) as f64).log10()
-}
-
 fn mean_radiance(image: &[[f32; 3]]) -> [f64; 3] {
     std::array::from_fn(|c| image.iter().map(|p| f64::from(p[c])).sum::<f64>() / image.len() as f64)
 }
@@ -118,7 +92,7 @@ fn compare(filter: Option<&str>, spp: u32, blender: bool) -> Vec<(String, f64, [
         .unwrap();
         let seconds = rendered.seconds.color.unwrap_or(start.elapsed().as_secs_f64());
         let ours = rendered.buffers.color.unwrap();
-        let db = psnr(width, height, &ours, &tungsten);
+        let db = psnr_of(downsampled_srgb_mse(width, height, &ours, &tungsten));
         let (m, t) = (mean_radiance(&ours), mean_radiance(&tungsten));
         let ratio: [f64; 3] = std::array::from_fn(|c| m[c] / t[c].max(1e-12));
         println!(

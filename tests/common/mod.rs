@@ -9,6 +9,7 @@ use exr::prelude::{read_all_flat_layers_from_file, FlatSamples};
 use quintet::render::{Blender, Mitsuba};
 use serde_json::Value;
 
+pub mod compare;
 pub mod contract;
 pub mod tungsten_types;
 
