@@ -14,9 +14,16 @@ fn inspect_prints_counts_and_approximations() {
     let output = quintet().arg("inspect").arg(&path).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let text = String::from_utf8_lossy(&output.stdout);
-    for expected in
-        ["primitives  5 total: 1 infinite_sphere, 3 mesh, 1 quad", "triangles   80768", "smooth_coat", "principled"]
-    {
+    // The coat renders through quintet's own Tungsten coat plugin (no Mitsuba approximation);
+    // what Tungsten would do and quintet does not is listed by JSON path.
+    for expected in [
+        "primitives  5 total: 1 infinite_sphere, 3 mesh, 1 quad",
+        "triangles   80768",
+        "smooth_coat",
+        "`camera.tonemap`: `filmic` is not applied",
+        "`renderer.adaptive_sampling`",
+        "mitsuba approximations 0",
+    ] {
         assert!(text.contains(expected), "{expected:?} in\n{text}");
     }
 }
