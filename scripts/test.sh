@@ -9,7 +9,10 @@ cargo fmt --all -- --check
 echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test"
-cargo test --workspace
+# QUINTET_EXTRA_METRICS_TEST: tests/extra_metrics.rs scores LPIPS and VMAF in the metrics venv,
+# setting it up on first use (about 1 GB, a few minutes, once per machine); the Python metrics
+# tests below then run in it instead of skipping.
+QUINTET_EXTRA_METRICS_TEST=1 cargo test --workspace
 
 echo "== python tests"
 # The test venv (python/requirements-test.txt: the loader's requirements, a pinned PyTorch,
