@@ -1,0 +1,117 @@
+//! The CPU stage of a rendered variant: the post-render filters (non-finite colour, black
+//! frames, too much environment, too little motion) and the exact flows between every pair of
+//! frames ([`crate::motion`]), after which the sample is packaged (or its rejection written).
+//! It runs off the renderer workers, overlapped with the next variants' rendering.
+
+use anyhow::Result;
+
+use quintet_contract::NO_ID;
+
+use super::packaging::{write_rejection, write_sample};
+use super::render::RenderedVariant;
+use super::Shared;
+use crate::frame::FlowBuffer;
+use crate::motion::{self, CameraModel, FrameGeometry};
+use crate::variant::Rejection;
+
+/// Where a finished variant went.
+pub(super) enum Outcome {
+    Accepted,
+    Rejected(&'static str),
+}
+
+/// The CPU side of a rendered variant: flows between every pair of frames, the post-render
+/// filters, and the sample on disk (or its rejection).
+pub(super) fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<Outcome> {
+    let recipe = &shared.recipe;
+    let planned = rendered.planned.clone();
+    let reject = |reason: &'static str, details: String| -> Result<Outcome> {
+        write_rejection(shared, &planned, &Rejection { reason, details })?;
+        Ok(Outcome::Rejected(reason))
+    };
+    if rendered.non_finite_pixels > 0 {
+        return reject("non_finite_color", format!("{} pixels had NaN or infinite colour", rendered.non_finite_pixels));
+    }
+    if let Some((k, luminance)) = rendered
+        .frames
+        .iter()
+        .map(|f| f.color.as_deref().map_or(0.0, mean_luminance))
+        .enumerate()
+        .find(|(_, l)| *l < recipe.filters.min_mean_luminance)
+    {
+        return reject(
+            "black_frame",
+            format!(
+                "frame {k} has mean luminance {luminance:.3e} (filters.min_mean_luminance {:e})",
+                recipe.filters.min_mean_luminance
+            ),
+        );
+    }
+    let (w, h) = (recipe.resolution[0], recipe.resolution[1]);
+    let cameras: Vec<CameraModel> = rendered
+        .variant
+        .frames
+        .iter()
+        .map(|f| CameraModel::look_at(f.camera.position, f.camera.look_at, f.camera.up, f.camera.fov_x_deg, w, h))
+        .collect::<Result<_>>()?;
+    let environment: Vec<f64> = rendered
+        .frames
+        .iter()
+        .map(|f| {
+            f.id.as_ref().map_or(0.0, |id| id.iter().filter(|&&i| i == NO_ID).count() as f64 / id.len().max(1) as f64)
+        })
+        .collect();
+    if let Some(&worst) = environment.iter().max_by(|a, b| a.total_cmp(b)) {
+        if worst > recipe.filters.max_environment_fraction {
+            return reject(
+                "mostly_environment",
+                format!("a frame sees the environment in {:.1}% of its pixels", worst * 100.0),
+            );
+        }
+    }
+    let geometry = |i: usize| FrameGeometry {
+        camera: cameras[i],
+        depth: rendered.frames[i].depth.as_deref().expect("auxiliary buffers were rendered"),
+        id: rendered.frames[i].id.as_deref().expect("auxiliary buffers were rendered"),
+        object_to_world: &rendered.variant.frames[i].object_to_world,
+    };
+    let count = rendered.frames.len();
+    let mut flows: Vec<Vec<FlowBuffer>> = Vec::with_capacity(count);
+    let mut max_flow = 0.0f32;
+    for k in 0..count {
+        let mut to_others = Vec::with_capacity(count - 1);
+        for j in (0..count).filter(|&j| j != k) {
+            let flow = motion::flow(&geometry(k), &geometry(j))?;
+            max_flow = flow.xy.iter().map(|f| f[0].hypot(f[1])).filter(|m| m.is_finite()).fold(max_flow, f32::max);
+            to_others.push(FlowBuffer { to: j as u32, xy: flow.xy, visible: flow.visible });
+        }
+        flows.push(to_others);
+    }
+    let last = rendered.frames.len() - 1;
+    let end_to_end = flows[0].iter().find(|f| f.to as usize == last).expect("flow to the last frame");
+    let motion = end_to_end
+        .xy
+        .iter()
+        .zip(&end_to_end.visible)
+        .filter(|(_, &v)| v > 0.5)
+        .map(|(f, _)| f[0].hypot(f[1]))
+        .fold(0.0f32, f32::max);
+    if f64::from(motion) < recipe.filters.min_motion_px {
+        return reject(
+            "no_motion",
+            format!("the largest visible motion from the first to the last frame is {motion:.3} px"),
+        );
+    }
+    for (frame, flows) in rendered.frames.iter_mut().zip(flows) {
+        frame.flows = flows;
+    }
+    write_sample(shared, &rendered, &cameras, &environment, max_flow)?;
+    Ok(Outcome::Accepted)
+}
+
+/// Rec. 709 luminance of linear RGB, averaged over the image.
+fn mean_luminance(color: &[[f32; 3]]) -> f64 {
+    let sum: f64 =
+        color.iter().map(|[r, g, b]| 0.2126 * f64::from(*r) + 0.7152 * f64::from(*g) + 0.0722 * f64::from(*b)).sum();
+    sum / color.len().max(1) as f64
+}

@@ -1,0 +1,115 @@
+//! Drawing and rendering one variant: the variant is drawn (or rejected by the pre-render
+//! filters), then each of its frames is rendered with colour, auxiliary buffers and optional
+//! denoising on a worker, which is restarted after a crash or hang and the variant retried up
+//! to the recipe's limit. The frames stay in memory for the CPU stage.
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+
+use super::plan::Planned;
+use super::Shared;
+use crate::frame::FrameBuffers;
+use crate::recipe::Recipe;
+use crate::render::{ColorPass, Denoise, Fault, Renderer, Request};
+use crate::variant::{self, Rejection, Variant};
+
+/// A variant's rendered frames on their way to packaging.
+pub(super) struct RenderedVariant {
+    pub(super) planned: Planned,
+    pub(super) variant: Variant,
+    pub(super) frames: Vec<FrameBuffers>,
+    pub(super) seconds_per_frame: Vec<f64>,
+    pub(super) non_finite_pixels: u64,
+    /// What the renderer printed, as (frame, line).
+    pub(super) renderer_messages: Vec<(usize, String)>,
+}
+
+/// Draws the variant and renders its frames, restarting a crashed or hung worker and
+/// retrying up to the recipe's limit. `Ok(Err(_))` is a rejection.
+pub(super) fn draw_and_render(
+    shared: &Shared,
+    planned: &Planned,
+    backend: &mut Option<Box<dyn Renderer>>,
+) -> Result<Result<RenderedVariant, Rejection>> {
+    let recipe = &shared.recipe;
+    let variant = match variant::draw(&shared.scenes[planned.scene].0, recipe, planned.seed) {
+        Ok(variant) => variant,
+        Err(rejection) => return Ok(Err(rejection)),
+    };
+    let fault = shared.faults.iter().find(|(id, _)| *id == planned.id).map(|(_, f)| *f);
+    let mut last_error = String::new();
+    for _attempt in 0..=recipe.worker.retries {
+        if backend.is_none() {
+            let mut renderer = shared.backend.start()?;
+            renderer.set_timeout(Duration::from_secs_f64(recipe.worker.timeout_s));
+            *backend = Some(renderer);
+        }
+        let renderer = backend.as_deref_mut().expect("started above");
+        match render_frames(renderer, recipe, planned, &variant, fault, &shared.renderer_seconds) {
+            Ok(frames) => {
+                return Ok(Ok(RenderedVariant {
+                    planned: planned.clone(),
+                    variant,
+                    frames: frames.buffers,
+                    seconds_per_frame: frames.seconds,
+                    non_finite_pixels: frames.non_finite_pixels,
+                    renderer_messages: frames.messages,
+                }))
+            }
+            Err(error) => {
+                last_error = format!("{error:#}");
+                *backend = None; // a failed worker is not trusted again: start a fresh one
+            }
+        }
+    }
+    Ok(Err(Rejection { reason: "render_failed", details: last_error }))
+}
+
+/// A variant's frames as the renderer gave them.
+struct Frames {
+    buffers: Vec<FrameBuffers>,
+    seconds: Vec<f64>,
+    non_finite_pixels: u64,
+    /// What the renderer printed, as (frame, line).
+    messages: Vec<(usize, String)>,
+}
+
+fn render_frames(
+    renderer: &mut dyn Renderer,
+    recipe: &Recipe,
+    planned: &Planned,
+    variant: &Variant,
+    fault: Option<Fault>,
+    renderer_seconds: &Mutex<f64>,
+) -> Result<Frames> {
+    let denoise = recipe
+        .denoise
+        .then(|| Denoise { quality: quality_name(&recipe.denoise_quality), keep_noisy: recipe.keep_noisy });
+    let mut frames = Frames { buffers: Vec::new(), seconds: Vec::new(), non_finite_pixels: 0, messages: Vec::new() };
+    for k in 0..variant.frames.len() {
+        let start = Instant::now();
+        let frame_seed = (planned.seed as u32).wrapping_add(k as u32 * 7919);
+        let request =
+            Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
+        renderer.set_label(format!("{} frame {k}", planned.id));
+        let rendered = renderer.render(&variant.frame_scene(k), request)?;
+        frames.non_finite_pixels += rendered.non_finite_pixels;
+        frames.messages.extend(rendered.messages.into_iter().map(|line| (k, line)));
+        let s = rendered.seconds;
+        *renderer_seconds.lock().expect("timing lock") +=
+            s.load + s.color.unwrap_or(0.0) + s.auxiliary.unwrap_or(0.0) + s.denoise.unwrap_or(0.0);
+        frames.buffers.push(rendered.buffers);
+        frames.seconds.push(start.elapsed().as_secs_f64());
+    }
+    Ok(frames)
+}
+
+fn quality_name(name: &str) -> &'static str {
+    match name {
+        "fast" => "fast",
+        "balanced" => "balanced",
+        _ => "high",
+    }
+}
