@@ -11,8 +11,6 @@ use quintet_contract::exr_write::ExrWriter;
 use quintet_contract::NO_ID;
 use quintet_contract::{ENVIRONMENT_DEPTH, HALF_MAX};
 
-use crate::render::Request;
-
 /// Per-pixel buffers of one frame, row 0 at the top, row-major. Each is present only when it
 /// was asked for.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -55,41 +53,6 @@ impl FrameBuffers {
         self.width as usize * self.height as usize
     }
 
-    /// Reads the raw little-endian arrays a worker wrote into `dir` for `request`.
-    pub fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<FrameBuffers> {
-        let n = width as usize * height as usize;
-        let floats = |name: &str, per_pixel: usize| -> Result<Vec<f32>> {
-            let path = dir.join(name);
-            let bytes = std::fs::read(&path).with_context(|| format!("the worker wrote no {}", path.display()))?;
-            if bytes.len() != n * per_pixel * 4 {
-                bail!(
-                    "{} has {} bytes, expected {} for {width}×{height}",
-                    path.display(),
-                    bytes.len(),
-                    n * per_pixel * 4
-                );
-            }
-            Ok(bytes.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect())
-        };
-        let rgb = |name: &str| -> Result<Vec<[f32; 3]>> {
-            Ok(floats(name, 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
-        };
-        let mut frame = FrameBuffers { width, height, ..FrameBuffers::default() };
-        if request.color.is_some() {
-            frame.color = Some(rgb("color.f32")?);
-        }
-        if request.denoise.is_some_and(|d| d.keep_noisy) {
-            frame.noisy = Some(rgb("noisy.f32")?);
-        }
-        if request.auxiliary || request.denoise.is_some() {
-            frame.albedo = Some(rgb("albedo.f32")?);
-            frame.normal = Some(rgb("normal.f32")?);
-            frame.depth = Some(floats("depth.f32", 1)?);
-            frame.id = Some(floats("id.u32", 1)?.into_iter().map(f32::to_bits).collect());
-        }
-        Ok(frame)
-    }
-
     /// Writes the frame's buffers as one EXR, atomically (a temporary file renamed into place).
     pub fn write_exr(&self, path: &Path) -> Result<WriteStats> {
         let mut stats = WriteStats::default();
@@ -129,10 +92,10 @@ impl FrameBuffers {
         Ok(stats)
     }
 
-    /// Writes the colour as an 8-bit sRGB PNG preview (see [`tonemap`]).
+    /// Writes the colour as an 8-bit sRGB PNG preview (see [`srgb_preview`]).
     pub fn write_png(&self, path: &Path) -> Result<()> {
         let color = self.color.as_ref().context("no colour to preview")?;
-        let bytes: Vec<u8> = color.iter().flat_map(|p| p.map(tonemap)).collect();
+        let bytes: Vec<u8> = color.iter().flat_map(|p| p.map(srgb_preview)).collect();
         let image = image::RgbImage::from_raw(self.width, self.height, bytes).expect("size matches");
         let tmp = tempfile::Builder::new().suffix(".png").tempfile_in(path.parent().unwrap_or(Path::new(".")))?;
         image.save_with_format(tmp.path(), image::ImageFormat::Png)?;
@@ -142,7 +105,7 @@ impl FrameBuffers {
 }
 
 /// The preview operator: linear value clamped to [0, 1], then the sRGB transfer curve.
-pub fn tonemap(linear: f32) -> u8 {
+pub fn srgb_preview(linear: f32) -> u8 {
     let x = if linear.is_finite() { linear.clamp(0.0, 1.0) } else { 0.0 };
     let encoded = if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
     (encoded * 255.0 + 0.5) as u8

@@ -2,6 +2,7 @@
 //! job_loop.py`). The job carries the backend's own scene description; the worker writes raw
 //! buffers, read back here into the renderer-neutral [`Rendered`].
 
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -59,7 +60,7 @@ pub fn run_job(
     if reply["width"] != json!(width) || reply["height"] != json!(height) {
         bail!("the worker rendered {}×{} instead of {width}×{height}", reply["width"], reply["height"]);
     }
-    let buffers = FrameBuffers::read_raw(out_dir.path(), width, height, request)?;
+    let buffers = read_raw(out_dir.path(), width, height, request)?;
     let seconds = PassSeconds {
         load: reply["seconds"]["load"].as_f64().unwrap_or(0.0),
         color: reply["seconds"]["color"].as_f64(),
@@ -70,4 +71,34 @@ pub fn run_job(
     let non_finite_pixels = reply["non_finite_pixels"].as_u64().unwrap_or(0);
     let rendered = Rendered { buffers, seconds, non_finite_pixels, messages };
     Ok((rendered, out_dir))
+}
+
+/// Reads the raw little-endian arrays a worker wrote into `dir` for `request`.
+fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<FrameBuffers> {
+    let n = width as usize * height as usize;
+    let floats = |name: &str, per_pixel: usize| -> Result<Vec<f32>> {
+        let path = dir.join(name);
+        let bytes = std::fs::read(&path).with_context(|| format!("the worker wrote no {}", path.display()))?;
+        if bytes.len() != n * per_pixel * 4 {
+            bail!("{} has {} bytes, expected {} for {width}×{height}", path.display(), bytes.len(), n * per_pixel * 4);
+        }
+        Ok(bytes.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect())
+    };
+    let rgb = |name: &str| -> Result<Vec<[f32; 3]>> {
+        Ok(floats(name, 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    };
+    let mut frame = FrameBuffers { width, height, ..FrameBuffers::default() };
+    if request.color.is_some() {
+        frame.color = Some(rgb("color.f32")?);
+    }
+    if request.denoise.is_some_and(|d| d.keep_noisy) {
+        frame.noisy = Some(rgb("noisy.f32")?);
+    }
+    if request.auxiliary || request.denoise.is_some() {
+        frame.albedo = Some(rgb("albedo.f32")?);
+        frame.normal = Some(rgb("normal.f32")?);
+        frame.depth = Some(floats("depth.f32", 1)?);
+        frame.id = Some(floats("id.u32", 1)?.into_iter().map(f32::to_bits).collect());
+    }
+    Ok(frame)
 }
