@@ -13,7 +13,7 @@ use sha2::{Digest, Sha256};
 
 use quintet_contract::{sample_path, ManifestEntry, RejectionRecord, NO_ID};
 
-use crate::frame::{tonemap, FrameBuffers};
+use crate::frame::{srgb_preview, FrameBuffers};
 
 /// `samples/` under the output folder.
 pub fn samples_dir(out: &Path) -> PathBuf {
@@ -294,11 +294,11 @@ pub fn contact_sheet(frames: &[FrameBuffers]) -> image::RgbImage {
     let mut tiles: Vec<Box<dyn Fn(usize) -> [u8; 3] + '_>> = Vec::new();
     for frame in frames {
         if let Some(color) = &frame.color {
-            tiles.push(Box::new(move |i| color[i].map(tonemap)));
+            tiles.push(Box::new(move |i| color[i].map(srgb_preview)));
         }
     }
     if let Some(albedo) = &middle.albedo {
-        tiles.push(Box::new(move |i| albedo[i].map(tonemap)));
+        tiles.push(Box::new(move |i| albedo[i].map(srgb_preview)));
     }
     if let (Some(depth), Some(id)) = (&middle.depth, &middle.id) {
         let finite: Vec<f32> = depth.iter().copied().filter(|z| z.is_finite()).collect();

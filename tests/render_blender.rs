@@ -9,7 +9,7 @@ mod common;
 use common::compare::{downsampled_srgb_mse, psnr_of};
 use common::contract;
 use glam::{DMat4, DVec3};
-use quintet::frame::{tonemap, FrameBuffers};
+use quintet::frame::{srgb_preview, FrameBuffers};
 use quintet::motion::{self, CameraModel, FrameGeometry};
 use quintet::render::{ColorPass, Request};
 use quintet::scene::{self, PixelFilter, Scene};
@@ -114,14 +114,14 @@ fn agreement(a: &FrameBuffers, b: &FrameBuffers) -> Agreement {
     Agreement { id, depth, normal }
 }
 
-/// PSNR of two renders' colour on the preview tonemap (clamp, sRGB curve, 8 bits).
+/// PSNR of two renders' colour on the sRGB preview curve (clamp, sRGB curve, 8 bits).
 fn preview_psnr(a: &FrameBuffers, b: &FrameBuffers) -> f64 {
     let (ca, cb) = (a.color.as_ref().unwrap(), b.color.as_ref().unwrap());
     let mse = ca
         .iter()
         .flatten()
         .zip(cb.iter().flatten())
-        .map(|(&x, &y)| (f64::from(tonemap(x)) / 255.0 - f64::from(tonemap(y)) / 255.0).powi(2))
+        .map(|(&x, &y)| (f64::from(srgb_preview(x)) / 255.0 - f64::from(srgb_preview(y)) / 255.0).powi(2))
         .sum::<f64>()
         / (3 * ca.len()) as f64;
     psnr_of(mse)

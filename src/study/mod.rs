@@ -30,7 +30,7 @@ use quintet_interp::image::Image;
 use quintet_interp::methods::Method;
 use quintet_interp::metrics::Metrics;
 use quintet_interp::quintuplet::Quintuplet;
-use quintet_interp::tonemap::{tonemap, TONEMAP_NAME};
+use quintet_interp::tonemap::{aces_srgb, TONEMAP_NAME};
 use serde_json::{json, Value};
 
 use crate::generate::{self, GenerateOptions, Overrides};
@@ -294,7 +294,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     }
     let reference_linear =
         Image::from_vec(w as usize, h as usize, 3, sum.iter().map(|s| (s / f64::from(done)) as f32).collect())?;
-    let reference = tonemap(&reference_linear);
+    let reference = aces_srgb(&reference_linear);
 
     // The spp sweep.
     let mut spp_rows = Vec::new();
@@ -357,12 +357,12 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     // The interpolation methods on the sequence.
     progress.say("interpolation methods on the middle frame");
     let quintuplet = Quintuplet::load(&sample_dir)?;
-    let rendered_middle = tonemap(&quintuplet.frame(MIDDLE).color);
+    let rendered_middle = aces_srgb(&quintuplet.frame(MIDDLE).color);
     let motion_seconds = time_motion(&quintuplet, &drawn.frames, options.resolution)?;
     let mut method_rows = Vec::new();
     for method in Method::ALL {
         let (color, method_seconds) = method.run(&quintuplet, KEYS, MIDDLE)?;
-        let result = tonemap(&color);
+        let result = aces_srgb(&color);
         let (auxiliary, motion) = match method {
             Method::Blend | Method::ColorFlow => (0.0, 0.0),
             Method::AuxMv => (auxiliary_seconds, motion_seconds),
@@ -484,7 +484,7 @@ fn time_motion(quintuplet: &Quintuplet, poses: &[variant::FramePose], (w, h): (u
 /// Linear RGB pixels as a display image (the fixed tonemapping operator).
 fn display(pixels: &[[f32; 3]], w: u32, h: u32) -> Result<Image> {
     let linear = Image::from_vec(w as usize, h as usize, 3, pixels.iter().flatten().copied().collect())?;
-    Ok(tonemap(&linear))
+    Ok(aces_srgb(&linear))
 }
 
 /// Every metric, refusing NaN.

@@ -9,7 +9,7 @@ use clap::ValueEnum;
 use quintet_interp::methods::Method;
 use quintet_interp::metrics::psnr;
 use quintet_interp::synthetic::Scene;
-use quintet_interp::tonemap::tonemap;
+use quintet_interp::tonemap::aces_srgb;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -26,7 +26,7 @@ fn main() -> anyhow::Result<()> {
     };
     let (width, height) = (1280, 780);
     let quintuplet = Scene::occluding_planes(width, height, 8.0).quintuplet();
-    let truth = tonemap(&quintuplet.frame(2).color);
+    let truth = aces_srgb(&quintuplet.frame(2).color);
     println!(
         "{width}x{height}, frame 2 from keys 0,4, {} rayon threads, median of {runs} runs after one warm-up",
         rayon::current_num_threads()
@@ -44,7 +44,7 @@ fn main() -> anyhow::Result<()> {
         };
         times.sort_by(f64::total_cmp);
         let median = times[times.len() / 2];
-        let quality = psnr(&truth, &tonemap(&color));
+        let quality = psnr(&truth, &aces_srgb(&color));
         println!("{:<11} {:>10.1} {:>12} {:>10.2}", method.name(), median * 1e3, cpu, quality);
     }
     Ok(())

@@ -10,7 +10,7 @@ use crate::image::Image;
 use crate::methods::Method;
 use crate::predictions::{self, Predictions};
 use crate::quintuplet::Quintuplet;
-use crate::tonemap::tonemap;
+use crate::tonemap::aces_srgb;
 
 /// One row of a report.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -36,7 +36,7 @@ impl Candidate {
         match self {
             Candidate::Method(method) => {
                 let (color, seconds) = method.run(quintuplet, KEYS, k)?;
-                Ok((tonemap(&color), Some(seconds)))
+                Ok((aces_srgb(&color), Some(seconds)))
             }
             Candidate::Predictions(predictions) => {
                 Ok((predictions.load(id, k, (quintuplet.width(), quintuplet.height()))?, None))

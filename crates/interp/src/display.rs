@@ -11,7 +11,7 @@ use quintet_contract::channels::quintuplet::COLOR;
 
 use crate::exr_io::{ChannelImage, ExrChannels};
 use crate::image::Image;
-use crate::tonemap::tonemap;
+use crate::tonemap::aces_srgb;
 
 /// Deflate packs at most about 1032 bytes into one, and a 1-bit PNG has eight pixels a byte,
 /// so a header that promises more pixels than this many per byte of file, beyond a fixed
@@ -24,7 +24,7 @@ const PNG_PIXELS_ALLOWANCE: u64 = 1 << 22;
 pub fn load_display_image(path: &Path) -> Result<Image> {
     let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match extension.as_deref() {
-        Some("exr") => Ok(tonemap(&read_linear_color(path)?)),
+        Some("exr") => Ok(aces_srgb(&read_linear_color(path)?)),
         Some("png") => {
             let context = || format!("cannot read PNG file {}", path.display());
             let file = std::fs::File::open(path).with_context(context)?;

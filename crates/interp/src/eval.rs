@@ -16,7 +16,7 @@ use crate::methods::Method;
 use crate::metrics::Metrics;
 use crate::predictions::Predictions;
 use crate::quintuplet::Quintuplet;
-use crate::tonemap::{tonemap, TONEMAP_NAME};
+use crate::tonemap::{aces_srgb, TONEMAP_NAME};
 
 /// The key frames every in-between frame is interpolated from.
 pub const KEYS: [usize; 2] = [0, 4];
@@ -180,13 +180,13 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         let dir = options.dataset.join(&entry.path);
         let quintuplet =
             Quintuplet::load(&dir).with_context(|| format!("sample {} of {}", entry.id, manifest.display()))?;
-        let keys_display = KEYS.map(|k| tonemap(&quintuplet.frame(k).color));
+        let keys_display = KEYS.map(|k| aces_srgb(&quintuplet.frame(k).color));
         // The tonemapped rendered frames each sequence's reference triplet needs, as PNGs.
         let mut reference_pngs: BTreeMap<usize, PathBuf> = BTreeMap::new();
         if let Some(job) = job.as_mut() {
             for k in frames.iter().flat_map(|&k| [k - 1, k, k + 1]) {
                 if let std::collections::btree_map::Entry::Vacant(slot) = reference_pngs.entry(k) {
-                    slot.insert(job.image(&tonemap(&quintuplet.frame(k).color))?);
+                    slot.insert(job.image(&aces_srgb(&quintuplet.frame(k).color))?);
                 }
             }
         }
@@ -194,7 +194,7 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         let mut frame_reports = Vec::new();
         let mut sample_scores: Vec<Vec<Score>> = vec![Vec::new(); methods.len()];
         for &k in &frames {
-            let reference = tonemap(&quintuplet.frame(k).color);
+            let reference = aces_srgb(&quintuplet.frame(k).color);
             let mut results = Vec::new();
             let mut frame_methods = serde_json::Map::new();
             let mut test_pngs = Vec::new();

@@ -19,7 +19,7 @@ use crate::display::{load_display_image, read_linear_color};
 use crate::eval::ManifestEntry;
 use crate::exr_io::read_size;
 use crate::image::Image;
-use crate::tonemap::tonemap;
+use crate::tonemap::aces_srgb;
 
 /// The predictions' name in reports (`report.json`'s `methods.predictions`).
 pub const NAME: &str = "predictions";
@@ -108,5 +108,5 @@ fn finite_display(path: &Path) -> Result<Image> {
             pixel / linear.width()
         );
     }
-    Ok(tonemap(&linear))
+    Ok(aces_srgb(&linear))
 }

@@ -10,7 +10,7 @@ use quintet_interp::image::Image;
 use quintet_interp::methods::Method;
 use quintet_interp::quintuplet::Quintuplet;
 use quintet_interp::synthetic::Scene;
-use quintet_interp::tonemap::{tonemap, TONEMAP_NAME};
+use quintet_interp::tonemap::{aces_srgb, TONEMAP_NAME};
 use serde_json::Value;
 
 /// Writes `samples/<id>/frame_*.exr` and a manifest line for each (id, split, speed).
@@ -206,7 +206,7 @@ fn blend_predictions(data: &Path, dir: &Path, ids: &[&str], frames: Frames, png:
         for k in frames.indices() {
             let (color, _) = Method::Blend.run(&quintuplet, KEYS, k).unwrap();
             if png {
-                write_png(&dir.join(id).join(format!("frame_{k}.png")), &tonemap(&color)).unwrap();
+                write_png(&dir.join(id).join(format!("frame_{k}.png")), &aces_srgb(&color)).unwrap();
             } else {
                 write_color(&dir.join(id).join(format!("frame_{k}.exr")), &color).unwrap();
             }

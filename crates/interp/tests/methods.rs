@@ -5,14 +5,14 @@ use quintet_interp::methods::Method;
 use quintet_interp::metrics::psnr;
 use quintet_interp::quintuplet::{Frame, Quintuplet};
 use quintet_interp::synthetic::Scene;
-use quintet_interp::tonemap::tonemap;
+use quintet_interp::tonemap::aces_srgb;
 
 const KEYS: [usize; 2] = [0, 4];
 const K: usize = 2;
 
 fn psnr_of(method: Method, quintuplet: &Quintuplet) -> f64 {
     let (color, seconds) = method.run(quintuplet, KEYS, K).unwrap();
-    let value = psnr(&tonemap(&quintuplet.frame(K).color), &tonemap(&color));
+    let value = psnr(&aces_srgb(&quintuplet.frame(K).color), &aces_srgb(&color));
     println!("{method}: {value:.2} dB in {seconds:.4} s");
     value
 }
@@ -82,7 +82,7 @@ fn identical_keys_reproduce_the_key() {
     assert_all_finite(&still, "identical keys");
     for method in Method::ALL {
         let (color, _) = method.run(&still, KEYS, K).unwrap();
-        let value = psnr(&tonemap(&still.frame(0).color), &tonemap(&color));
+        let value = psnr(&aces_srgb(&still.frame(0).color), &aces_srgb(&color));
         assert!(value > 60.0, "{method}: {value} dB on a still scene");
     }
 }

@@ -8,11 +8,11 @@
 use super::Inputs;
 use crate::flow::{estimate_flow, forward_backward_visibility, project_to_time, FlowSettings, KeySide};
 use crate::image::Image;
-use crate::tonemap::tonemap;
+use crate::tonemap::aces_srgb;
 
 pub(super) fn run(inputs: &Inputs) -> Image {
     let [key_a, key_b] = inputs.keys.map(|j| inputs.quintuplet.frame(j));
-    let (a, b) = (tonemap(&key_a.color), tonemap(&key_b.color));
+    let (a, b) = (aces_srgb(&key_a.color), aces_srgb(&key_b.color));
     let settings = FlowSettings::for_size(a.width(), a.height());
     let (forward, backward) = rayon::join(|| estimate_flow(&a, &b, &settings), || estimate_flow(&b, &a, &settings));
     let seen_by_b = forward_backward_visibility(&forward, &backward);
