@@ -10,7 +10,7 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use quintet::render::mitsuba::variant;
+use quintet::render::mitsuba::mitsuba_variant::{self, MitsubaVariant};
 use quintet::render::{Blender, ColorPass, Mitsuba, Renderer, Request};
 
 fn median(mut values: Vec<f64>) -> f64 {
@@ -45,9 +45,9 @@ fn main() -> Result<()> {
         let mut renderer = if name == "blender" {
             Box::new(Blender::start()?) as Box<dyn Renderer>
         } else {
-            let libllvm = variant::find_libllvm();
-            let chosen = variant::Variant { name: name.clone(), libllvm, note: String::new() };
-            Box::new(Mitsuba::start_variant(chosen)?)
+            let libllvm = mitsuba_variant::find_libllvm();
+            let chosen = MitsubaVariant { name: name.clone(), libllvm, note: String::new() };
+            Box::new(Mitsuba::start_mitsuba_variant(chosen)?)
         };
         for path in &scenes {
             let scene = quintet::commands::load_scene(path, Some(resolution))?;

@@ -34,8 +34,9 @@ pub struct RenderOptions {
 #[derive(Debug, Clone)]
 pub struct RenderReport {
     pub scene: Scene,
-    pub variant: String,
-    pub variant_note: String,
+    /// How the renderer ran: Mitsuba's variant or Cycles' device, and why.
+    pub configuration: String,
+    pub configuration_note: String,
     pub approximations: Vec<String>,
     pub spp: u32,
     pub color_seconds: PassSeconds,
@@ -65,9 +66,9 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
     progress(&format!("starting the {} worker", options.backend.name()));
     let mut renderer = options.backend.start()?;
     let approximations = options.backend.approximations(&scene);
-    let (variant, variant_note) = renderer.configuration();
+    let (configuration, configuration_note) = renderer.configuration();
     let (w, h) = scene.camera.resolution;
-    progress(&format!("rendering colour, {w}×{h} at {spp} spp ({variant})"));
+    progress(&format!("rendering colour, {w}×{h} at {spp} spp ({configuration})"));
     let color = renderer.render(
         &scene,
         Request { color: Some(ColorPass { spp, seed: options.seed }), auxiliary: false, ..Request::default() },
@@ -82,8 +83,8 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
     let stats = frame.write_exr(&exr)?;
     frame.write_png(&png)?;
     Ok(RenderReport {
-        variant,
-        variant_note,
+        configuration,
+        configuration_note,
         scene,
         approximations,
         spp,

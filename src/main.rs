@@ -450,7 +450,7 @@ fn render(options: &quintet::commands::RenderOptions) -> anyhow::Result<()> {
         eprintln!("warning: {}: {line}", report.scene.name);
     }
     let seconds = |s: Option<f64>| s.map_or("-".to_string(), |s| format!("{s:.3} s"));
-    println!("variant     {} ({})", report.variant, report.variant_note);
+    println!("variant     {} ({})", report.configuration, report.configuration_note);
     println!(
         "colour      {} at {} spp (scene build {:.3} s)",
         seconds(report.color_seconds.color),

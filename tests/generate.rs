@@ -437,7 +437,7 @@ fn a_crashing_or_hanging_worker_does_not_stop_the_run() {
 #[test]
 fn the_scalar_variant_gives_the_same_samples_and_plain_progress() {
     let dir = tempfile::tempdir().unwrap();
-    let best = quintet::render::mitsuba::variant::choose().name;
+    let best = quintet::render::mitsuba::mitsuba_variant::choose().name;
     let mut outputs = Vec::new();
     for variant in ["scalar_rgb", best.as_str()] {
         let out = dir.path().join(variant);

@@ -245,7 +245,7 @@ fn colour_matches_mitsuba_within_the_noise_floor() {
             failures.push(format!("{}: {across:.2} dB against a noise floor of {floor:.2} dB", scene.name));
         }
     }
-    if common::mitsuba().variant.name.starts_with("scalar") {
+    if common::mitsuba().mitsuba_variant.name.starts_with("scalar") {
         eprintln!("note: not asserted: Mitsuba's scalar variant renders rough plastics approximately ({failures:?})");
         return;
     }

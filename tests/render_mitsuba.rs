@@ -82,9 +82,12 @@ fn native_warnings_do_not_break_the_worker() {
     )
     .unwrap();
     let scene = quintet::scene::load(&path).unwrap();
-    let scalar =
-        quintet::render::mitsuba::variant::Variant { name: "scalar_rgb".into(), libllvm: None, note: String::new() };
-    let mut mitsuba = quintet::render::Mitsuba::start_variant(scalar).unwrap();
+    let scalar = quintet::render::mitsuba::mitsuba_variant::MitsubaVariant {
+        name: "scalar_rgb".into(),
+        libllvm: None,
+        note: String::new(),
+    };
+    let mut mitsuba = quintet::render::Mitsuba::start_mitsuba_variant(scalar).unwrap();
     mitsuba.label = "the degenerate mesh".into();
     for _ in 0..2 {
         let rendered = mitsuba.render(&scene, contract::BOTH).expect("a warning is not a failure");

@@ -123,7 +123,7 @@ impl Backend {
     /// variant, or Cycles.
     pub fn expected_configuration(self) -> String {
         match self {
-            Backend::Mitsuba => mitsuba::variant::choose().name,
+            Backend::Mitsuba => mitsuba::mitsuba_variant::choose().name,
             Backend::Blender => "cycles".to_string(),
         }
     }

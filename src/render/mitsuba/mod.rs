@@ -2,8 +2,8 @@
 //! [`Mitsuba`] runs it in a long-lived worker (`python/quintet_worker/mitsuba_worker.py`, with
 //! its plugins for Tungsten's BSDFs that Mitsuba lacks) on the variant this machine affords.
 
+pub mod mitsuba_variant;
 mod translate;
-pub mod variant;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,6 +14,7 @@ use serde_json::json;
 
 pub use translate::{add_denoising_guides, ply_bytes, sampler, translate, Translation};
 
+use self::mitsuba_variant::MitsubaVariant;
 use super::job::{run_job, JOB_LOOP_SOURCE};
 use super::{python_env, worker, Backend, Rendered, Renderer, Request};
 use crate::scene::Scene;
@@ -27,7 +28,7 @@ const DIFFTRANS_SOURCE: &str = include_str!("../../../python/quintet_worker/diff
 /// The Mitsuba 3 backend: a worker process and where its generated assets go.
 pub struct Mitsuba {
     worker: worker::Worker,
-    pub variant: variant::Variant,
+    pub mitsuba_variant: MitsubaVariant,
     asset_dir: PathBuf,
     next_job: u64,
     /// Per-request time limit; a worker that exceeds it is stopped.
@@ -38,28 +39,28 @@ pub struct Mitsuba {
 
 impl Mitsuba {
     /// Sets up the Python environment if needed and starts a worker on the best variant
-    /// this machine has (see [`variant::choose`]).
+    /// this machine has (see [`mitsuba_variant::choose`]).
     pub fn start() -> Result<Mitsuba> {
-        Mitsuba::start_variant(variant::choose())
+        Mitsuba::start_mitsuba_variant(mitsuba_variant::choose())
     }
 
     /// Starts a worker on the given variant.
-    pub fn start_variant(variant: variant::Variant) -> Result<Mitsuba> {
+    pub fn start_mitsuba_variant(mitsuba_variant: MitsubaVariant) -> Result<Mitsuba> {
         let env = python_env::ensure(python_env::MITSUBA_REQUIREMENTS)?;
         env.script("job_loop.py", JOB_LOOP_SOURCE)?;
         env.script("tungsten_bsdfs.py", TUNGSTEN_BSDFS_SOURCE)?;
         env.script("difftrans.py", DIFFTRANS_SOURCE)?;
         let script = env.script("mitsuba_worker.py", WORKER_SOURCE)?;
         let mut command = Command::new(env.python());
-        command.arg(&script).arg(&variant.name);
-        if let Some(lib) = &variant.libllvm {
+        command.arg(&script).arg(&mitsuba_variant.name);
+        if let Some(lib) = &mitsuba_variant.libllvm {
             command.env("DRJIT_LIBLLVM_PATH", lib);
         }
         let worker = worker::Worker::start(command, "Mitsuba", Duration::from_secs(300))?;
         let asset_dir = python_env::home().join("assets");
         Ok(Mitsuba {
             worker,
-            variant,
+            mitsuba_variant,
             asset_dir,
             next_job: 0,
             timeout: Duration::from_secs(3600),
@@ -75,7 +76,7 @@ impl Mitsuba {
     /// Translates and renders `scene` from its camera.
     pub fn render(&mut self, scene: &Scene, request: Request) -> Result<Rendered> {
         let start = Instant::now();
-        let mut translation = translate(scene, &self.asset_dir, &self.variant.name);
+        let mut translation = translate(scene, &self.asset_dir, &self.mitsuba_variant.name);
         if request.denoise.is_some() && request.color.is_some() {
             add_denoising_guides(&mut translation.dict);
         }
@@ -122,12 +123,12 @@ impl Renderer for Mitsuba {
     }
 
     fn configuration(&self) -> (String, String) {
-        (self.variant.name.clone(), self.variant.note.clone())
+        (self.mitsuba_variant.name.clone(), self.mitsuba_variant.note.clone())
     }
 }
 
 /// What this backend renders only approximately for `scene`, one line per object, with the
 /// variant this machine would choose.
 pub fn approximations(scene: &Scene) -> Vec<String> {
-    translate(scene, Path::new(""), &variant::choose().name).approximations
+    translate(scene, Path::new(""), &mitsuba_variant::choose().name).approximations
 }

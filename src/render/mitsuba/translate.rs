@@ -37,10 +37,10 @@ pub struct Translation {
 }
 
 /// Translates `scene` as seen from its own camera, for a worker running Mitsuba variant
-/// `variant`. `asset_dir` is where generated mesh and curve files will be written (see
+/// `mitsuba_variant`. `asset_dir` is where generated mesh and curve files will be written (see
 /// [`Asset::write`]).
-pub fn translate(scene: &Scene, asset_dir: &Path, variant: &str) -> Translation {
-    let python_bsdfs = !variant.starts_with("scalar");
+pub fn translate(scene: &Scene, asset_dir: &Path, mitsuba_variant: &str) -> Translation {
+    let python_bsdfs = !mitsuba_variant.starts_with("scalar");
     let mut t = Translator { scene, asset_dir, assets: BTreeMap::new(), approximations: Vec::new(), python_bsdfs };
     let mut dict = Map::new();
     dict.insert("type".into(), json!("scene"));
@@ -731,8 +731,8 @@ mod tests {
         .unwrap();
         let scene = crate::scene::load(&file).unwrap();
         std::fs::remove_file(&file).unwrap();
-        let plastic = |variant: &str| {
-            let translation = translate(&scene, Path::new(""), variant);
+        let plastic = |mitsuba_variant: &str| {
+            let translation = translate(&scene, Path::new(""), mitsuba_variant);
             let bsdf = translation.dict["p00000_000"]["bsdf"]["bsdf"].clone();
             (bsdf["type"].as_str().unwrap().to_string(), translation.approximations)
         };

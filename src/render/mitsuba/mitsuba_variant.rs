@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 /// A chosen variant and, for LLVM, the library Dr.Jit must load.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Variant {
+pub struct MitsubaVariant {
     pub name: String,
     pub libllvm: Option<PathBuf>,
     /// Why this variant, and how to get a faster one, for the user.
@@ -16,21 +16,21 @@ pub struct Variant {
 /// LLVM versions older than this crash Dr.Jit's LLVM backend.
 const MIN_LLVM: u32 = 16;
 
-pub fn choose() -> Variant {
+pub fn choose() -> MitsubaVariant {
     let libllvm = find_libllvm();
     if let Ok(name) = std::env::var("QUINTET_MITSUBA_VARIANT") {
-        return Variant { name, libllvm, note: "chosen by QUINTET_MITSUBA_VARIANT".into() };
+        return MitsubaVariant { name, libllvm, note: "chosen by QUINTET_MITSUBA_VARIANT".into() };
     }
     if Path::new("/dev/nvidia0").exists() {
-        return Variant { name: "cuda_ad_rgb".into(), libllvm, note: "an NVIDIA GPU is present".into() };
+        return MitsubaVariant { name: "cuda_ad_rgb".into(), libllvm, note: "an NVIDIA GPU is present".into() };
     }
     match libllvm {
-        Some(path) => Variant {
+        Some(path) => MitsubaVariant {
             name: "llvm_ad_rgb".into(),
             note: format!("vectorised on the CPU with {}", path.display()),
             libllvm: Some(path),
         },
-        None => Variant {
+        None => MitsubaVariant {
             name: "scalar_rgb".into(),
             libllvm: None,
             note: format!(
