@@ -8,15 +8,10 @@ use crate::frame::WriteStats;
 use crate::render::{Backend, ColorPass, PassSeconds, Request};
 use crate::scene::{self, Scene};
 
-/// A `WxH` resolution argument.
+/// A `WxH` resolution argument, through the one parser every command shares
+/// ([`quintet_flowgen::grid::parse_resolution`]).
 pub fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) =
-        text.split_once(['x', 'X', '×']).ok_or_else(|| format!("`{text}` is not WIDTHxHEIGHT, e.g. 320x195"))?;
-    let parse = |s: &str| s.trim().parse::<u32>().ok().filter(|&v| (1..=65536).contains(&v));
-    match (parse(w), parse(h)) {
-        (Some(w), Some(h)) => Ok((w, h)),
-        _ => Err(format!("`{text}`: width and height must be whole numbers from 1 to 65536")),
-    }
+    quintet_flowgen::grid::parse_resolution(text, "320x195")
 }
 
 /// Options of `quintet render`.

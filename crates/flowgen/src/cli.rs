@@ -63,11 +63,8 @@ pub struct FlowgenArgs {
 
 /// Parses `WIDTHxHEIGHT`.
 fn parse_resolution(s: &str) -> Result<Size, String> {
-    let parsed = s.split_once(['x', 'X']).and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
-    match parsed {
-        Some((w, h)) if (1..=65536).contains(&w) && (1..=65536).contains(&h) => Ok(Size { w, h }),
-        _ => Err(format!("`{s}` is not a resolution: write WIDTHxHEIGHT with both in 1..=65536, e.g. 512x384")),
-    }
+    let (w, h) = crate::grid::parse_resolution(s, "512x384")?;
+    Ok(Size { w: w as usize, h: h as usize })
 }
 
 /// Runs `quintet flowgen`.

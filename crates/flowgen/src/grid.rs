@@ -4,6 +4,19 @@
 //! top. Sampling works in pixel-index coordinates (centres at integers), so `X(p + f(p))` for
 //! pixel (x, y) is the sample at (x + f.x, y + f.y).
 
+/// Parses a command line's `WIDTHxHEIGHT` (`x`, `X` or `×`; each side 1 to 65536): the one
+/// parser behind `--resolution` of every quintet command (the root crate's and flowgen's).
+/// `example` is the command's own default, shown in the error messages.
+pub fn parse_resolution(text: &str, example: &str) -> Result<(u32, u32), String> {
+    let (w, h) =
+        text.split_once(['x', 'X', '×']).ok_or_else(|| format!("`{text}` is not WIDTHxHEIGHT, e.g. {example}"))?;
+    let parse = |s: &str| s.trim().parse::<u32>().ok().filter(|&v| (1..=65536).contains(&v));
+    match (parse(w), parse(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!("`{text}`: width and height must be whole numbers from 1 to 65536, e.g. {example}")),
+    }
+}
+
 /// Width and height of an image in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Size {
