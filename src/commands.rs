@@ -8,15 +8,10 @@ use crate::frame::WriteStats;
 use crate::render::{Backend, ColorPass, PassSeconds, Request};
 use crate::scene::{self, Scene};
 
-/// A `WxH` resolution argument.
+/// A `WxH` resolution argument, through the one parser every command shares
+/// ([`quintet_flowgen::grid::parse_resolution`]).
 pub fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) =
-        text.split_once(['x', 'X', '×']).ok_or_else(|| format!("`{text}` is not WIDTHxHEIGHT, e.g. 320x195"))?;
-    let parse = |s: &str| s.trim().parse::<u32>().ok().filter(|&v| (1..=65536).contains(&v));
-    match (parse(w), parse(h)) {
-        (Some(w), Some(h)) => Ok((w, h)),
-        _ => Err(format!("`{text}`: width and height must be whole numbers from 1 to 65536")),
-    }
+    quintet_flowgen::grid::parse_resolution(text, "320x195")
 }
 
 /// Options of `quintet render`.
@@ -34,8 +29,9 @@ pub struct RenderOptions {
 #[derive(Debug, Clone)]
 pub struct RenderReport {
     pub scene: Scene,
-    pub variant: String,
-    pub variant_note: String,
+    /// How the renderer ran: Mitsuba's variant or Cycles' device, and why.
+    pub configuration: String,
+    pub configuration_note: String,
     pub approximations: Vec<String>,
     pub spp: u32,
     pub color_seconds: PassSeconds,
@@ -65,9 +61,9 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
     progress(&format!("starting the {} worker", options.backend.name()));
     let mut renderer = options.backend.start()?;
     let approximations = options.backend.approximations(&scene);
-    let (variant, variant_note) = renderer.configuration();
+    let (configuration, configuration_note) = renderer.configuration();
     let (w, h) = scene.camera.resolution;
-    progress(&format!("rendering colour, {w}×{h} at {spp} spp ({variant})"));
+    progress(&format!("rendering colour, {w}×{h} at {spp} spp ({configuration})"));
     let color = renderer.render(
         &scene,
         Request { color: Some(ColorPass { spp, seed: options.seed }), auxiliary: false, ..Request::default() },
@@ -82,8 +78,8 @@ pub fn render(options: &RenderOptions, progress: impl Fn(&str)) -> Result<Render
     let stats = frame.write_exr(&exr)?;
     frame.write_png(&png)?;
     Ok(RenderReport {
-        variant,
-        variant_note,
+        configuration,
+        configuration_note,
         scene,
         approximations,
         spp,
