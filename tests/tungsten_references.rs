@@ -6,7 +6,8 @@
 //! The default run is the Cornell box, the material test (coats), the Cornell box in rough
 //! plastic, in Oren–Nayar and in Phong, and the three skydomes at 64 spp; set
 //! `QUINTET_REFERENCES=all` for every reference (or a part of their names, e.g. `skydome`) and
-//! `QUINTET_REFERENCE_SPP=N` for another spp, `QUINTET_REFERENCE_BACKEND=blender` for the
+//! `QUINTET_REFERENCE_SPP=N` for another spp, `QUINTET_REFERENCE_SEED=K` for another sampler seed
+//! (default 1; the seed Mitsuba's `render` is given), `QUINTET_REFERENCE_BACKEND=blender` for the
 //! Blender backend (figures only: the thresholds are the Mitsuba backend's).
 //! The figures are printed as one table row per scene; `docs/benchmarks.md` holds them.
 
@@ -75,14 +76,14 @@ fn mean_radiance(image: &[[f32; 3]]) -> [f64; 3] {
 }
 
 /// Renders every reference and prints its row; returns (name, PSNR, radiance ratios).
-fn compare(filter: Option<&str>, spp: u32, blender: bool) -> Vec<(String, f64, [f64; 3])> {
+fn compare(filter: Option<&str>, spp: u32, seed: u32, blender: bool) -> Vec<(String, f64, [f64; 3])> {
     let mut rows = Vec::new();
     println!("| reference | resolution | spp | PSNR (dB) | mean radiance / Tungsten's (R, G, B) | colour pass, s |");
     for reference in references(filter) {
         let (width, height, tungsten) = read_rgb(&reference.image);
         let mut scene = quintet::scene::load(&reference.scene).unwrap();
         scene.camera.resolution = (width as u32, height as u32);
-        let request = Request { color: Some(ColorPass { spp, seed: 1 }), ..Request::default() };
+        let request = Request { color: Some(ColorPass { spp, seed }), ..Request::default() };
         let start = Instant::now();
         let rendered = if blender {
             common::blender().expect("the Blender backend was asked for").render(&scene, request)
@@ -114,8 +115,9 @@ fn compare(filter: Option<&str>, spp: u32, blender: bool) -> Vec<(String, f64, [
 fn renders_as_tungsten_renders() {
     let filter = std::env::var("QUINTET_REFERENCES").ok();
     let spp = std::env::var("QUINTET_REFERENCE_SPP").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
+    let seed = std::env::var("QUINTET_REFERENCE_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
     let blender = std::env::var("QUINTET_REFERENCE_BACKEND").is_ok_and(|b| b == "blender");
-    let rows = compare(filter.as_deref(), spp, blender);
+    let rows = compare(filter.as_deref(), spp, seed, blender);
     if rows.is_empty() {
         eprintln!("note: ../shared/references/ is not here; nothing to compare");
     }
