@@ -329,18 +329,15 @@ pub fn contact_sheet(frames: &[FrameBuffers]) -> image::RgbImage {
     sheet
 }
 
-/// A flow vector as a colour: hue from its direction, saturation from its length.
+/// A flow vector as a colour, in the Middlebury colour coding ([`quintet_contract::flow_colour`]):
+/// hue from its direction on the 55-colour wheel, white at no motion, fully saturated at length
+/// `largest` (darker beyond it).
 pub fn flow_colour(flow: [f32; 2], largest: f32) -> [u8; 3] {
-    let magnitude = (flow[0].hypot(flow[1]) / largest).clamp(0.0, 1.0);
-    let hue = (flow[1].atan2(flow[0]) / std::f32::consts::TAU + 1.0).fract() * 6.0;
-    let x = 1.0 - ((hue % 2.0) - 1.0).abs();
-    let (r, g, b) = match hue as u32 {
-        0 => (1.0, x, 0.0),
-        1 => (x, 1.0, 0.0),
-        2 => (0.0, 1.0, x),
-        3 => (0.0, x, 1.0),
-        4 => (x, 0.0, 1.0),
-        _ => (1.0, 0.0, x),
-    };
-    [r, g, b].map(|c: f32| ((1.0 - magnitude * (1.0 - c)) * 255.0 + 0.5) as u8)
+    quintet_contract::flow_colour::middlebury(flow, largest)
+}
+
+/// A `size` × `size` legend of [`flow_colour`]: each pixel of the disc has the colour of the
+/// flow from the centre to it, saturated at the disc's edge; white outside.
+pub fn flow_legend(size: u32) -> image::RgbImage {
+    image::RgbImage::from_raw(size, size, quintet_contract::flow_colour::legend(size)).expect("size × size RGB")
 }

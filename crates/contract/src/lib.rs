@@ -8,6 +8,7 @@ pub mod channels;
 pub mod constants;
 pub mod exr_read;
 pub mod exr_write;
+pub mod flow_colour;
 pub mod records;
 
 pub use channels::{ChannelGroup, Frames, PixelType};

@@ -51,14 +51,7 @@ fn main() -> anyhow::Result<()> {
     std::fs::create_dir_all(&out)?;
     let path = out.join("progression.png");
     picture.save(&path)?;
-    let mut wheel = image::RgbImage::new(128, 128);
-    let disc = Flow {
-        x: (0..128 * 128).map(|i| (i % 128) as f32 - 63.5).collect(),
-        y: (0..128 * 128).map(|i| (i / 128) as f32 - 63.5).collect(),
-    };
-    for i in 0..128 * 128 {
-        wheel.put_pixel((i % 128) as u32, (i / 128) as u32, image::Rgb(middlebury(&disc, i, 64.0)));
-    }
+    let wheel = image::RgbImage::from_raw(128, 128, quintet_contract::flow_colour::legend(128)).expect("128 × 128 RGB");
     wheel.save(out.join("colour-wheel.png"))?;
     println!(
         "wrote {} ({} rows: first layer + {} added), flow scale {scale:.1} px",
@@ -79,35 +72,8 @@ fn colour(c: &Composite, frame: usize, i: usize) -> [u8; 3] {
     [srgb(c.frames[frame][0][i]), srgb(c.frames[frame][1][i]), srgb(c.frames[frame][2][i])]
 }
 
-/// The Middlebury flow colour of pixel `i` (hue: direction on the 55-colour wheel RY 15,
-/// YG 6, GC 4, CB 11, BM 13, MR 6; saturation: magnitude / `scale`).
+/// The Middlebury flow colour of pixel `i` (quintet's one flow colouring,
+/// `quintet_contract::flow_colour`; saturation: magnitude / `scale`).
 fn middlebury(flow: &Flow, i: usize, scale: f32) -> [u8; 3] {
-    let wheel = colour_wheel();
-    let (u, v) = (flow.x[i] / scale, flow.y[i] / scale);
-    let rad = u.hypot(v);
-    let a = (-v).atan2(-u) / std::f32::consts::PI;
-    let fk = (a + 1.0) / 2.0 * (wheel.len() - 1) as f32;
-    let k0 = fk as usize % wheel.len();
-    let k1 = (k0 + 1) % wheel.len();
-    let f = fk - fk.floor();
-    std::array::from_fn(|c| {
-        let col = ((1.0 - f) * wheel[k0][c] + f * wheel[k1][c]) / 255.0;
-        let col = if rad <= 1.0 { 1.0 - rad * (1.0 - col) } else { col * 0.75 };
-        (255.0 * col) as u8
-    })
-}
-
-/// The 55 colours of the Middlebury wheel.
-fn colour_wheel() -> Vec<[f32; 3]> {
-    let ramp =
-        |n: usize, f: &dyn Fn(f32) -> [f32; 3]| (0..n).map(|i| f(255.0 * i as f32 / n as f32)).collect::<Vec<_>>();
-    [
-        ramp(15, &|t| [255.0, t, 0.0]),
-        ramp(6, &|t| [255.0 - t, 255.0, 0.0]),
-        ramp(4, &|t| [0.0, 255.0, t]),
-        ramp(11, &|t| [0.0, 255.0 - t, 255.0]),
-        ramp(13, &|t| [t, 0.0, 255.0]),
-        ramp(6, &|t| [255.0, 0.0, 255.0 - t]),
-    ]
-    .concat()
+    quintet_contract::flow_colour::middlebury([flow.x[i], flow.y[i]], scale)
 }
