@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 
 use quintet_contract::channels::quintuplet::{self as channels, flow_to};
-use quintet_contract::exr_write::ExrWriter;
+use quintet_contract::exr_write::{ExrWriter, FrameCamera};
 #[cfg(test)]
 use quintet_contract::NO_ID;
 use quintet_contract::{ENVIRONMENT_DEPTH, HALF_MAX};
@@ -32,6 +32,9 @@ pub struct FrameBuffers {
     pub noisy: Option<Vec<[f32; 3]>>,
     /// Motion to other frames of the same sample, in the order they are written.
     pub flows: Vec<FlowBuffer>,
+    /// The frame's camera, recorded in the EXR header (`worldToCamera`, `worldToNDC`,
+    /// intrinsics) when known.
+    pub camera: Option<FrameCamera>,
 }
 
 /// `flow_to_J`: per-pixel motion to frame `to` in pixels, and where it lands visibly.
@@ -124,6 +127,9 @@ impl FrameBuffers {
         }
         if writer.is_empty() {
             bail!("nothing to write: the frame has no buffers");
+        }
+        if let Some(camera) = self.camera {
+            writer = writer.camera(camera);
         }
         writer.write(path)?;
         Ok(stats)

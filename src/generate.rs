@@ -539,8 +539,9 @@ fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<Outcome> {
             format!("the largest visible motion from the first to the last frame is {motion:.3} px"),
         );
     }
-    for (frame, flows) in rendered.frames.iter_mut().zip(flows) {
+    for ((frame, flows), camera) in rendered.frames.iter_mut().zip(flows).zip(&cameras) {
         frame.flows = flows;
+        frame.camera = Some(camera.frame_camera());
     }
     let meta = sample_meta(shared, &rendered, &cameras, &environment, max_flow);
     package::write_sample(&shared.out, &planned.id, &rendered.frames, meta)?;

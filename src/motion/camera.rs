@@ -70,6 +70,19 @@ impl CameraModel {
         })
     }
 
+    /// The camera as the frame's EXR header records it (`quintet_contract::exr_write::FrameCamera`).
+    pub fn frame_camera(&self) -> quintet_contract::exr_write::FrameCamera {
+        quintet_contract::exr_write::FrameCamera {
+            world_to_camera: std::array::from_fn(|r| self.world_to_camera.row(r).to_array()),
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+            width: self.width,
+            height: self.height,
+        }
+    }
+
     /// The 3×3 intrinsics matrix, rows first, as `sample.json` writes it.
     pub fn intrinsics(&self) -> [[f64; 3]; 3] {
         [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
