@@ -116,6 +116,13 @@ struct ExportArgs {
     /// The most samples in one shard [default: no limit but --shard-size].
     #[arg(long)]
     shard_samples: Option<u64>,
+    /// Flow formats: the frame pairs K:J to write, e.g. `2:0,2:4` (frame K's flow to frame J)
+    /// [default: every flow each sample carries, all 20 pairs of a quintuplet]. The flow is
+    /// frame K's `flow_to_J` unchanged: pixels, x right, y down, forward (the pixel centre p of
+    /// frame K is seen at p + flow in frame J), as .flo, KITTI and FlyingThings3D's .pfm expect.
+    /// Files: OUT/<split>/<id>/flow_K_to_J.{flo,png,pfm}, listed in OUT/index.json.
+    #[arg(long, value_parser = quintet::export::flow::parse_pairs)]
+    pairs: Option<Vec<quintet::export::flow::Pair>>,
 }
 
 #[derive(Subcommand)]
@@ -313,7 +320,10 @@ enum Command {
     /// (`<key>.sample.json`, `<key>.frame_0.exr` … unchanged, checked against sample.json's
     /// sha256 on the way), in manifest order. OUT/index.json lists each split's shards with
     /// their samples and sha256. The same dataset and options give byte-identical files;
-    /// rerunning a stopped export keeps its finished shards. See docs/dataset-format.md.
+    /// rerunning a stopped export keeps its finished shards. `--format flo|kitti|pfm`: the
+    /// ground-truth flows of the chosen frame pairs (--pairs) as Middlebury .flo, KITTI 16-bit
+    /// PNG (validity from flow_to_J.V) or PFM files, OUT/<split>/<id>/flow_K_to_J.<ext>; flow
+    /// is in pixels, x right, y down, from frame K to frame J. See docs/dataset-format.md.
     Export(ExportArgs),
     /// Run the shards of a dataset as a Slurm array job on shared storage, and follow them.
     #[command(subcommand)]
@@ -522,6 +532,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         out: args.out,
         format: args.format,
         shard_limits: quintet::export::webdataset::ShardLimits { bytes: args.shard_size, samples: args.shard_samples },
+        pairs: args.pairs,
     };
     let summary = quintet::export::export(&options, &mut |line| eprintln!("{line}"))?;
     emit(&summary)
