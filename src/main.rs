@@ -121,8 +121,8 @@ struct ExportArgs {
     /// frame K's `flow_to_J` unchanged: pixels, x right, y down, forward (the pixel centre p of
     /// frame K is seen at p + flow in frame J), as .flo, KITTI and FlyingThings3D's .pfm expect.
     /// Files: OUT/<split>/<id>/flow_K_to_J.{flo,png,pfm}, listed in OUT/index.json.
-    #[arg(long, value_parser = quintet::export::flow::parse_pairs)]
-    pairs: Option<Vec<quintet::export::flow::Pair>>,
+    #[arg(long, value_name = "K:J,…")]
+    pairs: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -532,7 +532,10 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         out: args.out,
         format: args.format,
         shard_limits: quintet::export::webdataset::ShardLimits { bytes: args.shard_size, samples: args.shard_samples },
-        pairs: args.pairs,
+        pairs: args
+            .pairs
+            .map(|text| quintet::export::flow::parse_pairs(&text).map_err(|e| anyhow::anyhow!("--pairs: {e}")))
+            .transpose()?,
     };
     let summary = quintet::export::export(&options, &mut |line| eprintln!("{line}"))?;
     emit(&summary)
