@@ -102,8 +102,9 @@ pub(super) fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<O
             format!("the largest visible motion from the first to the last frame is {motion:.3} px"),
         );
     }
-    for (frame, flows) in rendered.frames.iter_mut().zip(flows) {
+    for ((frame, flows), camera) in rendered.frames.iter_mut().zip(flows).zip(&cameras) {
         frame.flows = flows;
+        frame.camera = Some(camera.frame_camera());
     }
     write_sample(shared, &rendered, &cameras, &environment, max_flow)?;
     Ok(Outcome::Accepted)
