@@ -20,3 +20,4 @@ pub mod render;
 pub mod scene;
 pub mod study;
 pub mod variant;
+pub mod view;

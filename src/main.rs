@@ -98,6 +98,20 @@ struct SlurmSubmitArgs {
     dry_run: bool,
 }
 
+/// Options of `quintet view`.
+#[derive(clap::Args)]
+struct ViewArgs {
+    /// The dataset folder, finalized (dataset.json, manifest.jsonl, samples/).
+    dataset: PathBuf,
+    /// The gallery folder (created if needed; a rerun updates it) [default: DATASET/gallery].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// A `quintet eval` report folder (report.json, pictures/) whose scores and pictures the
+    /// pages show [default: DATASET/eval when it holds a report.json].
+    #[arg(long, value_name = "DIR")]
+    eval: Option<PathBuf>,
+}
+
 /// Options of `quintet export`.
 #[derive(clap::Args)]
 struct ExportArgs {
@@ -315,6 +329,16 @@ enum Command {
     /// their samples and sha256. The same dataset and options give byte-identical files;
     /// rerunning a stopped export keeps its finished shards. See docs/dataset-format.md.
     Export(ExportArgs),
+    /// Write a static HTML gallery of a dataset that opens in any browser from file:// (no
+    /// server, nothing fetched from outside the folder): DIR/index.html is the overview (the
+    /// card: recipe, counts, rejection reasons as a chart, render time per frame, splits, the
+    /// eval summary; a grid of thumbnails, 200 a page, filtered by scene and split), and
+    /// DIR/samples/<id>/index.html shows one sample: its five frames' colour (sRGB preview
+    /// curve), albedo, normal, depth and id, every flow flow_to_J coloured with a colour-wheel
+    /// legend and magnitude scale, every visibility mask, and its eval scores and picture where
+    /// an eval report covers it. Rerunning updates only the samples whose sample.json or eval
+    /// entry changed (recorded in DIR/state.json).
+    View(ViewArgs),
     /// Run the shards of a dataset as a Slurm array job on shared storage, and follow them.
     #[command(subcommand)]
     Slurm(SlurmCommand),
@@ -366,6 +390,7 @@ fn main() -> ExitCode {
         Command::Contract { json } => contract(json),
         Command::Study(args) => study(args),
         Command::Export(args) => export(args),
+        Command::View(args) => view(args),
         Command::Slurm(command) => slurm(command),
         Command::K8s(K8sCommand::Manifest(args)) => k8s_manifest(args),
         Command::Plan { recipe, frame_core_seconds, tasks, cpus_per_task, json } => {
@@ -512,8 +537,29 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         ));
     } else {
         print_summary(&args.out, &summary);
+        let _ = emit(&format!(
+            "gallery     run `quintet view {}` to browse it (writes {})\n",
+            args.out.display(),
+            args.out.join("gallery").join("index.html").display()
+        ));
     }
     Ok(())
+}
+
+fn view(args: ViewArgs) -> anyhow::Result<()> {
+    let options = quintet::view::ViewOptions { dataset: args.dataset, out: args.out, eval: args.eval };
+    let report = quintet::view::run(&options, |line| eprintln!("{line}"))?;
+    let eval = match &report.eval {
+        Some(dir) => format!(", eval report {}", dir.display()),
+        None => String::new(),
+    };
+    emit(&format!(
+        "gallery     {}: {} sample page(s) written, {} unchanged, {} removed{eval}\n",
+        report.index.display(),
+        report.written,
+        report.kept,
+        report.removed
+    ))
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
