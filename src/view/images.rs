@@ -1,5 +1,5 @@
 //! The pictures of the gallery, from one sample's EXR frames: colour and albedo through the
-//! project's sRGB preview curve ([`crate::frame::tonemap`]), normal, depth, id, every flow
+//! project's sRGB preview curve ([`crate::frame::srgb_preview`]), normal, depth, id, every flow
 //! through [`crate::package::flow_colour`] and every visibility mask; plus the grid's
 //! thumbnails and the flow legend (colour wheel and magnitude scale), drawn with the same
 //! `flow_colour` so the legend always matches the pictures whatever that function's body is.
@@ -8,13 +8,13 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use image::imageops::FilterType;
-use image::{Rgb, RgbImage, Rgba, RgbaImage};
+use image::{Rgb, RgbImage};
 
 use quintet_contract::channels::quintuplet::{self as channels, flow_to};
 use quintet_contract::exr_read::ExrChannels;
 use quintet_contract::NO_ID;
 
-use crate::frame::tonemap;
+use crate::frame::srgb_preview;
 use crate::package::flow_colour;
 
 /// Pictures on a sample page are at most this wide (shrunk by a whole-pixel rule, see
@@ -111,7 +111,7 @@ fn rgb<'a>(frame: &'a ExrChannels, names: &[&str]) -> Option<[&'a [f32]; 3]> {
 /// Linear colour (or albedo) through the preview curve; `None` when the frame lacks it.
 pub fn colour(frame: &ExrChannels, names: &[&str]) -> Option<RgbImage> {
     let [r, g, b] = rgb(frame, names)?;
-    Some(image_from(frame, |i| [tonemap(r[i]), tonemap(g[i]), tonemap(b[i])]))
+    Some(image_from(frame, |i| [srgb_preview(r[i]), srgb_preview(g[i]), srgb_preview(b[i])]))
 }
 
 /// World-space normal as (n + 1) / 2; black where there is no surface (a zero normal).
@@ -198,19 +198,10 @@ pub fn save(image: &RgbImage, path: &Path) -> Result<()> {
     crate::package::write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// The colour wheel: the colour of every flow vector inside the unit disc (edge = the
-/// sample's largest magnitude), x right and y down as flows are; transparent outside.
-pub fn wheel() -> RgbaImage {
-    let c = WHEEL_SIZE as f32 / 2.0;
-    RgbaImage::from_fn(WHEEL_SIZE, WHEEL_SIZE, |x, y| {
-        let v = [(x as f32 + 0.5 - c) / (c - 1.0), (y as f32 + 0.5 - c) / (c - 1.0)];
-        if v[0].hypot(v[1]) > 1.0 {
-            Rgba([0, 0, 0, 0])
-        } else {
-            let [r, g, b] = flow_colour(v, 1.0);
-            Rgba([r, g, b, 255])
-        }
-    })
+/// The colour wheel: [`crate::package::flow_legend`], the one legend of every flow picture
+/// (the edge of the disc = the sample's largest magnitude, x right and y down as flows are).
+pub fn wheel() -> RgbImage {
+    crate::package::flow_legend(WHEEL_SIZE)
 }
 
 /// The magnitude scale: flows pointing right (+x), from 0 on the left to the largest
@@ -218,13 +209,6 @@ pub fn wheel() -> RgbaImage {
 pub fn magnitude_scale() -> RgbImage {
     let (w, h) = SCALE_SIZE;
     RgbImage::from_fn(w, h, |x, _| Rgb(flow_colour([(x as f32 + 0.5) / w as f32, 0.0], 1.0)))
-}
-
-/// Writes an RGBA PNG atomically.
-pub fn save_rgba(image: &RgbaImage, path: &Path) -> Result<()> {
-    let mut bytes = Vec::new();
-    image.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
-    crate::package::write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 #[cfg(test)]
@@ -243,12 +227,12 @@ mod tests {
     #[test]
     fn the_legend_is_drawn_with_flow_colour() {
         let wheel = wheel();
-        assert_eq!(wheel.get_pixel(0, 0)[3], 0, "outside the disc is transparent");
-        // The pixel right of the centre, on the row through it (y = 0).
+        assert_eq!(wheel.get_pixel(0, 0).0, [255; 3], "outside the disc is white");
+        // The pixel right of the centre, on the row through it: a flow pointing right.
         let half = WHEEL_SIZE as f32 / 2.0;
         let right = wheel.get_pixel(WHEEL_SIZE - 2, WHEEL_SIZE / 2);
-        let expected = flow_colour([(WHEEL_SIZE as f32 - 1.5 - half) / (half - 1.0), 0.0], 1.0);
-        assert_eq!([right[0], right[1], right[2]], expected);
+        let expected = flow_colour([WHEEL_SIZE as f32 - 1.5 - half, 0.0], half);
+        assert_eq!(right.0, expected);
         let scale = magnitude_scale();
         assert_eq!(scale.get_pixel(0, 0).0, flow_colour([0.5 / SCALE_SIZE.0 as f32, 0.0], 1.0));
     }

@@ -82,7 +82,7 @@ pub fn run(options: &ViewOptions, progress: impl Fn(&str) + Sync) -> Result<View
     let samples_out = gallery.join("samples");
     std::fs::create_dir_all(&samples_out).with_context(|| format!("cannot create {}", samples_out.display()))?;
     crate::package::write_atomic(&gallery.join("style.css"), html::STYLE.as_bytes())?;
-    images::save_rgba(&images::wheel(), &gallery.join("flow-wheel.png"))?;
+    images::save(&images::wheel(), &gallery.join("flow-wheel.png"))?;
     images::save(&images::magnitude_scale(), &gallery.join("flow-scale.png"))?;
 
     let state_path = gallery.join("state.json");
