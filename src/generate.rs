@@ -13,7 +13,8 @@ use anyhow::{bail, Context, Result};
 use glam::DMat4;
 use serde_json::{json, Value};
 
-use quintet_contract::{RejectionRecord, NO_ID};
+use quintet_contract::records;
+use quintet_contract::{RejectionRecord, SampleRecord, NO_ID};
 
 use crate::frame::{FlowBuffer, FrameBuffers};
 use crate::motion::{self, CameraModel, FrameGeometry};
@@ -359,6 +360,7 @@ async fn render_loop(
 fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) -> Result<()> {
     let scene = &shared.scenes[planned.scene].0.scene.name;
     let record = RejectionRecord {
+        contract_version: quintet_contract::CONTRACT_VERSION,
         details: rejection.details.clone(),
         id: planned.id.clone(),
         reason: rejection.reason.to_string(),
@@ -554,73 +556,86 @@ fn mean_luminance(color: &[[f32; 3]]) -> f64 {
     sum / color.len().max(1) as f64
 }
 
-fn matrix_rows(m: &DMat4) -> Value {
-    json!((0..4).map(|r| m.row(r).to_array()).collect::<Vec<_>>())
+fn matrix_rows(m: &DMat4) -> records::Matrix4 {
+    [0, 1, 2, 3].map(|r| m.row(r).to_array())
 }
 
+/// `sample.json` but its `files` and `stats.clamped_pixels`, which
+/// [`package::write_sample`] fills in as it writes the frames.
 fn sample_meta(
     shared: &Shared,
     rendered: &RenderedVariant,
     cameras: &[CameraModel],
     environment: &[f64],
     max_flow: f32,
-) -> Value {
+) -> SampleRecord {
     let planned = &rendered.planned;
     let (base, split) = &shared.scenes[planned.scene];
     let variant = &rendered.variant;
-    let names: Vec<&str> = variant.objects.iter().map(|o| o.name.as_str()).collect();
-    let frames: Vec<Value> = variant
+    let frames = variant
         .frames
         .iter()
         .zip(cameras)
         .enumerate()
-        .map(|(k, (pose, camera))| {
-            let objects: serde_json::Map<String, Value> =
-                names.iter().zip(&pose.object_to_world).map(|(name, m)| (name.to_string(), matrix_rows(m))).collect();
-            json!({
-                "index": k,
-                "time": pose.time,
-                "camera": {
-                    "position": pose.camera.position.to_array(),
-                    "look_at": pose.camera.look_at.to_array(),
-                    "up": pose.camera.up.to_array(),
-                    "fov_x_deg": pose.camera.fov_x_deg,
-                    "world_to_camera": matrix_rows(&camera.world_to_camera),
-                    "intrinsics": camera.intrinsics(),
-                },
-                "object_to_world": objects,
-            })
+        .map(|(k, (pose, camera))| records::FrameRecord {
+            camera: records::CameraRecord {
+                fov_x_deg: pose.camera.fov_x_deg,
+                intrinsics: camera.intrinsics(),
+                look_at: pose.camera.look_at.to_array(),
+                position: pose.camera.position.to_array(),
+                up: pose.camera.up.to_array(),
+                world_to_camera: matrix_rows(&camera.world_to_camera),
+            },
+            index: k,
+            object_to_world: variant
+                .objects
+                .iter()
+                .zip(&pose.object_to_world)
+                .map(|(object, m)| (object.name.clone(), matrix_rows(m)))
+                .collect(),
+            time: pose.time,
         })
         .collect();
     let recipe = &shared.recipe;
-    json!({
-        "format": quintet_contract::QUINTUPLET_FORMAT,
-        "id": planned.id,
-        "scene": base.scene.name,
-        "variant": planned.variant,
-        "split": split.name(),
-        "seed": planned.seed,
-        "resolution": recipe.resolution,
-        "camera_path": variant.camera_path.name(),
-        "frames": frames,
-        "objects": variant.objects.iter().map(|o| json!({"name": o.name, "source": o.source, "moving": o.moving})).collect::<Vec<_>>(),
-        "randomization": variant.randomization,
-        "render": {
-            "backend": shared.renderer["backend"],
-            "backend_version": shared.renderer["backend_version"],
-            "variant": shared.renderer["variant"],
-            "spp": recipe.spp,
-            "denoiser": if recipe.denoise { json!(format!("oidn 2.5.1 ({})", recipe.denoise_quality)) } else { Value::Null },
-            "seconds_per_frame": rendered.seconds_per_frame,
-            "renderer_messages": rendered.renderer_messages.iter()
-                .map(|(frame, message)| json!({"frame": frame, "message": message}))
-                .collect::<Vec<_>>(),
+    let renderer = |key: &str| shared.renderer[key].as_str().unwrap_or_default().to_string();
+    SampleRecord {
+        camera_path: variant.camera_path.name().into(),
+        contract_version: quintet_contract::CONTRACT_VERSION,
+        files: Default::default(),
+        format: quintet_contract::QUINTUPLET_FORMAT.into(),
+        frames,
+        id: planned.id.clone(),
+        objects: variant
+            .objects
+            .iter()
+            .map(|o| records::ObjectRecord { moving: o.moving, name: o.name.clone(), source: o.source.into() })
+            .collect(),
+        randomization: variant.randomization.clone(),
+        render: records::RenderRecord {
+            backend: renderer("backend"),
+            backend_version: renderer("backend_version"),
+            denoiser: recipe.denoise.then(|| format!("oidn 2.5.1 ({})", recipe.denoise_quality)),
+            renderer_messages: rendered
+                .renderer_messages
+                .iter()
+                .map(|(frame, message)| records::RendererMessage { frame: *frame, message: message.clone() })
+                .collect(),
+            seconds_per_frame: rendered.seconds_per_frame.clone(),
+            spp: recipe.spp,
+            variant: renderer("variant"),
         },
-        "stats": {
-            "environment_fraction": environment.iter().sum::<f64>() / environment.len().max(1) as f64,
-            "max_flow_px": max_flow,
+        resolution: recipe.resolution,
+        scene: base.scene.name.clone(),
+        seed: planned.seed,
+        split: split.name().into(),
+        stats: records::SampleStats {
+            clamped_pixels: 0,
+            environment_fraction: environment.iter().sum::<f64>() / environment.len().max(1) as f64,
+            // As f64, as it was written when this was a JSON map (its shortest f64 digits).
+            max_flow_px: f64::from(max_flow),
         },
-    })
+        variant: planned.variant,
+    }
 }
 
 /// Applies `--shard I/N` text.

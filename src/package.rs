@@ -8,10 +8,14 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use serde_json::{json, Value};
+use serde::Deserialize;
+use serde_json::Value;
 use sha2::{Digest, Sha256};
 
-use quintet_contract::{sample_path, ManifestEntry, RejectionRecord, NO_ID};
+use quintet_contract::records::{
+    self, Counts, FileEntry, Generator, MessageSummary, RendererInfo, SampleRecord, Splits,
+};
+use quintet_contract::{sample_path, DatasetCard, ManifestEntry, RejectionRecord, CONTRACT_VERSION, NO_ID};
 
 use crate::frame::{tonemap, FrameBuffers};
 
@@ -54,27 +58,27 @@ pub fn hex(digest: &[u8]) -> String {
 /// Writes one sample: its frames, preview and `sample.json` (with the files' checksums and
 /// `stats.clamped_pixels`, counted while writing the frames) go
 /// into a temporary folder that is renamed into place only when complete.
-pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: Value) -> Result<u64> {
+pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: SampleRecord) -> Result<u64> {
     let samples = samples_dir(out);
     let tmp = samples.join(format!(".tmp-{id}"));
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp)?;
     }
     std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    let mut files = serde_json::Map::new();
+    let mut files = BTreeMap::new();
     let mut clamped = 0;
     for (k, frame) in frames.iter().enumerate() {
         let name = quintet_contract::frame_file(k);
         clamped += frame.write_exr(&tmp.join(&name))?.clamped_pixels;
         let bytes = std::fs::read(tmp.join(&name))?;
-        files.insert(name, json!({"sha256": sha256_hex(&bytes), "bytes": bytes.len()}));
+        files.insert(name, FileEntry { bytes: bytes.len() as u64, sha256: sha256_hex(&bytes) });
     }
     let preview = contact_sheet(frames);
     preview.save_with_format(tmp.join("preview.png"), image::ImageFormat::Png)?;
     let bytes = std::fs::read(tmp.join("preview.png"))?;
-    files.insert("preview.png".into(), json!({"sha256": sha256_hex(&bytes), "bytes": bytes.len()}));
-    meta["stats"]["clamped_pixels"] = json!(clamped);
-    meta["files"] = Value::Object(files);
+    files.insert("preview.png".into(), FileEntry { bytes: bytes.len() as u64, sha256: sha256_hex(&bytes) });
+    meta.stats.clamped_pixels = clamped;
+    meta.files = files;
     std::fs::write(tmp.join("sample.json"), serde_json::to_vec_pretty(&meta)?)?;
     let target = samples.join(id);
     if target.exists() {
@@ -84,15 +88,25 @@ pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: Val
     Ok(clamped)
 }
 
+/// Reads `DIR/sample.json` through the contract (its version checked: a newer one is a
+/// [`records::VersionError`]).
+pub fn read_sample(dir: &Path) -> Result<SampleRecord> {
+    let path = dir.join("sample.json");
+    let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    records::parse(&bytes, &path.display().to_string())
+}
+
+/// Whether every file `meta` lists in `dir` matches its checksum.
+fn files_match(dir: &Path, meta: &SampleRecord) -> bool {
+    meta.files
+        .iter()
+        .all(|(name, info)| std::fs::read(dir.join(name)).is_ok_and(|bytes| info.sha256 == sha256_hex(&bytes)))
+}
+
 /// Whether `samples/<id>` is complete: its `sample.json` reads and every file matches its
 /// checksum.
 pub fn sample_is_complete(dir: &Path) -> bool {
-    let Ok(text) = std::fs::read(dir.join("sample.json")) else { return false };
-    let Ok(meta) = serde_json::from_slice::<Value>(&text) else { return false };
-    let Some(files) = meta["files"].as_object() else { return false };
-    files.iter().all(|(name, info)| {
-        std::fs::read(dir.join(name)).is_ok_and(|bytes| info["sha256"].as_str() == Some(sha256_hex(&bytes).as_str()))
-    })
+    read_sample(dir).is_ok_and(|meta| files_match(dir, &meta))
 }
 
 /// Records that variant `id` was rejected, with a reason code.
@@ -103,30 +117,22 @@ pub fn write_rejection(out: &Path, record: &RejectionRecord) -> Result<()> {
 /// Reads a `rejected/<id>.json` record.
 fn read_rejection(path: &Path) -> Result<RejectionRecord> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_slice(&bytes).with_context(|| {
-        format!("{} is not a rejection record (docs/dataset-format.md); remove it to redo that variant", path.display())
+    records::parse(&bytes, &path.display().to_string()).with_context(|| {
+        format!("{} is not a rejection record this quintet reads; remove it to redo that variant", path.display())
     })
 }
 
-/// The manifest line of a sample, from its `sample.json` (read from `path`).
-fn manifest_entry(meta: &Value, path: &Path) -> Result<ManifestEntry> {
-    let text = |field: &str| -> Result<String> {
-        meta[field].as_str().map(str::to_string).with_context(|| {
-            format!("{}: `{field}` is {}, expected a string; regenerate the sample", path.display(), meta[field])
-        })
-    };
-    let id = text("id")?;
-    let variant = meta["variant"].as_u64().and_then(|v| u32::try_from(v).ok()).with_context(|| {
-        format!("{}: `variant` is {}, expected a whole number; regenerate the sample", path.display(), meta["variant"])
-    })?;
-    Ok(ManifestEntry {
-        camera_path: text("camera_path")?,
-        path: sample_path(&id),
-        scene: text("scene")?,
-        split: text("split")?,
-        variant,
-        id,
-    })
+/// The manifest line of a sample, from its `sample.json`.
+fn manifest_entry(meta: &SampleRecord) -> ManifestEntry {
+    ManifestEntry {
+        camera_path: meta.camera_path.clone(),
+        contract_version: CONTRACT_VERSION,
+        id: meta.id.clone(),
+        path: sample_path(&meta.id),
+        scene: meta.scene.clone(),
+        split: meta.split.clone(),
+        variant: meta.variant,
+    }
 }
 
 /// Whether variant `id` is already done (kept and verified, or rejected). A sample folder
@@ -139,8 +145,11 @@ pub fn is_done(out: &Path, id: &str) -> Result<bool> {
     if !dir.exists() {
         return Ok(false);
     }
-    if sample_is_complete(&dir) {
-        return Ok(true);
+    match read_sample(&dir) {
+        Ok(meta) if files_match(&dir, &meta) => return Ok(true),
+        // A sample of a newer contract is not redone over: this quintet does not write it.
+        Err(error) if records::is_version_error(&error) => return Err(error),
+        _ => {}
     }
     std::fs::remove_dir_all(&dir).with_context(|| format!("cannot remove the incomplete {}", dir.display()))?;
     Ok(false)
@@ -182,15 +191,30 @@ fn sorted_json_files(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
+/// What `finalize` takes from `plan.json` (the generator's own, written by `generate`).
+#[derive(Deserialize)]
+struct Plan {
+    planned: u64,
+    recipe: Value,
+    renderer: RendererInfo,
+    scene_warnings: BTreeMap<String, Vec<String>>,
+    split: Splits,
+}
+
 /// Rebuilds `manifest.jsonl`, `rejected.jsonl` and `dataset.json` from the sample folders,
 /// the rejection records and `plan.json`.
 pub fn finalize(out: &Path) -> Result<Summary> {
     let plan_path = plan_file(out);
-    let plan: Value = serde_json::from_slice(
+    let plan: Plan = serde_json::from_slice(
         &std::fs::read(&plan_path)
             .with_context(|| format!("{} is missing: is {} a quintet dataset?", plan_path.display(), out.display()))?,
     )
-    .with_context(|| format!("{} is not valid JSON", plan_path.display()))?;
+    .with_context(|| {
+        format!(
+            "{} is not a plan this quintet wrote; run `quintet generate` with the same options again",
+            plan_path.display()
+        )
+    })?;
     let mut ids: Vec<PathBuf> = match std::fs::read_dir(samples_dir(out)) {
         Ok(entries) => entries
             .flatten()
@@ -204,15 +228,19 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     let mut accepted = 0;
     let mut messages = RendererMessages::default();
     for dir in &ids {
-        if !sample_is_complete(dir) {
-            bail!(
+        let redo = || {
+            format!(
                 "{} is incomplete or corrupt; rerun `quintet generate` with the same options to redo it",
                 dir.display()
-            );
-        }
-        let meta_path = dir.join("sample.json");
-        let meta: Value = serde_json::from_slice(&std::fs::read(&meta_path)?)?;
-        manifest.push_str(&serde_json::to_string(&manifest_entry(&meta, &meta_path)?)?);
+            )
+        };
+        let meta = match read_sample(dir) {
+            Err(error) if records::is_version_error(&error) => return Err(error),
+            Err(error) => return Err(error.context(redo())),
+            Ok(meta) if !files_match(dir, &meta) => bail!(redo()),
+            Ok(meta) => meta,
+        };
+        manifest.push_str(&serde_json::to_string(&manifest_entry(&meta))?);
         manifest.push('\n');
         accepted += 1;
         messages.add_sample(&meta);
@@ -221,7 +249,8 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     let mut by_reason: BTreeMap<String, u64> = BTreeMap::new();
     let rejected_files = sorted_json_files(&rejected_dir(out))?;
     for file in &rejected_files {
-        let record = read_rejection(file)?;
+        // The line is written by this build: a record of version 0 has version 1's shape.
+        let record = RejectionRecord { contract_version: CONTRACT_VERSION, ..read_rejection(file)? };
         rejected_lines.push_str(&serde_json::to_string(&record)?);
         *by_reason.entry(record.reason).or_default() += 1;
         rejected_lines.push('\n');
@@ -229,23 +258,32 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     write_atomic(&out.join("manifest.jsonl"), manifest.as_bytes())?;
     write_atomic(&out.join("rejected.jsonl"), rejected_lines.as_bytes())?;
     let summary = Summary {
-        planned: plan["planned"].as_u64().unwrap_or(0),
+        planned: plan.planned,
         accepted,
         rejected: rejected_files.len() as u64,
         rejected_by_reason: by_reason,
     };
-    let card = json!({
-        "format": quintet_contract::QUINTUPLET_FORMAT,
-        "generator": {"name": "quintet", "version": env!("CARGO_PKG_VERSION")},
-        "recipe": plan["recipe"],
-        "seed": plan["recipe"]["seed"],
-        "renderer": plan["renderer"],
-        "split": plan["split"],
-        "scene_warnings": plan["scene_warnings"],
-        "counts": summary,
-        "renderer_messages": messages.card(),
-        "conventions": quintet_contract::channels::conventions(),
-    });
+    let seed = plan.recipe["seed"]
+        .as_u64()
+        .with_context(|| format!("{}: the recipe has no whole-number `seed`", plan_path.display()))?;
+    let card = DatasetCard {
+        contract_version: CONTRACT_VERSION,
+        conventions: quintet_contract::CONVENTIONS.iter().map(|&(name, text)| (name.into(), text.into())).collect(),
+        counts: Counts {
+            accepted: summary.accepted,
+            planned: summary.planned,
+            rejected: summary.rejected,
+            rejected_by_reason: summary.rejected_by_reason.clone(),
+        },
+        format: quintet_contract::QUINTUPLET_FORMAT.into(),
+        generator: Generator { name: "quintet".into(), version: env!("CARGO_PKG_VERSION").into() },
+        recipe: plan.recipe,
+        renderer: plan.renderer,
+        renderer_messages: messages.card(),
+        scene_warnings: plan.scene_warnings,
+        seed,
+        split: plan.split,
+    };
     write_atomic(&out.join("dataset.json"), &serde_json::to_vec_pretty(&card)?)?;
     Ok(summary)
 }
@@ -259,11 +297,11 @@ struct RendererMessages {
 }
 
 impl RendererMessages {
-    fn add_sample(&mut self, meta: &Value) {
-        let id = meta["id"].as_str().unwrap_or_default();
+    fn add_sample(&mut self, meta: &SampleRecord) {
+        let id = meta.id.as_str();
         let mut seen = std::collections::BTreeSet::new();
-        for entry in meta["render"]["renderer_messages"].as_array().into_iter().flatten() {
-            let Some(message) = entry["message"].as_str() else { continue };
+        for entry in &meta.render.renderer_messages {
+            let message = entry.message.as_str();
             let key: String = message.chars().filter(|c| !c.is_ascii_digit()).collect();
             if !seen.insert(key.clone()) {
                 continue;
@@ -274,13 +312,16 @@ impl RendererMessages {
     }
 
     /// Most frequent first.
-    fn card(&self) -> Value {
+    fn card(&self) -> Vec<MessageSummary> {
         let mut rows: Vec<&(String, u64, String)> = self.distinct.values().collect();
         rows.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
-        json!(rows
-            .iter()
-            .map(|(message, samples, first)| json!({"message": message, "samples": samples, "first_sample": first}))
-            .collect::<Vec<_>>())
+        rows.iter()
+            .map(|(message, samples, first)| MessageSummary {
+                first_sample: first.clone(),
+                message: message.clone(),
+                samples: *samples,
+            })
+            .collect()
     }
 }
 

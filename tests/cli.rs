@@ -79,6 +79,7 @@ fn eval_prints_the_table_and_names_the_splits() {
     quintet_interp::synthetic::Scene::occluding_planes(64, 40, 1.0).quintuplet().save(&sample).unwrap();
     let entry = quintet_contract::ManifestEntry {
         camera_path: "move_camera".into(),
+        contract_version: quintet_contract::CONTRACT_VERSION,
         id: "planes-0000".into(),
         path: quintet_contract::sample_path("planes-0000"),
         scene: "planes".into(),

@@ -12,7 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use quintet::package::sha256_hex;
-use quintet_contract::{sample_path, ManifestEntry};
+use quintet_contract::records::{self, FileEntry};
+use quintet_contract::{sample_path, ManifestEntry, SampleRecord, CONTRACT_VERSION};
 use serde_json::{json, Value};
 
 /// The test dataset: (id, split, bytes of frame 0; frame K has K more). One id has a dot and a
@@ -45,19 +46,20 @@ fn write_dataset(dir: &Path) {
     for (id, split, size) in SAMPLES {
         let sample = dir.join("samples").join(id);
         std::fs::create_dir_all(&sample).unwrap();
-        let mut files = serde_json::Map::new();
+        let mut files = BTreeMap::new();
         let names = (0..FRAMES).map(|k| (format!("frame_{k}.exr"), size + k)).chain([("preview.png".into(), 64)]);
         for (name, len) in names {
             let bytes = filler(&format!("{id}/{name}"), len);
             std::fs::write(sample.join(&name), &bytes).unwrap();
-            files.insert(name, json!({"sha256": sha256_hex(&bytes), "bytes": len}));
+            files.insert(name, FileEntry { bytes: len as u64, sha256: sha256_hex(&bytes) });
         }
-        let frames: Vec<Value> = (0..FRAMES).map(|k| json!({"index": k, "time": k as f64 / 4.0})).collect();
-        let meta = json!({"format": "quintuplet/1", "id": id, "split": split, "frames": frames, "files": files});
-        std::fs::write(sample.join("sample.json"), serde_json::to_vec_pretty(&meta).unwrap()).unwrap();
+        let meta = sample_record(id, split, files);
+        // Compact, so that it stays near the size the shard-size test counts on.
+        std::fs::write(sample.join("sample.json"), serde_json::to_vec(&meta).unwrap()).unwrap();
         manifest.push_str(
             &(serde_json::to_string(&ManifestEntry {
                 camera_path: "move_camera".into(),
+                contract_version: CONTRACT_VERSION,
                 id: id.to_string(),
                 path: sample_path(id),
                 scene: "s".into(),
@@ -70,6 +72,52 @@ fn write_dataset(dir: &Path) {
     }
     std::fs::write(dir.join("manifest.jsonl"), manifest).unwrap();
     std::fs::write(dir.join("dataset.json"), r#"{"format": "quintuplet/1"}"#).unwrap();
+}
+
+/// A `sample.json` of the contract with `files`; the rest is placeholders (the exporter
+/// reads only the id, the frames and the files).
+fn sample_record(id: &str, split: &str, files: BTreeMap<String, FileEntry>) -> SampleRecord {
+    let identity = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+    let frames = (0..FRAMES)
+        .map(|k| records::FrameRecord {
+            camera: records::CameraRecord {
+                fov_x_deg: 60.0,
+                intrinsics: [[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]],
+                look_at: [0.0, 0.0, 1.0],
+                position: [0.0; 3],
+                up: [0.0, 1.0, 0.0],
+                world_to_camera: identity,
+            },
+            index: k,
+            object_to_world: BTreeMap::new(),
+            time: k as f64 / 4.0,
+        })
+        .collect();
+    SampleRecord {
+        camera_path: "move_camera".into(),
+        contract_version: CONTRACT_VERSION,
+        files,
+        format: "quintuplet/1".into(),
+        frames,
+        id: id.into(),
+        objects: Vec::new(),
+        randomization: json!({}),
+        render: records::RenderRecord {
+            backend: "mitsuba".into(),
+            backend_version: "3.9.1".into(),
+            denoiser: None,
+            renderer_messages: Vec::new(),
+            seconds_per_frame: vec![0.0; FRAMES],
+            spp: 1,
+            variant: "scalar_rgb".into(),
+        },
+        resolution: [1, 1],
+        scene: "s".into(),
+        seed: 0,
+        split: split.into(),
+        stats: records::SampleStats { clamped_pixels: 0, environment_fraction: 0.0, max_flow_px: 0.0 },
+        variant: 0,
+    }
 }
 
 fn export(dataset: &Path, out: &Path, args: &[&str]) -> Output {
@@ -204,7 +252,7 @@ fn a_shard_ends_before_it_would_pass_the_size() {
     write_dataset(dataset.path());
     let out = tempfile::tempdir().unwrap();
     // The train samples' files are 15 010, 25 010, 3 510 and 5 010 bytes of frames plus about
-    // 1 000 of sample.json: at 20 000 bytes a shard, attic-0001 (larger than that) gets one of
+    // 2 500 of sample.json: at 20 000 bytes a shard, attic-0001 (larger than that) gets one of
     // its own and the last two share one.
     export_ok(dataset.path(), out.path(), &["--shard-size", "20000"]);
     let counts = shard_counts(out.path());

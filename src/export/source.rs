@@ -9,8 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use quintet_contract::QUINTUPLET_FORMAT;
-use serde_json::Value;
+use quintet_contract::{records, SampleRecord, QUINTUPLET_FORMAT};
 
 use crate::package::sha256_hex;
 
@@ -85,13 +84,12 @@ pub fn read_samples(dataset: &Path) -> Result<Vec<Sample>> {
             let bytes = std::fs::read(&path).with_context(|| {
                 format!("cannot read {} (listed in manifest.jsonl as {})", path.display(), entry.id)
             })?;
-            let meta: Value =
-                serde_json::from_slice(&bytes).with_context(|| format!("{} is not valid JSON", path.display()))?;
-            if meta["format"] != QUINTUPLET_FORMAT {
-                bail!("{}: format {}, this quintet exports {QUINTUPLET_FORMAT:?}", path.display(), meta["format"]);
+            let meta: SampleRecord = records::parse(&bytes, &path.display().to_string())?;
+            if meta.format != QUINTUPLET_FORMAT {
+                bail!("{}: format {:?}, this quintet exports {QUINTUPLET_FORMAT:?}", path.display(), meta.format);
             }
-            if meta["id"] != entry.id.as_str() {
-                bail!("{}: id {}, manifest.jsonl says {:?}", path.display(), meta["id"], entry.id);
+            if meta.id != entry.id {
+                bail!("{}: id {:?}, manifest.jsonl says {:?}", path.display(), meta.id, entry.id);
             }
             let frames = frame_records(&meta, &path)?;
             let record = FileRecord { name: META.into(), bytes: bytes.len() as u64, sha256: sha256_hex(&bytes) };
@@ -101,18 +99,17 @@ pub fn read_samples(dataset: &Path) -> Result<Vec<Sample>> {
 }
 
 /// `frame_K.exr` for every entry of `frames`, with the size and sha256 `files` records.
-fn frame_records(meta: &Value, path: &Path) -> Result<Vec<FileRecord>> {
-    let count = meta["frames"].as_array().map_or(0, Vec::len);
+fn frame_records(meta: &SampleRecord, path: &Path) -> Result<Vec<FileRecord>> {
+    let count = meta.frames.len();
     if count == 0 {
         bail!("{}: no `frames`", path.display());
     }
     (0..count)
         .map(|k| {
             let name = quintet_contract::frame_file(k);
-            let entry = &meta["files"][&name];
-            match (entry["bytes"].as_u64(), entry["sha256"].as_str()) {
-                (Some(bytes), Some(sha256)) => Ok(FileRecord { name, bytes, sha256: sha256.to_string() }),
-                _ => bail!("{}: `files` has no bytes and sha256 for {name}", path.display()),
+            match meta.files.get(&name) {
+                Some(entry) => Ok(FileRecord { bytes: entry.bytes, sha256: entry.sha256.clone(), name }),
+                None => bail!("{}: `files` has no bytes and sha256 for {name}", path.display()),
             }
         })
         .collect()

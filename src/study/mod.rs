@@ -243,9 +243,8 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         options.sequence_spp
     ));
     let (recipe, sample_dir) = make_sequence(options, &scene_path, &sequence_dir, &mut progress)?;
-    let sample: Value = serde_json::from_slice(&std::fs::read(sample_dir.join("sample.json"))?)
-        .with_context(|| format!("{} is not valid JSON", sample_dir.join("sample.json").display()))?;
-    let seed = sample["seed"].as_u64().context("sample.json has no seed")?;
+    let sample = crate::package::read_sample(&sample_dir)?;
+    let seed = sample.seed;
 
     // The same variant again, for the middle frame's scene.
     let mut scene = crate::scene::load(&scene_path)?;
@@ -255,11 +254,11 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     let drawn = variant::draw(&base, &recipe, seed)
         .map_err(|r| anyhow::anyhow!("the sequence's variant no longer draws: {}: {}", r.reason, r.details))?;
     let middle = drawn.frame_scene(MIDDLE);
-    let recorded = &sample["frames"][MIDDLE]["camera"]["position"];
+    let recorded = sample.frames.get(MIDDLE).context("the sequence's sample.json has no middle frame")?.camera.position;
     let position = middle.camera.position.to_array();
     ensure!(
-        (0..3).all(|i| recorded[i].as_f64().is_some_and(|v| (v - position[i]).abs() < 1e-9)),
-        "redrawing the variant gave another camera ({position:?}, the sample has {recorded}): draw is not deterministic"
+        (0..3).all(|i| (recorded[i] - position[i]).abs() < 1e-9),
+        "redrawing the variant gave another camera ({position:?}, the sample has {recorded:?}): draw is not deterministic"
     );
 
     progress.say(&format!("starting the {} worker", options.backend.name()));
@@ -377,10 +376,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
             motion_seconds: motion,
         });
     }
-    let sequence_seconds: Vec<f64> = sample["render"]["seconds_per_frame"]
-        .as_array()
-        .map(|a| a.iter().filter_map(Value::as_f64).collect())
-        .unwrap_or_default();
+    let sequence_seconds: Vec<f64> = sample.render.seconds_per_frame.clone();
 
     let wall_seconds = progress.start.elapsed().as_secs_f64();
     let json = study_json(StudyJson {
@@ -511,7 +507,7 @@ struct StudyJson<'a> {
     scene_path: &'a Path,
     scene_name: &'a str,
     renderer: Value,
-    sample: &'a Value,
+    sample: &'a quintet_contract::SampleRecord,
     reference_seconds: f64,
     passes: u32,
     spp: &'a [SppRow],
@@ -598,9 +594,9 @@ fn study_json(s: StudyJson) -> Value {
         "frame": {
             "what": "the middle frame (2) of a sequence drawn as `quintet generate` draws a variant \
                      (quick recipe, the study's resolution, spp and seed)",
-            "sample": s.sample["id"],
-            "variant_seed": s.sample["seed"],
-            "camera_path": s.sample["camera_path"],
+            "sample": s.sample.id,
+            "variant_seed": s.sample.seed,
+            "camera_path": s.sample.camera_path,
         },
         "timing": "seconds as the worker measured each pass, the scene build (load) excluded and \
                    recorded apart; every configuration rendered once untimed first (kernel compilation)",

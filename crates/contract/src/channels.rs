@@ -274,6 +274,7 @@ pub fn conventions() -> serde_json::Value {
 pub fn json() -> serde_json::Value {
     use crate::constants::*;
     serde_json::json!({
+        "contract_version": CONTRACT_VERSION,
         "quintuplet": {
             "format": QUINTUPLET_FORMAT,
             "frame_count": FRAME_COUNT,

@@ -2,6 +2,13 @@
 
 /// The version of the quintuplet format, in every `sample.json` (`format`).
 pub const QUINTUPLET_FORMAT: &str = "quintuplet/1";
+/// The version of the dataset's JSON records this build writes and the newest it reads, as
+/// `contract_version` in every `sample.json`, `dataset.json`, manifest line and rejection
+/// record. A record without the field was written before it existed: version 0, the same
+/// shape as version 1, and read as such. A record of a newer version is refused
+/// ([`crate::records::VersionError`]). Raise it when a record's shape or meaning changes, and say
+/// what changed in docs/dataset-format.md ("Versions").
+pub const CONTRACT_VERSION: u32 = 1;
 /// Frames in a quintuplet: `frame_0.exr` … `frame_4.exr`. Recipes refuse any other count,
 /// since the interpolation crate and the Python loader read exactly these.
 pub const FRAME_COUNT: usize = 5;

@@ -12,4 +12,4 @@ pub mod records;
 
 pub use channels::{ChannelGroup, Frames, PixelType};
 pub use constants::*;
-pub use records::{sample_path, ManifestEntry, RejectionRecord};
+pub use records::{sample_path, DatasetCard, ManifestEntry, RejectionRecord, SampleRecord};

@@ -99,7 +99,8 @@ pub struct Report {
     pub markdown: String,
 }
 
-/// Reads `DATASET/manifest.jsonl`.
+/// Reads `DATASET/manifest.jsonl`, each line through the contract: a line of a newer contract
+/// version is refused, one without a version (written before the field) is read.
 pub fn read_manifest(dataset: &Path) -> Result<Vec<ManifestEntry>> {
     let path = dataset.join("manifest.jsonl");
     let text = std::fs::read_to_string(&path).with_context(|| {
@@ -109,8 +110,7 @@ pub fn read_manifest(dataset: &Path) -> Result<Vec<ManifestEntry>> {
         .enumerate()
         .filter(|(_, line)| !line.trim().is_empty())
         .map(|(number, line)| {
-            serde_json::from_str(line)
-                .with_context(|| format!("{} line {}: not a manifest entry", path.display(), number + 1))
+            quintet_contract::records::parse(line.as_bytes(), &format!("{} line {}", path.display(), number + 1))
         })
         .collect()
 }

@@ -35,6 +35,7 @@ fn dataset(dir: &Path, samples: &[(&str, f32)]) {
         manifest.push_str(
             &(serde_json::to_string(&ManifestEntry {
                 camera_path: "move_camera".into(),
+                contract_version: quintet_contract::CONTRACT_VERSION,
                 id: id.to_string(),
                 path: sample_path(id),
                 scene: "planes".into(),
