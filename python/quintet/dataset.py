@@ -29,6 +29,10 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 FORMAT = "quintuplet/1"
+# The newest `contract_version` of sample.json, dataset.json, manifest and rejection lines this
+# reader knows (crates/contract's CONTRACT_VERSION; tests/test_contract.py holds it to
+# `quintet contract --json`). A record without the field predates it: version 0, same shape.
+CONTRACT_VERSION = 1
 FRAME_COUNT = 5
 NO_ID = 4294967295  # the `id` channel's value where no surface was hit
 
@@ -145,6 +149,20 @@ def read_frame(path, data: Optional[bytes] = None) -> Dict[str, object]:
     return frame
 
 
+def check_version(record: Dict[str, object], path) -> Dict[str, object]:
+    """``record`` unless its ``contract_version`` is newer than this reader's CONTRACT_VERSION
+    (then a FormatError naming ``path``); a record without one predates the field and is read."""
+    found = record.get("contract_version", 0) if isinstance(record, dict) else 0
+    if not isinstance(found, int) or isinstance(found, bool) or found < 0:
+        raise FormatError(f"{path}: contract_version {found!r} is not a whole number")
+    if found > CONTRACT_VERSION:
+        raise FormatError(
+            f"{path}: contract version {found}, but this quintet loader reads contract versions up to "
+            f"{CONTRACT_VERSION} (docs/dataset-format.md, \"Versions\"); install a quintet package that "
+            f"knows version {found}, or generate the dataset again with this one")
+    return record
+
+
 def read_meta(sample_dir) -> Dict[str, object]:
     """Reads ``sample.json`` and checks that its format is the one this reader knows."""
     path = Path(sample_dir) / "sample.json"
@@ -154,8 +172,8 @@ def read_meta(sample_dir) -> Dict[str, object]:
 
 
 def parse_meta(data: bytes, path) -> Dict[str, object]:
-    """``sample.json`` from its bytes (``path`` names it in errors), its format checked."""
-    meta = json.loads(data)
+    """``sample.json`` from its bytes (``path`` names it in errors), its version and format checked."""
+    meta = check_version(json.loads(data), path)
     if meta.get("format") != FORMAT:
         raise FormatError(f"{path}: format {meta.get('format')!r}, this reader knows {FORMAT!r}")
     return meta
@@ -228,7 +246,7 @@ def read_manifest(root) -> List[Dict[str, object]]:
     for number, line in enumerate(path.read_text().splitlines(), start=1):
         if not line.strip():
             continue
-        entry = json.loads(line)
+        entry = check_version(json.loads(line), f"{path}:{number}")
         missing = [key for key in ("id", "scene", "split", "path") if key not in entry]
         if missing:
             raise FormatError(f"{path}:{number}: entry lacks {missing}")
@@ -352,7 +370,7 @@ def check_choice(frames: Sequence[int], keys: Sequence[str]) -> None:
 def _read_card(root: Path) -> Optional[Dict[str, object]]:
     """dataset.json when present (the loader needs only the manifest), else None."""
     path = root / "dataset.json"
-    return json.loads(path.read_text()) if path.is_file() else None
+    return check_version(json.loads(path.read_text()), path) if path.is_file() else None
 
 
 def _check_split(split: str, card, entries, root: Path) -> None:
@@ -473,8 +491,10 @@ def summarize(root) -> Dict[str, object]:
         rejected_path = root / "rejected.jsonl"
         lines = rejected_path.read_text().splitlines() if rejected_path.is_file() else []
         reasons: Dict[str, int] = {}
-        for line in filter(str.strip, lines):
-            reason = json.loads(line).get("reason", "unknown")
+        for number, line in enumerate(lines, start=1):
+            if not line.strip():
+                continue
+            reason = check_version(json.loads(line), f"{rejected_path}:{number}").get("reason", "unknown")
             reasons[reason] = reasons.get(reason, 0) + 1
         counts = {"accepted": len(entries), "rejected": sum(reasons.values()), "rejected_by_reason": reasons}
     return {

@@ -29,6 +29,7 @@ def test_constants(contract):
     assert dataset.FORMAT == quintuplet["format"]
     assert dataset.FRAME_COUNT == quintuplet["frame_count"]
     assert dataset.NO_ID == quintuplet["no_id"]
+    assert dataset.CONTRACT_VERSION == contract["contract_version"]
 
 
 def test_the_loader_reads_every_quintuplet_channel(contract):

@@ -9,6 +9,7 @@ tests fail rather than skip, so that CI cannot pass without running them.
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -18,12 +19,14 @@ import OpenEXR
 import pytest
 
 from quintet.dataset import (
+    CONTRACT_VERSION,
     NO_ID,
     ChecksumError,
     FormatError,
     QuintupletDataset,
     read_frame,
     read_quintuplet,
+    summarize,
     to_chw,
 )
 
@@ -213,6 +216,46 @@ def test_wrong_format_version_is_named(root):
     meta_path.write_text(json.dumps(meta))
     with pytest.raises(FormatError, match=r"'quintuplet/2', this reader knows 'quintuplet/1'"):
         read_quintuplet(meta_path.parent)
+
+
+def _set_version(path: Path, version: int, line: int = None) -> None:
+    """Sets ``contract_version`` of a JSON file, or of one line of a JSON-lines file."""
+    if line is None:
+        record = json.loads(path.read_text())
+        record["contract_version"] = version
+        path.write_text(json.dumps(record, indent=2))
+        return
+    lines = path.read_text().splitlines()
+    record = json.loads(lines[line])
+    record["contract_version"] = version
+    lines[line] = json.dumps(record)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_records_without_a_contract_version_still_load(root):
+    """The fixture's files have no contract_version, as datasets written before it: version 0."""
+    assert "contract_version" not in json.loads((root / "samples" / "kitchen-0000" / "sample.json").read_text())
+    assert QuintupletDataset(root, split="train")[0]["sample"] == "kitchen-0000"
+    assert summarize(root)["counts"]["accepted"] == 2
+    for path in (root / "samples" / "kitchen-0000" / "sample.json", root / "dataset.json"):
+        _set_version(path, CONTRACT_VERSION)
+    _set_version(root / "manifest.jsonl", CONTRACT_VERSION, line=0)
+    assert QuintupletDataset(root, split="train")[0]["sample"] == "kitchen-0000"
+
+
+@pytest.mark.parametrize("file, line", [("samples/kitchen-0000/sample.json", None), ("manifest.jsonl", 0),
+                                        ("dataset.json", None), ("rejected.jsonl", 0)])
+def test_a_newer_contract_version_is_refused_with_the_file_and_versions(root, file, line):
+    newer = CONTRACT_VERSION + 1
+    _set_version(root / file, newer, line)
+    where = re.escape(str(root / file)) + (f":{line + 1}" if line is not None else "")
+    message = rf"{where}: contract version {newer}, but this quintet loader reads contract versions up to {CONTRACT_VERSION}"
+    with pytest.raises(FormatError, match=message):
+        if file == "rejected.jsonl":
+            (root / "dataset.json").unlink()  # the summary counts rejected.jsonl only without a card
+            summarize(root)
+        else:
+            QuintupletDataset(root, split="train")[0]
 
 
 def test_missing_frame_file_is_named(root):
