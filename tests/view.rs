@@ -189,6 +189,7 @@ fn a_ten_thousand_sample_overview_stays_small_and_fast() {
             let id = format!("{scene}-{:04}", i / scenes.len() as u32);
             quintet_contract::ManifestEntry {
                 camera_path: "move_camera".into(),
+                contract_version: quintet_contract::CONTRACT_VERSION,
                 path: quintet_contract::sample_path(&id),
                 id,
                 scene: scene.into(),
