@@ -5,6 +5,7 @@
 //! consistency, both flows splatted to time t, then both keys backward-warped to t and blended
 //! by time and by which key sees each pixel.
 
+use super::mid_warp::warp_and_blend;
 use super::Inputs;
 use crate::flow::{estimate_flow, forward_backward_visibility, project_to_time, FlowSettings, KeySide};
 use crate::image::Image;
@@ -23,18 +24,5 @@ pub(super) fn run(inputs: &Inputs) -> Image {
         &KeySide { image: &b, flow: &backward, visible: &seen_by_a },
         t,
     );
-    Image::from_fn(a.width(), a.height(), 3, |x, y, out| {
-        let (fa, fb) = (mid.to_a.pixel(x, y), mid.to_b.pixel(x, y));
-        let (mut ca, mut cb) = ([0.0; 3], [0.0; 3]);
-        key_a.color.sample_bicubic(x as f32 + fa[0], y as f32 + fa[1], &mut ca);
-        key_b.color.sample_bicubic(x as f32 + fb[0], y as f32 + fb[1], &mut cb);
-        let seen = mid.visible.pixel(x, y);
-        let (mut wa, mut wb) = ((1.0 - t) * seen[0], t * seen[1]);
-        if wa + wb <= 0.0 {
-            (wa, wb) = (1.0 - t, t);
-        }
-        for (o, (ca, cb)) in out.iter_mut().zip(ca.iter().zip(cb)) {
-            *o = (wa * ca + wb * cb) / (wa + wb);
-        }
-    })
+    warp_and_blend(&key_a.color, &key_b.color, &mid, t)
 }

@@ -9,6 +9,7 @@ mod aux_blend;
 mod blend;
 mod color_flow;
 mod features;
+mod mid_warp;
 
 use std::time::Instant;
 
