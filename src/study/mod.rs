@@ -364,8 +364,12 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         let (color, method_seconds) = method.run(&quintuplet, KEYS, MIDDLE)?;
         let result = aces_srgb(&color);
         let (auxiliary, motion) = match method {
-            Method::Blend | Method::ColorFlow => (0.0, 0.0),
-            Method::AuxMv => (auxiliary_seconds, motion_seconds),
+            // The other tasks' methods are not in Method::ALL; their arms say what of the
+            // predicted frame they would need rendered.
+            Method::Blend | Method::ColorFlow | Method::KeyMvWarp | Method::Repeat | Method::MvExtrapolate => {
+                (0.0, 0.0)
+            }
+            Method::AuxMv | Method::AuxMvNext => (auxiliary_seconds, motion_seconds),
             Method::AuxFlow => (auxiliary_seconds, 0.0),
         };
         method_rows.push(MethodRow {

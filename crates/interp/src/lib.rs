@@ -18,5 +18,6 @@ pub mod metrics;
 pub mod predictions;
 pub mod quintuplet;
 pub mod synthetic;
+pub mod task;
 pub mod tonemap;
 pub mod warp;
