@@ -10,6 +10,7 @@ use crate::exr_io::write_color;
 use crate::methods::Method;
 use crate::metrics::Metrics;
 use crate::quintuplet::Quintuplet;
+use crate::task::Task;
 
 /// Options of `quintet metrics`.
 #[derive(Debug, clap::Args)]
@@ -43,7 +44,8 @@ pub fn run_metrics(args: &MetricsArgs) -> Result<()> {
 pub struct InterpArgs {
     /// A sample directory with frame_0.exr … frame_4.exr.
     pub sample_dir: PathBuf,
-    /// The interpolation method.
+    /// The method; the extrapolating ones (repeat, mv-extrapolate, aux-mv-next) read frames
+    /// --frame − 2 and − 1 (and --frame's buffers) and ignore --keys.
     #[arg(long, value_enum, default_value_t = Method::AuxMv)]
     pub method: Method,
     /// The two key frames, comma-separated.
@@ -83,8 +85,18 @@ pub struct EvalArgs {
     /// Report directory: report.json, report.md, pictures/<id>.png (created if needed).
     #[arg(long)]
     pub out: PathBuf,
-    /// The methods, comma-separated; reported cheapest first.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = Method::ALL.to_vec())]
+    /// What is predicted from what. `interpolate`: frames between key frames 0 and 4, with the
+    /// in-between frame's auxiliary buffers (methods blend, color-flow, aux-mv, aux-flow).
+    /// `key-mv`: the same frames from the key frames and what they carry alone, their engine
+    /// motion vectors included, as frame generation in games (blend, color-flow, key-mv-warp).
+    /// `extrapolate`: frame 4 from frames 0-3 and frame 4's auxiliary buffers, never its colour
+    /// (repeat, mv-extrapolate, aux-mv-next); --frames is ignored. The task is recorded in
+    /// report.json (`task`, absent for interpolate) and report.md.
+    #[arg(long, value_enum, default_value_t = Task::Interpolate)]
+    pub task: Task,
+    /// The methods, comma-separated, each fitting --task; reported cheapest first [default:
+    /// every method of --task].
+    #[arg(long, value_enum, value_delimiter = ',')]
     pub methods: Vec<Method>,
     /// The manifest split to evaluate (`train`, `eval`, …), or `all`.
     #[arg(long, default_value = "eval")]
@@ -106,11 +118,12 @@ pub struct EvalArgs {
     pub predictions: Option<PathBuf>,
 }
 
-/// Runs `quintet eval`: progress on stderr, the table and the ordering on stdout.
+/// Runs `quintet eval`: progress on stderr, the task, the table and the ordering on stdout.
 pub fn run_eval(args: &EvalArgs) -> Result<()> {
     let options = EvalOptions {
         dataset: args.dataset.clone(),
         out: args.out.clone(),
+        task: args.task,
         methods: args.methods.clone(),
         split: args.split.clone(),
         frames: args.frames,
@@ -118,8 +131,9 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
         predictions: args.predictions.clone(),
     };
     let report = crate::eval::run(&options, |line| eprintln!("{line}"))?;
+    println!("task: {}", report.task);
     println!("{}", crate::eval::table(&report.methods));
-    println!("{}", crate::eval::ordering_sentence(&report.methods));
+    println!("{}", crate::eval::task_ordering_sentence(report.task, &report.methods));
     println!("report: {}", args.out.join("report.md").display());
     Ok(())
 }

@@ -1,6 +1,7 @@
-//! `quintet eval`: every interpolation method (and a user's predictions) on every quintuplet
-//! of a dataset split, scored against the rendered in-between frames, written as
-//! `report.json`, `report.md` and one picture per sample.
+//! `quintet eval`: every method of a task ([`Task`]: interpolation with the in-between frame's
+//! buffers, interpolation from the keys' motion vectors only, or extrapolation of frame 4), and
+//! a user's predictions, on every quintuplet of a dataset split, scored against the rendered
+//! frames, written as `report.json`, `report.md` and one picture per sample.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -16,6 +17,7 @@ use crate::methods::Method;
 use crate::metrics::Metrics;
 use crate::predictions::Predictions;
 use crate::quintuplet::Quintuplet;
+use crate::task::Task;
 use crate::tonemap::{aces_srgb, TONEMAP_NAME};
 
 /// The key frames every in-between frame is interpolated from.
@@ -50,11 +52,14 @@ pub struct EvalOptions {
     pub dataset: PathBuf,
     /// The report directory (created if needed).
     pub out: PathBuf,
-    /// The methods; evaluated and reported cheapest first whatever the order given.
+    /// The evaluation setting; fixes which methods fit and which frames are scored.
+    pub task: Task,
+    /// The methods, each fitting `task`; evaluated and reported cheapest first whatever the
+    /// order given; empty: every method of the task.
     pub methods: Vec<Method>,
     /// A split name of the manifest, or [`ALL_SPLITS`].
     pub split: String,
-    /// The in-between frames.
+    /// The in-between frames (ignored by [`Task::Extrapolate`], which scores frame 4).
     pub frames: Frames,
     /// Also LPIPS and VMAF, through the Python helper of [`crate::extra_metrics`] (sets up its
     /// venv on first use).
@@ -89,11 +94,13 @@ pub struct Summary {
 /// What [`run`] wrote.
 #[derive(Debug, Clone)]
 pub struct Report {
+    /// The task evaluated.
+    pub task: Task,
     /// The methods, cheapest first, then the predictions, with their summaries.
     pub methods: Vec<(Candidate, Summary)>,
     /// Samples evaluated.
     pub samples: usize,
-    /// The in-between frames of every sample.
+    /// The frames scored of every sample.
     pub frames: Vec<usize>,
     /// The Markdown report (also written to `report.md`).
     pub markdown: String,
@@ -139,7 +146,21 @@ pub fn select_split(entries: Vec<ManifestEntry>, split: &str, manifest: &Path) -
 
 /// The methods cheapest first, each once.
 pub fn cheapest_first(methods: &[Method]) -> Vec<Method> {
-    Method::ALL.into_iter().filter(|m| methods.contains(m)).collect()
+    Method::EVERY.into_iter().filter(|m| methods.contains(m)).collect()
+}
+
+/// `options.methods`, or the task's when empty; fails naming the task's methods if one does not
+/// fit (e.g. aux-mv reads the in-between frame's buffers, which key-mv forbids).
+fn task_methods(options: &EvalOptions) -> Result<Vec<Method>> {
+    let task = options.task;
+    if options.methods.is_empty() {
+        return Ok(task.methods().to_vec());
+    }
+    if let Some(misfit) = options.methods.iter().find(|m| !task.methods().contains(m)) {
+        let fitting: Vec<&str> = task.methods().iter().map(|m| m.name()).collect();
+        bail!("method {misfit} does not fit task {task}; its methods are {}", fitting.join(", "));
+    }
+    Ok(cheapest_first(&options.methods))
 }
 
 /// One candidate's scores on one frame.
@@ -154,8 +175,14 @@ struct Score {
 pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Report> {
     let manifest = options.dataset.join("manifest.jsonl");
     let entries = select_split(read_manifest(&options.dataset)?, &options.split, &manifest)?;
-    let frames = options.frames.indices();
-    let mut methods: Vec<Candidate> = cheapest_first(&options.methods).into_iter().map(Candidate::Method).collect();
+    let task = options.task;
+    ensure!(
+        !(options.extra_metrics && task == Task::Extrapolate),
+        "--extra-metrics scores frame k within the rendered frames k-1, k, k+1; task extrapolate predicts \
+         frame 4, which has no frame after it"
+    );
+    let frames = task.frames(options.frames);
+    let mut methods: Vec<Candidate> = task_methods(options)?.into_iter().map(Candidate::Method).collect();
     if let Some(dir) = &options.predictions {
         progress(&format!("eval: checking the predictions in {}", dir.display()));
         methods.push(Candidate::Predictions(Predictions::check(dir, &options.dataset, &entries, &frames)?));
@@ -180,7 +207,7 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         let dir = options.dataset.join(&entry.path);
         let quintuplet =
             Quintuplet::load(&dir).with_context(|| format!("sample {} of {}", entry.id, manifest.display()))?;
-        let keys_display = KEYS.map(|k| aces_srgb(&quintuplet.frame(k).color));
+        let keys_display = task.shown_inputs().map(|k| aces_srgb(&quintuplet.frame(k).color));
         // The tonemapped rendered frames each sequence's reference triplet needs, as PNGs.
         let mut reference_pngs: BTreeMap<usize, PathBuf> = BTreeMap::new();
         if let Some(job) = job.as_mut() {
@@ -261,7 +288,7 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
     let mut report_json = json!({
         "dataset": options.dataset.display().to_string(),
         "split": options.split,
-        "keys": KEYS,
+        "keys": task.keys(),
         "methods": methods_json(&methods, &summaries),
         "psnr_mean": "mean over the frames with finite PSNR: frames where a method's result equals the reference \
                       (PSNR inf) are left out and counted in psnr_infinite_frames; \"inf\" only if every frame was",
@@ -274,6 +301,10 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
     if let Some(scored) = &scored {
         report_json["extra_metrics"] = extra_settings_json(scored);
     }
+    // The default task leaves the report as it was before tasks existed.
+    if task != Task::Interpolate {
+        report_json["task"] = json!(task.name());
+    }
     let json_path = options.out.join("report.json");
     std::fs::write(&json_path, serde_json::to_string_pretty(&report_json)? + "\n")
         .with_context(|| format!("cannot write {}", json_path.display()))?;
@@ -282,7 +313,7 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
     let markdown = markdown(options, &with_summaries, entries.len(), &frames, scored.as_ref());
     let md_path = options.out.join("report.md");
     std::fs::write(&md_path, &markdown).with_context(|| format!("cannot write {}", md_path.display()))?;
-    Ok(Report { methods: with_summaries, samples: entries.len(), frames, markdown })
+    Ok(Report { task, methods: with_summaries, samples: entries.len(), frames, markdown })
 }
 
 /// Means over frames; PSNR over the finite values only.
@@ -404,18 +435,36 @@ fn markdown(
 ) -> String {
     let frame_list: Vec<String> = frames.iter().map(usize::to_string).collect();
     let mut text = String::new();
-    let _ = writeln!(text, "# Interpolation of {}\n", options.dataset.display());
+    let task = options.task;
+    let (title, prefix, inputs) = match task {
+        Task::Interpolate => {
+            ("Interpolation", String::new(), format!("interpolated from key frames {} and {}", KEYS[0], KEYS[1]))
+        }
+        Task::KeyMv => (
+            "Interpolation from the key frames' motion vectors",
+            format!("Task `{task}`. "),
+            format!(
+                "interpolated from key frames {} and {} and what they carry (colour, auxiliary buffers, their \
+                 motion vectors) alone, nothing of the in-between frames",
+                KEYS[0], KEYS[1]
+            ),
+        ),
+        Task::Extrapolate => (
+            "Extrapolation",
+            format!("Task `{task}`. "),
+            "extrapolated from frames 0–3 and its own auxiliary buffers (not its colour)".to_owned(),
+        ),
+    };
+    let _ = writeln!(text, "# {title} of {}\n", options.dataset.display());
     let _ = writeln!(
         text,
-        "Split `{}`: {samples} sample{}; frame{} {} interpolated from key frames {} and {}. Metrics on colour \
+        "{prefix}Split `{}`: {samples} sample{}; frame{} {} {inputs}. Metrics on colour \
          tonemapped by {TONEMAP_NAME}; means over every evaluated frame (PSNR: over the frames with finite \
          PSNR). Methods cheapest first, then any predictions.\n",
         options.split,
         if samples == 1 { "" } else { "s" },
         if frames.len() == 1 { "" } else { "s" },
         frame_list.join(", "),
-        KEYS[0],
-        KEYS[1]
     );
     text.push_str(&table(methods));
     text.push('\n');
@@ -439,12 +488,17 @@ fn markdown(
             summary.psnr_infinite
         );
     }
-    text.push_str(&ordering_sentence(methods));
+    text.push_str(&task_ordering_sentence(task, methods));
     text.push_str("\n\n");
-    text.push_str(
-        "Pictures (`pictures/<id>.png`): the top row holds the key frames; then one row per in-between frame: \
+    let (top, row) = match task {
+        Task::Interpolate | Task::KeyMv => ("the key frames", "in-between frame"),
+        Task::Extrapolate => ("frames 2 and 3", "extrapolated frame"),
+    };
+    let _ = writeln!(
+        text,
+        "Pictures (`pictures/<id>.png`): the top row holds {top}; then one row per {row}: \
          the rendered reference, then for each method (in the table's order) its result and its error map \
-         (|result − reference| × 4 on tonemapped colour).\n",
+         (|result − reference| × 4 on tonemapped colour)."
     );
     text
 }
@@ -491,6 +545,12 @@ pub fn table(methods: &[(Candidate, Summary)]) -> String {
 
 /// States the PSNR ordering found and whether the expected aux-mv > color-flow > blend holds.
 pub fn ordering_sentence(methods: &[(Candidate, Summary)]) -> String {
+    task_ordering_sentence(Task::Interpolate, methods)
+}
+
+/// States the PSNR ordering found and whether the task's expected ordering
+/// ([`Task::expected_ordering`]) holds.
+pub fn task_ordering_sentence(task: Task, methods: &[(Candidate, Summary)]) -> String {
     let mut ranked: Vec<&(Candidate, Summary)> = methods.iter().collect();
     ranked.sort_by(|a, b| b.1.psnr.total_cmp(&a.1.psnr));
     let mut text = String::from("By mean PSNR, ");
@@ -510,42 +570,37 @@ pub fn ordering_sentence(methods: &[(Candidate, Summary)]) -> String {
         }
         text.push('.');
     }
-    let expected = [Method::AuxMv, Method::ColorFlow, Method::Blend];
+    let expected = task.expected_ordering();
+    let [first, second, third] = expected.map(Method::name);
+    let ordering = format!("{first} > {second} > {third}");
     let psnr_of = |m: Method| methods.iter().find(|(n, _)| *n == Candidate::Method(m)).map(|(_, s)| s.psnr);
     let found: Vec<Option<f64>> = expected.iter().map(|&m| psnr_of(m)).collect();
     if found.iter().any(Option::is_none) {
         let missing: Vec<&str> =
             expected.iter().zip(&found).filter(|(_, f)| f.is_none()).map(|(m, _)| m.name()).collect();
-        let _ = write!(
-            text,
-            " The expected ordering aux-mv > color-flow > blend cannot be checked: {} not evaluated.",
-            missing.join(", ")
-        );
+        let _ =
+            write!(text, " The expected ordering {ordering} cannot be checked: {} not evaluated.", missing.join(", "));
     } else {
-        let [aux, flow, blend] = [found[0].unwrap(), found[1].unwrap(), found[2].unwrap()];
+        let [best, middle, last] = [found[0].unwrap(), found[1].unwrap(), found[2].unwrap()];
         let margins = format!(
-            "aux-mv − color-flow = {} dB, color-flow − blend = {} dB",
-            format_margin(aux - flow),
-            format_margin(flow - blend)
+            "{first} − {second} = {} dB, {second} − {third} = {} dB",
+            format_margin(best - middle),
+            format_margin(middle - last)
         );
-        if aux > flow && flow > blend {
-            let _ = write!(text, " The expected ordering aux-mv > color-flow > blend holds ({margins}).");
+        if best > middle && middle > last {
+            let _ = write!(text, " The expected ordering {ordering} holds ({margins}).");
         } else {
             let mut broken = Vec::new();
-            if aux <= flow {
-                broken.push("aux-mv does not beat color-flow");
+            if best <= middle {
+                broken.push(format!("{first} does not beat {second}"));
             }
-            if flow <= blend {
-                broken.push("color-flow does not beat blend");
+            if middle <= last {
+                broken.push(format!("{second} does not beat {third}"));
             }
-            if aux <= blend {
-                broken.push("aux-mv does not beat blend");
+            if best <= last {
+                broken.push(format!("{first} does not beat {third}"));
             }
-            let _ = write!(
-                text,
-                " The expected ordering aux-mv > color-flow > blend does NOT hold: {} ({margins}).",
-                broken.join("; ")
-            );
+            let _ = write!(text, " The expected ordering {ordering} does NOT hold: {} ({margins}).", broken.join("; "));
         }
     }
     text

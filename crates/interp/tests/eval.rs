@@ -10,6 +10,7 @@ use quintet_interp::image::Image;
 use quintet_interp::methods::Method;
 use quintet_interp::quintuplet::Quintuplet;
 use quintet_interp::synthetic::Scene;
+use quintet_interp::task::Task;
 use quintet_interp::tonemap::{aces_srgb, TONEMAP_NAME};
 use serde_json::Value;
 
@@ -40,6 +41,7 @@ fn options(dataset: &Path, out: &Path, split: &str, frames: Frames) -> EvalOptio
     EvalOptions {
         dataset: dataset.to_owned(),
         out: out.to_owned(),
+        task: Task::Interpolate,
         methods: vec![Method::AuxMv, Method::Blend, Method::ColorFlow],
         split: split.to_owned(),
         frames,
@@ -308,4 +310,127 @@ fn every_unusable_prediction_is_listed_in_one_error() {
         run(&EvalOptions { predictions: Some(temp.path().join("none")), ..options }, |_| {}).unwrap_err()
     );
     assert!(error.contains("none: not a folder; expected DIR/<sample id>/frame_<k>.exr"), "{error}");
+}
+
+#[test]
+fn every_task_reports_its_methods_and_metrics() {
+    let temp = tempfile::tempdir().unwrap();
+    let data = temp.path().join("data");
+    dataset(&data, &[("planes-0000", "eval", 2.0), ("planes-0001", "eval", 1.0)]);
+    for (task, frames, keys) in [
+        (Task::Interpolate, vec![1, 2, 3], vec![0, 4]),
+        (Task::KeyMv, vec![1, 2, 3], vec![0, 4]),
+        (Task::Extrapolate, vec![4], vec![0, 1, 2, 3]),
+    ] {
+        let out = temp.path().join(task.name());
+        let options = EvalOptions { task, methods: Vec::new(), ..options(&data, &out, "eval", Frames::All) };
+        let report = run(&options, |_| {}).unwrap();
+        let names: Vec<&str> = report.methods.iter().map(|(c, _)| c.name()).collect();
+        let expected: Vec<&str> = task.methods().iter().map(|m| m.name()).collect();
+        assert_eq!((report.task, names, report.frames.clone()), (task, expected.clone(), frames.clone()));
+
+        let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+        assert!(!text.contains("NaN") && !text.contains("null"), "{task}: {text}");
+        let json: Value = serde_json::from_str(&text).unwrap();
+        // The default task leaves report.json as it was before tasks.
+        let recorded = if task == Task::Interpolate { Value::Null } else { task.name().into() };
+        assert_eq!(json["task"], recorded, "{task}");
+        assert_eq!(
+            (json["frames"].clone(), json["keys"].clone()),
+            (serde_json::json!(frames), serde_json::json!(keys))
+        );
+        let methods = json["methods"].as_object().unwrap();
+        assert_eq!(methods.len(), expected.len(), "{task}: {methods:?}");
+        for name in &expected {
+            for key in ["psnr", "ssim", "flip", "smape", "seconds_per_frame"] {
+                let value = number(&methods[*name][key]);
+                assert!(value.is_finite() && value >= 0.0, "{task}: {name} {key} = {value}");
+            }
+        }
+        for sample in json["per_sample"].as_array().unwrap() {
+            let scored: Vec<u64> =
+                sample["frames"].as_array().unwrap().iter().map(|f| f["frame"].as_u64().unwrap()).collect();
+            assert_eq!(scored, frames.iter().map(|&k| k as u64).collect::<Vec<_>>());
+        }
+        let picture = image::open(out.join("pictures/planes-0000.png")).unwrap();
+        let columns = 1 + 2 * expected.len();
+        let rows = 1 + frames.len();
+        assert_eq!(
+            (picture.width(), picture.height()),
+            ((columns * 160 + (columns - 1) * 2) as u32, (rows * 96 + (rows - 1) * 2) as u32)
+        );
+
+        let [best, _, baseline] = task.expected_ordering().map(|m| number(&methods[m.name()]["psnr"]));
+        assert!(best > baseline + 3.0, "{task}: {text}");
+        match task {
+            Task::Interpolate => assert!(report.markdown.starts_with("# Interpolation of ")),
+            Task::KeyMv => {
+                assert!(report.markdown.starts_with("# Interpolation from the key frames' motion vectors of "));
+                assert!(report
+                    .markdown
+                    .contains("Task `key-mv`. Split `eval`: 2 samples; frames 1, 2, 3 interpolated"));
+                assert!(
+                    report.markdown.contains("expected ordering key-mv-warp > color-flow > blend"),
+                    "{}",
+                    report.markdown
+                );
+            }
+            Task::Extrapolate => {
+                assert!(report.markdown.starts_with("# Extrapolation of "));
+                assert!(report
+                    .markdown
+                    .contains("Task `extrapolate`. Split `eval`: 2 samples; frame 4 extrapolated from frames 0–3"));
+                assert!(
+                    report.markdown.contains("expected ordering aux-mv-next > mv-extrapolate > repeat"),
+                    "{}",
+                    report.markdown
+                );
+                assert!(report
+                    .markdown
+                    .contains("the top row holds frames 2 and 3; then one row per extrapolated frame"));
+            }
+        }
+    }
+}
+
+#[test]
+fn a_method_outside_its_task_and_extra_metrics_of_extrapolation_are_errors() {
+    let temp = tempfile::tempdir().unwrap();
+    let (data, out) = (temp.path().join("data"), temp.path().join("report"));
+    dataset(&data, &[("planes-0000", "eval", 2.0)]);
+    let base = options(&data, &out, "eval", Frames::Middle);
+    let error =
+        run(&EvalOptions { task: Task::KeyMv, methods: vec![Method::Blend, Method::AuxMv], ..base.clone() }, |_| {})
+            .unwrap_err()
+            .to_string();
+    assert_eq!(error, "method aux-mv does not fit task key-mv; its methods are blend, color-flow, key-mv-warp");
+    let error =
+        run(&EvalOptions { task: Task::Extrapolate, extra_metrics: true, ..base }, |_| {}).unwrap_err().to_string();
+    assert!(error.contains("task extrapolate predicts frame 4, which has no frame after it"), "{error}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn extrapolation_scores_predictions_of_frame_4() {
+    let temp = tempfile::tempdir().unwrap();
+    let (data, out, predicted) = (temp.path().join("data"), temp.path().join("report"), temp.path().join("pred"));
+    dataset(&data, &[("planes-0000", "eval", 2.0)]);
+    let quintuplet = Quintuplet::load(&data.join("samples/planes-0000")).unwrap();
+    std::fs::create_dir_all(predicted.join("planes-0000")).unwrap();
+    write_color(&predicted.join("planes-0000/frame_4.exr"), &quintuplet.frame(3).color).unwrap();
+    let options = EvalOptions {
+        task: Task::Extrapolate,
+        methods: vec![Method::Repeat],
+        predictions: Some(predicted),
+        ..options(&data, &out, "eval", Frames::All)
+    };
+    let report = run(&options, |_| {}).unwrap();
+    let [(_, repeat), (_, predictions)] = report.methods.as_slice() else { panic!("{:?}", report.methods) };
+    // Only the half-float rounding of the written frame differs.
+    assert!(
+        (repeat.psnr - predictions.psnr).abs() < 0.05,
+        "repeat {} dB, predictions {} dB",
+        repeat.psnr,
+        predictions.psnr
+    );
 }

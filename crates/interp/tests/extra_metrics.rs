@@ -11,6 +11,7 @@ use quintet_contract::{sample_path, ManifestEntry};
 use quintet_interp::eval::{run, EvalOptions, Frames};
 use quintet_interp::methods::Method;
 use quintet_interp::synthetic::Scene;
+use quintet_interp::task::Task;
 use serde_json::Value;
 
 fn enabled() -> bool {
@@ -63,6 +64,7 @@ fn lpips_and_vmaf_join_the_report() {
     let options = EvalOptions {
         dataset: data,
         out: out.clone(),
+        task: Task::Interpolate,
         methods: vec![Method::Blend, Method::AuxMv],
         split: "eval".into(),
         frames: Frames::All,
