@@ -313,11 +313,12 @@ enum Command {
     /// EXR colour is tonemapped by the fixed operator first, PNG is taken as it is.
     Metrics(quintet_interp::cli::MetricsArgs),
     /// Interpolate a frame of a quintuplet from two key frames (and, for the aux methods, the
-    /// in-between frame's auxiliary buffers).
+    /// in-between frame's auxiliary buffers), or extrapolate it from the two frames before it.
     Interp(quintet_interp::cli::InterpArgs),
-    /// Run every interpolation method (and, with --predictions, your model's frames) on every
-    /// quintuplet of a dataset split and write DIR/report.json, DIR/report.md (the table) and
-    /// DIR/pictures/<id>.png.
+    /// Run every method of a task (--task: interpolation with the in-between frame's buffers,
+    /// interpolation from the key frames' motion vectors alone, or extrapolation of frame 4)
+    /// and, with --predictions, your model's frames, on every quintuplet of a dataset split and
+    /// write DIR/report.json, DIR/report.md (the table) and DIR/pictures/<id>.png.
     Eval(quintet_interp::cli::EvalArgs),
     /// Generate the layered synthetic optical-flow data set (supplementary Algorithm 1) as
     /// files, or stream it to a training job (`--stream`).

@@ -115,4 +115,34 @@ fn eval_prints_the_table_and_names_the_splits() {
         .unwrap();
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("splits present: eval (1)"));
+
+    let output = quintet()
+        .arg("eval")
+        .arg(data.path())
+        .arg("--out")
+        .arg(out.path())
+        .args(["--task", "extrapolate"])
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    assert!(output.status.success(), "{stderr}");
+    assert!(stdout.starts_with("task: extrapolate\n"), "{stdout}");
+    assert!(["| repeat |", "| mv-extrapolate |", "| aux-mv-next |"].iter().all(|row| stdout.contains(row)), "{stdout}");
+    let report = std::fs::read_to_string(out.path().join("report.json")).unwrap();
+    assert!(report.contains("\"task\": \"extrapolate\""), "{report}");
+
+    let output = quintet()
+        .arg("eval")
+        .arg(data.path())
+        .arg("--out")
+        .arg(out.path())
+        .args(["--task", "key-mv", "--methods", "aux-mv"])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("method aux-mv does not fit task key-mv"));
+
+    let help = quintet().args(["eval", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(help.contains("--task <TASK>") && help.contains("key-mv") && help.contains("extrapolate"), "{help}");
 }
