@@ -198,13 +198,33 @@ fn a_ten_thousand_sample_overview_stays_small_and_fast() {
             }
         })
         .collect();
-    let card = serde_json::json!({
-        "format": "quintuplet/1",
-        "recipe": {"name": "large", "resolution": [1280, 780], "spp": 1024, "frames": 5},
-        "counts": {"planned": 12000, "accepted": 10000, "rejected": 2000,
-                   "rejected_by_reason": {"too_little_motion": 1500, "camera_path_crosses_surface": 500}},
-        "split": {"train": ["kitchen", "living-room", "bathroom"], "eval": ["study"]},
-    });
+    use quintet_contract::records::{Counts, DatasetCard, Generator, RendererInfo, Splits};
+    let strings = |names: &[&str]| names.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+    let card = DatasetCard {
+        contract_version: quintet_contract::CONTRACT_VERSION,
+        conventions: BTreeMap::new(),
+        counts: Counts {
+            planned: 12000,
+            accepted: 10000,
+            rejected: 2000,
+            rejected_by_reason: BTreeMap::from([
+                ("too_little_motion".into(), 1500),
+                ("camera_path_crosses_surface".into(), 500),
+            ]),
+        },
+        format: "quintuplet/1".into(),
+        generator: Generator { name: "quintet".into(), version: env!("CARGO_PKG_VERSION").into() },
+        recipe: serde_json::json!({"name": "large", "resolution": [1280, 780], "spp": 1024, "frames": 5}),
+        renderer: RendererInfo {
+            backend: "mitsuba".into(),
+            backend_version: "3.9.1".into(),
+            variant: "llvm_ad_rgb".into(),
+        },
+        renderer_messages: Vec::new(),
+        scene_warnings: BTreeMap::new(),
+        seed: 7,
+        split: Splits { eval: strings(&["study"]), train: strings(&["kitchen", "living-room", "bathroom"]) },
+    };
     let summaries: BTreeMap<String, SampleSummary> = manifest
         .iter()
         .map(|e| {

@@ -67,6 +67,11 @@ pub fn cell(value: &Value) -> String {
     }
 }
 
+/// A typed record (or part of one) as JSON, for [`json_details`].
+pub fn to_json(value: &impl serde::Serialize) -> Value {
+    serde_json::to_value(value).expect("a record serializes")
+}
+
 /// A table: a header row and rows of cells that are already HTML.
 pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
     let mut html = String::from("<table>");

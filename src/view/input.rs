@@ -1,7 +1,9 @@
-//! What the gallery is made from: a finalized dataset's card (`dataset.json`, read as a JSON
-//! value so that fields other sessions add still show), its `manifest.jsonl` (the contract's
-//! [`ManifestEntry`]), and the `quintet eval` report beside it when there is one
-//! (`report.json` and `pictures/<id>.png`, see `crates/interp/src/eval.rs`).
+//! What the gallery is made from: a finalized dataset's card (`dataset.json`, the contract's
+//! [`DatasetCard`], so that a card of a newer contract version is refused rather than shown
+//! wrongly), its `manifest.jsonl` (the contract's [`ManifestEntry`]), and the `quintet eval`
+//! report beside it when there is one (`report.json` and `pictures/<id>.png`, see
+//! `crates/interp/src/eval.rs`). Each sample's `sample.json` is read as it is shown, as the
+//! contract's [`SampleRecord`](quintet_contract::SampleRecord) (`super::run`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -9,13 +11,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
 
-use quintet_contract::ManifestEntry;
+use quintet_contract::{records, DatasetCard, ManifestEntry};
 
 /// A dataset as the gallery reads it.
 pub struct Dataset {
     pub dir: PathBuf,
     /// `dataset.json`.
-    pub card: Value,
+    pub card: DatasetCard,
     /// `manifest.jsonl`, in its order.
     pub manifest: Vec<ManifestEntry>,
     pub eval: Option<EvalReport>,
@@ -53,7 +55,8 @@ pub fn load(dir: &Path, eval: Option<&Path>) -> Result<Dataset> {
             dir.display()
         );
     }
-    let card = read_json(&card_path)?;
+    let bytes = std::fs::read(&card_path).with_context(|| format!("cannot read {}", card_path.display()))?;
+    let card: DatasetCard = records::parse(&bytes, &card_path.display().to_string())?;
     let manifest = quintet_interp::eval::read_manifest(dir)?;
     let eval_dir = match eval {
         Some(eval) => {

@@ -29,6 +29,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use quintet_contract::{records, SampleRecord};
 use rayon::prelude::*;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -113,8 +114,7 @@ pub fn run(options: &ViewOptions, progress: impl Fn(&str) + Sync) -> Result<View
                 let kept = SampleState { sample_json: stamp, ..previous.clone() };
                 return Ok((entry.id.clone(), kept, false));
             }
-            let meta: Value =
-                serde_json::from_slice(&text).with_context(|| format!("{} is not valid JSON", meta_path.display()))?;
+            let meta: SampleRecord = records::parse(&text, &meta_path.display().to_string())?;
             let input = sample::SampleInput {
                 entry,
                 meta: &meta,
@@ -168,4 +168,58 @@ pub fn run(options: &ViewOptions, progress: impl Fn(&str) + Sync) -> Result<View
     };
     state.save(&state_path)?;
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quintet_contract::CONTRACT_VERSION;
+    use serde_json::json;
+
+    /// A sample.json of a newer contract version makes `quintet view` fail with the contract's
+    /// message (which file, which version, what to do), rather than show it wrongly.
+    #[test]
+    fn a_newer_sample_json_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let dataset = dir.path().join("data");
+        let card = json!({
+            "contract_version": CONTRACT_VERSION,
+            "conventions": {},
+            "counts": {"accepted": 1, "planned": 1, "rejected": 0, "rejected_by_reason": {}},
+            "format": quintet_contract::QUINTUPLET_FORMAT,
+            "generator": {"name": "quintet", "version": env!("CARGO_PKG_VERSION")},
+            "recipe": {"name": "newer"},
+            "renderer": {"backend": "mitsuba", "backend_version": "3.9.1", "variant": "llvm_ad_rgb"},
+            "renderer_messages": [],
+            "scene_warnings": {},
+            "seed": 7,
+            "split": {"eval": [], "train": ["kitchen"]},
+        });
+        let entry = quintet_contract::ManifestEntry {
+            camera_path: "move_camera".into(),
+            contract_version: CONTRACT_VERSION,
+            id: "kitchen-0000".into(),
+            path: quintet_contract::sample_path("kitchen-0000"),
+            scene: "kitchen".into(),
+            split: "train".into(),
+            variant: 0,
+        };
+        std::fs::create_dir_all(dataset.join(&entry.path)).unwrap();
+        std::fs::write(dataset.join("dataset.json"), serde_json::to_vec_pretty(&card).unwrap()).unwrap();
+        std::fs::write(dataset.join("manifest.jsonl"), format!("{}\n", serde_json::to_string(&entry).unwrap()))
+            .unwrap();
+        let newer = CONTRACT_VERSION + 1;
+        assert_eq!(newer, 2);
+        let sample_json = dataset.join(&entry.path).join("sample.json");
+        std::fs::write(&sample_json, format!(r#"{{"contract_version": {newer}, "id": "kitchen-0000"}}"#)).unwrap();
+
+        let options = ViewOptions { dataset: dataset.clone(), out: None, eval: None };
+        let error = run(&options, |_| {}).unwrap_err();
+        assert!(quintet_contract::records::is_version_error(&error), "{error:#}");
+        let message = format!("{error:#}");
+        let expected =
+            quintet_contract::records::VersionError { file: sample_json.display().to_string(), found: newer };
+        assert!(message.contains(&expected.to_string()), "{message}");
+        assert!(message.contains("contract version 2") && message.contains("a quintet that knows"), "{message}");
+    }
 }

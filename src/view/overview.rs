@@ -9,6 +9,7 @@
 
 use std::collections::BTreeMap;
 
+use quintet_contract::DatasetCard;
 use serde_json::{json, Value};
 
 use super::html::{self, cell, escape, number};
@@ -18,7 +19,8 @@ use super::state::SampleSummary;
 /// Thumbnails on one page of the grid.
 pub const PER_PAGE: usize = 200;
 
-/// Fields of the card laid out by this page; any other is shown as JSON.
+/// Fields of the card laid out by this page; any other (of the card as [`DatasetCard`] writes
+/// it back) is shown as JSON.
 const LAID_OUT: [&str; 10] = [
     "format",
     "generator",
@@ -64,39 +66,35 @@ pub fn bars(items: &[(String, f64)], decimals: usize, unit: &str) -> String {
     svg
 }
 
-fn header(card: &Value) -> String {
-    let recipe = &card["recipe"];
-    let renderer = &card["renderer"];
+fn header(card: &DatasetCard) -> String {
+    let recipe = &card.recipe;
+    let renderer = &card.renderer;
     format!(
         "<h1>Dataset {}</h1>\n<p>{} · generator {} {} · renderer {} {} ({}) · seed {} · {} × {} px, {} spp</p>\n",
         cell(&recipe["name"]),
-        cell(&card["format"]),
-        cell(&card["generator"]["name"]),
-        cell(&card["generator"]["version"]),
-        cell(&renderer["backend"]),
-        cell(&renderer["backend_version"]),
-        cell(&renderer["variant"]),
-        cell(&card["seed"]),
+        escape(&card.format),
+        escape(&card.generator.name),
+        escape(&card.generator.version),
+        escape(&renderer.backend),
+        escape(&renderer.backend_version),
+        escape(&renderer.variant),
+        card.seed,
         cell(&recipe["resolution"][0]),
         cell(&recipe["resolution"][1]),
         cell(&recipe["spp"]),
     )
 }
 
-fn counts(card: &Value) -> String {
-    let counts = &card["counts"];
+fn counts(card: &DatasetCard) -> String {
+    let counts = &card.counts;
     let mut html = String::from("<h2>Counts</h2>\n");
     html.push_str(&html::table(
         &["planned", "accepted", "rejected"],
-        &[vec![cell(&counts["planned"]), cell(&counts["accepted"]), cell(&counts["rejected"])]],
+        &[vec![counts.planned.to_string(), counts.accepted.to_string(), counts.rejected.to_string()]],
     ));
     html.push_str("<h2>Rejection reasons</h2>\n");
-    let mut reasons: Vec<(String, f64)> = counts["rejected_by_reason"]
-        .as_object()
-        .into_iter()
-        .flatten()
-        .map(|(reason, n)| (reason.clone(), n.as_f64().unwrap_or(0.0)))
-        .collect();
+    let mut reasons: Vec<(String, f64)> =
+        counts.rejected_by_reason.iter().map(|(reason, &n)| (reason.clone(), n as f64)).collect();
     reasons.sort_by(|a, b| b.1.total_cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
     if reasons.is_empty() {
         html.push_str("<p>No variant was rejected.</p>\n");
@@ -150,19 +148,16 @@ fn splits(dataset: &Dataset) -> String {
     for entry in &dataset.manifest {
         *per_split.entry(&entry.split).or_default().entry(&entry.scene).or_default() += 1;
     }
-    let card_split = dataset.card["split"].as_object().cloned().unwrap_or_default();
+    let card_split = &dataset.card.split;
+    let card_split: BTreeMap<&str, &[String]> =
+        BTreeMap::from([("eval", card_split.eval.as_slice()), ("train", card_split.train.as_slice())]);
     let names: std::collections::BTreeSet<String> =
-        card_split.keys().cloned().chain(per_split.keys().map(|s| s.to_string())).collect();
+        card_split.keys().map(|s| s.to_string()).chain(per_split.keys().map(|s| s.to_string())).collect();
     let rows: Vec<Vec<String>> = names
         .iter()
         .map(|split| {
-            let scenes: Vec<String> = card_split
-                .get(split)
-                .and_then(Value::as_array)
-                .into_iter()
-                .flatten()
-                .filter_map(|s| s.as_str().map(escape))
-                .collect();
+            let scenes: Vec<String> =
+                card_split.get(split.as_str()).copied().unwrap_or_default().iter().map(|s| escape(s)).collect();
             let accepted = per_split.get(split.as_str());
             let per_scene: Vec<String> =
                 accepted.into_iter().flatten().map(|(scene, n)| format!("{} {n}", escape(scene))).collect();
@@ -178,8 +173,8 @@ fn splits(dataset: &Dataset) -> String {
     html
 }
 
-fn recipe(card: &Value) -> String {
-    let recipe = &card["recipe"];
+fn recipe(card: &DatasetCard) -> String {
+    let recipe = &card.recipe;
     let keys = ["frames", "variants_per_scene", "resolution", "spp", "denoise", "denoise_quality", "keep_noisy"];
     let rows: Vec<Vec<String>> = keys.iter().map(|k| vec![escape(k), cell(&recipe[k])]).collect();
     let mut html = String::from("<h2>Recipe</h2>\n");
@@ -217,19 +212,22 @@ fn eval(dataset: &Dataset) -> String {
     )
 }
 
-fn other_fields(card: &Value) -> String {
+fn other_fields(card: &DatasetCard) -> String {
     let mut html = String::new();
-    if card["scene_warnings"].as_object().is_some_and(|w| !w.is_empty())
-        || card["scene_warnings"].as_array().is_some_and(|w| !w.is_empty())
-    {
-        html.push_str(&html::json_details("scene warnings", &card["scene_warnings"]));
+    if !card.scene_warnings.is_empty() {
+        html.push_str(&html::json_details("scene warnings", &html::to_json(&card.scene_warnings)));
     }
-    if card["renderer_messages"].as_array().is_some_and(|m| !m.is_empty()) {
-        html.push_str(&html::json_details("renderer messages", &card["renderer_messages"]));
+    if !card.renderer_messages.is_empty() {
+        html.push_str(&html::json_details("renderer messages", &html::to_json(&card.renderer_messages)));
     }
-    html.push_str(&html::json_details("conventions", &card["conventions"]));
+    html.push_str(&html::json_details("conventions", &html::to_json(&card.conventions)));
+    // The fields not laid out above (today `contract_version`), as the card writes them back;
+    // but version 0, a card written before the field, shows none, as its file has none.
+    let unversioned = card.contract_version == 0;
+    let card = html::to_json(card);
+    let hidden = |key: &str| LAID_OUT.contains(&key) || (unversioned && key == "contract_version");
     for (key, value) in card.as_object().into_iter().flatten() {
-        if !LAID_OUT.contains(&key.as_str()) {
+        if !hidden(key) {
             html.push_str(&html::json_details(key, value));
         }
     }
@@ -328,6 +326,6 @@ pub fn page(dataset: &Dataset, summaries: &BTreeMap<String, SampleSummary>) -> S
     body.push_str(&recipe(card));
     body.push_str(&other_fields(card));
     body.push_str(&grid(dataset));
-    let title = format!("quintet dataset {}", card["recipe"]["name"].as_str().unwrap_or(""));
+    let title = format!("quintet dataset {}", card.recipe["name"].as_str().unwrap_or(""));
     html::page(&title, "", &body)
 }

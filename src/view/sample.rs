@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use serde_json::Value;
 
 use quintet_contract::channels::quintuplet as channels;
-use quintet_contract::{ManifestEntry, FRAME_COUNT};
+use quintet_contract::{ManifestEntry, SampleRecord, FRAME_COUNT};
 
 use super::html::{self, cell, escape, number};
 use super::images::{self, Frames, Kind};
@@ -20,7 +20,7 @@ use super::state::SampleSummary;
 pub struct SampleInput<'a> {
     pub entry: &'a ManifestEntry,
     /// Its `sample.json`.
-    pub meta: &'a Value,
+    pub meta: &'a SampleRecord,
     /// `DATASET/samples/<id>`.
     pub dir: &'a Path,
     /// Its entry of the eval report's `per_sample`, and the report's picture of it.
@@ -28,13 +28,12 @@ pub struct SampleInput<'a> {
 }
 
 /// The overview's summary of a sample, from its `sample.json`.
-pub fn summary(meta: &Value) -> SampleSummary {
-    let seconds = meta["render"]["seconds_per_frame"].as_array().into_iter().flatten();
-    let resolution = |i: usize| meta["resolution"][i].as_u64().and_then(|v| u32::try_from(v).ok()).unwrap_or(0);
+pub fn summary(meta: &SampleRecord) -> SampleSummary {
+    let finite = |v: &f64| v.is_finite();
     SampleSummary {
-        seconds_per_frame: seconds.filter_map(Value::as_f64).filter(|s| s.is_finite()).collect(),
-        resolution: [resolution(0), resolution(1)],
-        max_flow_px: meta["stats"]["max_flow_px"].as_f64().filter(|v| v.is_finite()).unwrap_or(0.0),
+        seconds_per_frame: meta.render.seconds_per_frame.iter().copied().filter(finite).collect(),
+        resolution: meta.resolution,
+        max_flow_px: Some(meta.stats.max_flow_px).filter(finite).unwrap_or(0.0),
     }
 }
 
@@ -129,9 +128,9 @@ pub fn write(input: &SampleInput, out: &Path) -> Result<()> {
     crate::package::write_atomic(&out.join("index.html"), html::page(id, "../../", &body).as_bytes())
 }
 
-fn frame_header(meta: &Value, n: usize) -> Vec<String> {
+fn frame_header(meta: &SampleRecord, n: usize) -> Vec<String> {
     (0..n)
-        .map(|k| match meta["frames"][k]["time"].as_f64() {
+        .map(|k| match meta.frames.get(k).map(|f| f.time) {
             Some(t) => format!("frame {k} (t = {})", number(t, 3)),
             None => format!("frame {k}"),
         })
@@ -160,39 +159,30 @@ fn matrix(kind: &str, pictures: &[Vec<Option<Picture>>]) -> String {
     html
 }
 
-fn info(meta: &Value, entry: &ManifestEntry) -> String {
-    let render = &meta["render"];
-    let stats = &meta["stats"];
-    let objects = meta["objects"].as_array().cloned().unwrap_or_default();
-    let moving: Vec<String> = objects
-        .iter()
-        .filter(|o| o["moving"].as_bool() == Some(true))
-        .filter_map(|o| o["name"].as_str().map(escape))
-        .collect();
-    let seconds: Vec<String> = render["seconds_per_frame"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .map(|s| number(s.as_f64().unwrap_or(f64::NAN), 2))
-        .collect();
+fn info(meta: &SampleRecord, entry: &ManifestEntry) -> String {
+    let render = &meta.render;
+    let stats = &meta.stats;
+    let objects = &meta.objects;
+    let moving: Vec<String> = objects.iter().filter(|o| o.moving).map(|o| escape(&o.name)).collect();
+    let seconds: Vec<String> = render.seconds_per_frame.iter().map(|&s| number(s, 2)).collect();
     let row = |name: &str, value: String| vec![escape(name), value];
     let rows = vec![
         row("scene", escape(&entry.scene)),
         row("split", escape(&entry.split)),
         row("variant", entry.variant.to_string()),
         row("camera path", escape(&entry.camera_path)),
-        row("seed", cell(&meta["seed"])),
-        row("resolution", format!("{} × {}", cell(&meta["resolution"][0]), cell(&meta["resolution"][1]))),
+        row("seed", meta.seed.to_string()),
+        row("resolution", format!("{} × {}", meta.resolution[0], meta.resolution[1])),
         row(
             "renderer",
-            format!("{} {} ({})", cell(&render["backend"]), cell(&render["backend_version"]), cell(&render["variant"])),
+            format!("{} {} ({})", escape(&render.backend), escape(&render.backend_version), escape(&render.variant)),
         ),
-        row("spp", cell(&render["spp"])),
-        row("denoiser", cell(&render["denoiser"])),
+        row("spp", render.spp.to_string()),
+        row("denoiser", render.denoiser.as_deref().map_or_else(|| "–".to_owned(), escape)),
         row("seconds per frame", seconds.join(", ")),
-        row("clamped pixels", cell(&stats["clamped_pixels"])),
-        row("environment fraction", cell(&stats["environment_fraction"])),
-        row("largest flow (px)", cell(&stats["max_flow_px"])),
+        row("clamped pixels", stats.clamped_pixels.to_string()),
+        row("environment fraction", number(stats.environment_fraction, 4)),
+        row("largest flow (px)", number(stats.max_flow_px, 4)),
         row("objects", format!("{} ({} moving: {})", objects.len(), moving.len(), moving.join(", "))),
     ];
     html::table(&["", ""], &rows)
@@ -301,12 +291,12 @@ fn page_body(
     if let Some((entry, _)) = input.eval {
         body.push_str(&eval_section(entry, eval_picture));
     }
-    let messages = &meta["render"]["renderer_messages"];
-    if messages.as_array().is_some_and(|m| !m.is_empty()) {
+    let messages = &meta.render.renderer_messages;
+    if !messages.is_empty() {
         body.push_str("<h2>Renderer messages</h2>\n");
-        body.push_str(&html::json_details("messages", messages));
+        body.push_str(&html::json_details("messages", &html::to_json(messages)));
     }
     body.push_str("<h2>Randomization</h2>\n");
-    body.push_str(&html::json_details("every value drawn for this variant", &meta["randomization"]));
+    body.push_str(&html::json_details("every value drawn for this variant", &meta.randomization));
     body
 }
