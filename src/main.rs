@@ -261,8 +261,8 @@ struct StudyArgs {
     /// variant that passes generate's filters is studied.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Keep the sequence's dataset (EXR frames with exact flows) in OUT/sequence instead of a
-    /// temporary folder.
+    /// Also write the sequence (EXR frames with exact flows, sample.json) as `quintet generate`
+    /// writes a sample, into OUT/sequence/samples/ (the study itself keeps it in memory).
     #[arg(long)]
     keep_sequence: bool,
     /// Renderer of every frame.

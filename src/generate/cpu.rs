@@ -1,7 +1,9 @@
 //! The CPU stage of a rendered variant: the post-render filters (non-finite colour, black
 //! frames, too much environment, too little motion) and the exact flows between every pair of
 //! frames ([`crate::motion`]), after which the sample is packaged (or its rejection written).
-//! It runs off the renderer workers, overlapped with the next variants' rendering.
+//! It runs off the renderer workers, overlapped with the next variants' rendering. The
+//! filters and flows ([`filter_and_flow`]) are apart from the packaging, in memory, for
+//! [`super::make_variant`].
 
 use anyhow::Result;
 
@@ -12,6 +14,7 @@ use super::render::RenderedVariant;
 use super::Shared;
 use crate::frame::FlowBuffer;
 use crate::motion::{self, CameraModel, FrameGeometry};
+use crate::recipe::Recipe;
 use crate::variant::Rejection;
 
 /// Where a finished variant went.
@@ -20,15 +23,38 @@ pub(super) enum Outcome {
     Rejected(&'static str),
 }
 
-/// The CPU side of a rendered variant: flows between every pair of frames, the post-render
-/// filters, and the sample on disk (or its rejection).
-pub(super) fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<Outcome> {
-    let recipe = &shared.recipe;
+/// A variant that passed every filter, ready to package: its frames carry their flows to
+/// every other frame and their cameras.
+pub struct FilteredVariant {
+    pub rendered: RenderedVariant,
+    /// Each frame's camera, at the recipe's resolution.
+    pub cameras: Vec<CameraModel>,
+    /// Each frame's fraction of environment pixels.
+    pub environment: Vec<f64>,
+    /// The largest finite flow between any two frames, in pixels.
+    pub max_flow: f32,
+}
+
+/// The CPU side of a rendered variant: the sample on disk (or its rejection), after
+/// [`filter_and_flow`].
+pub(super) fn finish(shared: &Shared, rendered: RenderedVariant) -> Result<Outcome> {
     let planned = rendered.planned.clone();
-    let reject = |reason: &'static str, details: String| -> Result<Outcome> {
-        write_rejection(shared, &planned, &Rejection { reason, details })?;
-        Ok(Outcome::Rejected(reason))
-    };
+    match filter_and_flow(&shared.recipe, rendered)? {
+        Ok(filtered) => {
+            write_sample(shared, &filtered)?;
+            Ok(Outcome::Accepted)
+        }
+        Err(rejection) => {
+            write_rejection(shared, &planned, &rejection)?;
+            Ok(Outcome::Rejected(rejection.reason))
+        }
+    }
+}
+
+/// The post-render filters and the flows between every pair of frames, in memory.
+/// `Ok(Err(_))` is a rejection.
+pub fn filter_and_flow(recipe: &Recipe, mut rendered: RenderedVariant) -> Result<Result<FilteredVariant, Rejection>> {
+    let reject = |reason: &'static str, details: String| Ok(Err(Rejection { reason, details }));
     if rendered.non_finite_pixels > 0 {
         return reject("non_finite_color", format!("{} pixels had NaN or infinite colour", rendered.non_finite_pixels));
     }
@@ -106,8 +132,7 @@ pub(super) fn finish(shared: &Shared, mut rendered: RenderedVariant) -> Result<O
         frame.flows = flows;
         frame.camera = Some(camera.frame_camera());
     }
-    write_sample(shared, &rendered, &cameras, &environment, max_flow)?;
-    Ok(Outcome::Accepted)
+    Ok(Ok(FilteredVariant { rendered, cameras, environment, max_flow }))
 }
 
 /// Rec. 709 luminance of linear RGB, averaged over the image.

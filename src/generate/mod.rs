@@ -8,6 +8,10 @@
 //! post-render filters and flows), `packaging` (the sample's metadata and rejection records)
 //! and [`status`] (the shard's status file). This file holds the run's shared state and
 //! strings the stages together.
+//!
+//! Drawing, rendering, filtering and the flows write nothing, so that [`make_variant`] can run
+//! them for one variant in memory: `quintet study` makes its sequence with it, exactly as
+//! `generate` makes a sample, without a dataset on disk.
 
 mod cpu;
 mod packaging;
@@ -26,11 +30,40 @@ use serde_json::{json, Value};
 
 use crate::package::{self, Summary};
 use crate::recipe::{LoadedRecipe, Recipe, Split};
-use crate::render::{Backend, Fault};
-use crate::variant::BaseScene;
+use crate::render::{Backend, Fault, Renderer};
+use crate::variant::{BaseScene, Rejection};
 
-pub use plan::{in_shard, parse_shard, variant_ids, Overrides};
+pub use cpu::{filter_and_flow, FilteredVariant};
+pub use packaging::{write_sample_to, SampleOrigin};
+pub use plan::{in_shard, load_scenes, parse_shard, variant_ids, Overrides, Planned};
+pub use render::{draw_and_render, RenderedVariant, Rendering};
 pub use status::ShardStatusWriter;
+
+/// The renderer as `plan.json` and every `sample.json` record it.
+pub fn renderer_record(backend: Backend) -> Value {
+    let variant = backend.expected_configuration();
+    json!({"backend": backend.name(), "backend_version": backend.pinned_version(), "variant": variant})
+}
+
+/// Makes one variant in memory, as `generate` makes it but writing nothing: draws it, renders
+/// its frames on `worker` (started when `None`, restarted after a crash) and runs the CPU
+/// stage's filters and flows. `Ok(Err(_))` is a rejection. `generate` runs the same two
+/// stages, [`draw_and_render`] on a worker and [`filter_and_flow`] in the packager, so that one
+/// variant's CPU stage overlaps the next one's rendering.
+pub fn make_variant(
+    recipe: &Recipe,
+    base: &BaseScene,
+    planned: &Planned,
+    backend: Backend,
+    worker: &mut Option<Box<dyn Renderer>>,
+) -> Result<Result<FilteredVariant, Rejection>> {
+    let renderer_seconds = Mutex::new(0.0);
+    let rendering = Rendering { backend, fault: None, renderer_seconds: &renderer_seconds };
+    match draw_and_render(recipe, base, planned, &rendering, worker)? {
+        Ok(rendered) => filter_and_flow(recipe, rendered),
+        Err(rejection) => Ok(Err(rejection)),
+    }
+}
 
 /// Options of `quintet generate` beyond the recipe.
 #[derive(Debug, Clone)]
@@ -86,8 +119,7 @@ fn generate_shard(recipe: &LoadedRecipe, options: &GenerateOptions, status: &Sha
     let scenes = plan::load_scenes(recipe)?;
     let backend = options.backend;
     let configuration = backend.expected_configuration();
-    let renderer =
-        json!({"backend": backend.name(), "backend_version": backend.pinned_version(), "variant": configuration});
+    let renderer = renderer_record(backend);
     let planned_total = plan::write_plan_file(&options.out, recipe, &scenes, &renderer, backend)?;
 
     let (queue, in_this_shard) = plan::shard_queue(&scenes, recipe, &options.out, options.shard)?;

@@ -1,6 +1,9 @@
 //! Packaging a variant: the sample's metadata (`sample.json`: poses, cameras, what was drawn,
 //! how it was rendered, its statistics) next to its frames, and the rejection record of a
 //! variant that was not kept. The files themselves are written by [`crate::package`].
+//! [`write_sample_to`] needs no run state, for `quintet study --keep-sequence`.
+
+use std::path::Path;
 
 use glam::DMat4;
 use serde_json::{json, Value};
@@ -9,12 +12,12 @@ use anyhow::Result;
 
 use quintet_contract::RejectionRecord;
 
+use super::cpu::FilteredVariant;
 use super::plan::Planned;
-use super::render::RenderedVariant;
 use super::Shared;
-use crate::motion::CameraModel;
 use crate::package;
-use crate::variant::Rejection;
+use crate::recipe::{Recipe, Split};
+use crate::variant::{BaseScene, Rejection};
 
 /// Writes a variant's rejection record.
 pub(super) fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) -> Result<()> {
@@ -31,30 +34,36 @@ pub(super) fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Re
 }
 
 /// Writes an accepted sample: its frames and its `sample.json`.
-pub(super) fn write_sample(
-    shared: &Shared,
-    rendered: &RenderedVariant,
-    cameras: &[CameraModel],
-    environment: &[f64],
-    max_flow: f32,
-) -> Result<u64> {
-    let meta = sample_meta(shared, rendered, cameras, environment, max_flow);
-    package::write_sample(&shared.out, &rendered.planned.id, &rendered.frames, meta)
+pub(super) fn write_sample(shared: &Shared, filtered: &FilteredVariant) -> Result<u64> {
+    let (base, split) = &shared.scenes[filtered.rendered.planned.scene];
+    let origin = SampleOrigin { recipe: &shared.recipe, renderer: &shared.renderer, base, split: *split };
+    write_sample_to(&shared.out, &origin, filtered)
+}
+
+/// Where a sample came from, for its `sample.json`: the recipe, the renderer (as
+/// [`super::renderer_record`] describes it) and the scene.
+pub struct SampleOrigin<'a> {
+    pub recipe: &'a Recipe,
+    pub renderer: &'a Value,
+    pub base: &'a BaseScene,
+    pub split: Split,
+}
+
+/// Writes an accepted sample into dataset folder `out` (`samples/<id>`), as `generate` does.
+/// Returns the pixels clamped to the half range.
+pub fn write_sample_to(out: &Path, origin: &SampleOrigin, filtered: &FilteredVariant) -> Result<u64> {
+    let rendered = &filtered.rendered;
+    package::write_sample(out, &rendered.planned.id, &rendered.frames, sample_meta(origin, filtered))
 }
 
 fn matrix_rows(m: &DMat4) -> Value {
     json!((0..4).map(|r| m.row(r).to_array()).collect::<Vec<_>>())
 }
 
-fn sample_meta(
-    shared: &Shared,
-    rendered: &RenderedVariant,
-    cameras: &[CameraModel],
-    environment: &[f64],
-    max_flow: f32,
-) -> Value {
+fn sample_meta(origin: &SampleOrigin, filtered: &FilteredVariant) -> Value {
+    let FilteredVariant { rendered, cameras, environment, max_flow } = filtered;
+    let SampleOrigin { recipe, renderer, base, split } = origin;
     let planned = &rendered.planned;
-    let (base, split) = &shared.scenes[planned.scene];
     let variant = &rendered.variant;
     let names: Vec<&str> = variant.objects.iter().map(|o| o.name.as_str()).collect();
     let frames: Vec<Value> = variant
@@ -80,7 +89,6 @@ fn sample_meta(
             })
         })
         .collect();
-    let recipe = &shared.recipe;
     json!({
         "format": quintet_contract::QUINTUPLET_FORMAT,
         "id": planned.id,
@@ -94,9 +102,9 @@ fn sample_meta(
         "objects": variant.objects.iter().map(|o| json!({"name": o.name, "source": o.source, "moving": o.moving})).collect::<Vec<_>>(),
         "randomization": variant.randomization,
         "render": {
-            "backend": shared.renderer["backend"],
-            "backend_version": shared.renderer["backend_version"],
-            "variant": shared.renderer["variant"],
+            "backend": renderer["backend"],
+            "backend_version": renderer["backend_version"],
+            "variant": renderer["variant"],
             "spp": recipe.spp,
             "denoiser": if recipe.denoise { json!(format!("oidn 2.5.1 ({})", recipe.denoise_quality)) } else { Value::Null },
             "seconds_per_frame": rendered.seconds_per_frame,

@@ -18,11 +18,22 @@ use crate::variant::{self, BaseScene};
 
 /// One variant to make.
 #[derive(Debug, Clone)]
-pub(super) struct Planned {
-    pub(super) scene: usize,
-    pub(super) variant: u32,
-    pub(super) id: String,
-    pub(super) seed: u64,
+pub struct Planned {
+    /// Index of its scene in the recipe's scenes ([`load_scenes`]).
+    pub scene: usize,
+    pub variant: u32,
+    /// The sample id, `<scene>-<vvvv>`.
+    pub id: String,
+    /// Its seed, from the recipe's master seed, the scene's name and the variant.
+    pub seed: u64,
+}
+
+impl Planned {
+    /// Variant `variant` of scene `scene` (index and name) under the master seed `master_seed`.
+    pub fn new(scene: usize, name: &str, master_seed: u64, variant: u32) -> Planned {
+        let seed = variant::variant_seed(master_seed, name, variant);
+        Planned { scene, variant, id: format!("{name}-{variant:04}"), seed }
+    }
 }
 
 /// The sample ids of a recipe in their global order (scene by scene, variant by variant):
@@ -47,7 +58,7 @@ pub fn parse_shard(text: &str) -> Result<(u32, u32), String> {
 
 /// The recipe's scenes, loaded at its resolution and prepared for drawing; their names must
 /// be unique (they prefix the sample ids).
-pub(super) fn load_scenes(recipe: &LoadedRecipe) -> Result<Vec<(BaseScene, Split)>> {
+pub fn load_scenes(recipe: &LoadedRecipe) -> Result<Vec<(BaseScene, Split)>> {
     let mut scenes = Vec::new();
     for (path, split) in recipe.scenes()? {
         let mut scene = crate::scene::load(&path)?;
@@ -110,15 +121,14 @@ pub(super) fn shard_queue(
     let mut in_this_shard = Vec::new();
     for (index, (base, _)) in scenes.iter().enumerate() {
         for v in 0..recipe.recipe.variants_per_scene {
-            let id = format!("{}-{v:04}", base.scene.name);
             if in_shard(global, shard) {
+                let planned = Planned::new(index, &base.scene.name, recipe.recipe.seed, v);
                 // Only this shard's leftovers: other shards may be writing theirs right now.
-                package::remove_leftover(out, &id)?;
-                if !package::is_done(out, &id)? {
-                    let seed = variant::variant_seed(recipe.recipe.seed, &base.scene.name, v);
-                    queue.push_back(Planned { scene: index, variant: v, id: id.clone(), seed });
+                package::remove_leftover(out, &planned.id)?;
+                in_this_shard.push(planned.id.clone());
+                if !package::is_done(out, &planned.id)? {
+                    queue.push_back(planned);
                 }
-                in_this_shard.push(id);
             }
             global += 1;
         }

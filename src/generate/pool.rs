@@ -13,7 +13,7 @@ use anyhow::{bail, Result};
 use super::cpu::{finish, Outcome};
 use super::packaging::write_rejection;
 use super::plan::Planned;
-use super::render::{draw_and_render, RenderedVariant};
+use super::render::{draw_and_render, RenderedVariant, Rendering};
 use super::Shared;
 use crate::progress::Progress;
 use crate::render::{Fault, Renderer};
@@ -131,7 +131,11 @@ async fn render_loop(
         let shared_now = shared.clone();
         let (slot, result) = tokio::task::spawn_blocking(move || {
             let mut slot = backend;
-            let result = draw_and_render(&shared_now, &planned, &mut slot);
+            let fault = shared_now.faults.iter().find(|(id, _)| *id == planned.id).map(|(_, f)| *f);
+            let rendering =
+                Rendering { backend: shared_now.backend, fault, renderer_seconds: &shared_now.renderer_seconds };
+            let base = &shared_now.scenes[planned.scene].0;
+            let result = draw_and_render(&shared_now.recipe, base, &planned, &rendering, &mut slot);
             (slot, result.map(|r| (planned, r)))
         })
         .await?;

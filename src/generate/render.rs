@@ -9,45 +9,54 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 
 use super::plan::Planned;
-use super::Shared;
 use crate::frame::FrameBuffers;
 use crate::recipe::Recipe;
-use crate::render::{ColorPass, Denoise, Fault, Renderer, Request};
-use crate::variant::{self, Rejection, Variant};
+use crate::render::{Backend, ColorPass, Denoise, Fault, Renderer, Request};
+use crate::variant::{self, BaseScene, Rejection, Variant};
 
-/// A variant's rendered frames on their way to packaging.
-pub(super) struct RenderedVariant {
-    pub(super) planned: Planned,
-    pub(super) variant: Variant,
-    pub(super) frames: Vec<FrameBuffers>,
-    pub(super) seconds_per_frame: Vec<f64>,
-    pub(super) non_finite_pixels: u64,
+/// A variant's rendered frames on their way to the CPU stage.
+pub struct RenderedVariant {
+    pub planned: Planned,
+    pub variant: Variant,
+    pub frames: Vec<FrameBuffers>,
+    pub seconds_per_frame: Vec<f64>,
+    pub non_finite_pixels: u64,
     /// What the renderer printed, as (frame, line).
-    pub(super) renderer_messages: Vec<(usize, String)>,
+    pub renderer_messages: Vec<(usize, String)>,
 }
 
-/// Draws the variant and renders its frames, restarting a crashed or hung worker and
-/// retrying up to the recipe's limit. `Ok(Err(_))` is a rejection.
-pub(super) fn draw_and_render(
-    shared: &Shared,
+/// How a variant's frames are rendered, beyond the recipe: the renderer to start (and restart
+/// after a crash), a fault to inject (tests of crash handling), and where the workers' seconds
+/// on jobs are summed.
+pub struct Rendering<'a> {
+    pub backend: Backend,
+    pub fault: Option<Fault>,
+    pub renderer_seconds: &'a Mutex<f64>,
+}
+
+/// Draws the variant `planned` of `base` and renders its frames on `worker` (started when
+/// `None`), restarting a crashed or hung worker and retrying up to the recipe's limit.
+/// `Ok(Err(_))` is a rejection.
+pub fn draw_and_render(
+    recipe: &Recipe,
+    base: &BaseScene,
     planned: &Planned,
-    backend: &mut Option<Box<dyn Renderer>>,
+    rendering: &Rendering,
+    worker: &mut Option<Box<dyn Renderer>>,
 ) -> Result<Result<RenderedVariant, Rejection>> {
-    let recipe = &shared.recipe;
-    let variant = match variant::draw(&shared.scenes[planned.scene].0, recipe, planned.seed) {
+    let variant = match variant::draw(base, recipe, planned.seed) {
         Ok(variant) => variant,
         Err(rejection) => return Ok(Err(rejection)),
     };
-    let fault = shared.faults.iter().find(|(id, _)| *id == planned.id).map(|(_, f)| *f);
     let mut last_error = String::new();
     for _attempt in 0..=recipe.worker.retries {
-        if backend.is_none() {
-            let mut renderer = shared.backend.start()?;
+        if worker.is_none() {
+            let mut renderer = rendering.backend.start()?;
             renderer.set_timeout(Duration::from_secs_f64(recipe.worker.timeout_s));
-            *backend = Some(renderer);
+            *worker = Some(renderer);
         }
-        let renderer = backend.as_deref_mut().expect("started above");
-        match render_frames(renderer, recipe, planned, &variant, fault, &shared.renderer_seconds) {
+        let renderer = worker.as_deref_mut().expect("started above");
+        match render_frames(renderer, recipe, planned, &variant, rendering.fault, rendering.renderer_seconds) {
             Ok(frames) => {
                 return Ok(Ok(RenderedVariant {
                     planned: planned.clone(),
@@ -60,7 +69,7 @@ pub(super) fn draw_and_render(
             }
             Err(error) => {
                 last_error = format!("{error:#}");
-                *backend = None; // a failed worker is not trusted again: start a fresh one
+                *worker = None; // a failed worker is not trusted again: start a fresh one
             }
         }
     }

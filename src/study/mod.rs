@@ -9,10 +9,16 @@
 //! * as its auxiliary buffers alone, against the full render;
 //! * at a range of resolutions, colour, auxiliary buffers and denoising timed apart;
 //!
-//! and every interpolation method rebuilds it from frames 0 and 4 of the sequence (rendered
-//! and packaged by `quintet generate` itself, exact flows included), scored against the same
-//! reference, so that a method's error can be set against what the same seconds of rendering
-//! buy. Results go to `study.json`, `spp.csv`, `resolution.csv`, `methods.csv` and two plots.
+//! and every interpolation method rebuilds it from frames 0 and 4 of the sequence, scored
+//! against the same reference, so that a method's error can be set against what the same
+//! seconds of rendering buy. Results go to `study.json`, `spp.csv`, `resolution.csv`,
+//! `methods.csv` and two plots.
+//!
+//! The sequence is made by `quintet generate`'s own stages in memory
+//! ([`generate::make_variant`]: drawing, rendering, the filters and the exact flows), and its
+//! frames are taken as their EXR files would read back
+//! ([`crate::frame::FrameBuffers::read_back`]: half channels rounded to half), so that the
+//! methods see what they would see in a generated dataset without one being written.
 //!
 //! Timings are the worker's own per-pass seconds (scene build excluded and recorded apart);
 //! every configuration is rendered once untimed first, so that kernel compilation is not
@@ -33,7 +39,7 @@ use quintet_interp::quintuplet::Quintuplet;
 use quintet_interp::tonemap::{aces_srgb, TONEMAP_NAME};
 use serde_json::{json, Value};
 
-use crate::generate::{self, GenerateOptions, Overrides};
+use crate::generate::{self, FilteredVariant, Overrides, Planned, SampleOrigin};
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::recipe::LoadedRecipe;
 use crate::render::{Backend, ColorPass, Denoise, Renderer, Request};
@@ -85,7 +91,7 @@ pub struct StudyOptions {
     pub aux_repeats: u32,
     /// The recipe's master seed for the sequence (the variant drawn).
     pub seed: u64,
-    /// Keep the sequence's dataset in `out/sequence` instead of a temporary folder.
+    /// Also write the sequence as `quintet generate` writes a sample, into `out/sequence`.
     pub keep_sequence: bool,
     /// The renderer of every frame.
     pub backend: Backend,
@@ -229,38 +235,22 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     let scene_path = crate::recipe::scene_file(&options.scene)?;
     let (w, h) = options.resolution;
 
-    // The sequence, made by `quintet generate` itself.
-    let sequence_tmp;
-    let sequence_dir = if options.keep_sequence {
-        options.out.join("sequence")
-    } else {
-        sequence_tmp = tempfile::tempdir_in(&options.out).context("cannot create a temporary folder")?;
-        sequence_tmp.path().to_path_buf()
-    };
+    // The sequence, made as `quintet generate` makes a variant, in memory.
     progress.say(&format!(
         "rendering a 5-frame sequence of {} at {w}×{h}, {} spp",
         scene_path.display(),
         options.sequence_spp
     ));
-    let (recipe, sample_dir) = make_sequence(options, &scene_path, &sequence_dir, &mut progress)?;
-    let sample: Value = serde_json::from_slice(&std::fs::read(sample_dir.join("sample.json"))?)
-        .with_context(|| format!("{} is not valid JSON", sample_dir.join("sample.json").display()))?;
-    let seed = sample["seed"].as_u64().context("sample.json has no seed")?;
-
-    // The same variant again, for the middle frame's scene.
-    let mut scene = crate::scene::load(&scene_path)?;
-    scene.camera.resolution = options.resolution;
-    let scene_name = scene.name.clone();
-    let base = BaseScene::new(scene);
-    let drawn = variant::draw(&base, &recipe, seed)
-        .map_err(|r| anyhow::anyhow!("the sequence's variant no longer draws: {}: {}", r.reason, r.details))?;
+    let sequence = make_sequence(options, &scene_path, &mut progress)?;
+    let rendered = &sequence.filtered.rendered;
+    let drawn = &rendered.variant;
+    let scene_name = sequence.base.scene.name.clone();
+    let sample = json!({
+        "id": rendered.planned.id,
+        "seed": rendered.planned.seed,
+        "camera_path": drawn.camera_path.name(),
+    });
     let middle = drawn.frame_scene(MIDDLE);
-    let recorded = &sample["frames"][MIDDLE]["camera"]["position"];
-    let position = middle.camera.position.to_array();
-    ensure!(
-        (0..3).all(|i| recorded[i].as_f64().is_some_and(|v| (v - position[i]).abs() < 1e-9)),
-        "redrawing the variant gave another camera ({position:?}, the sample has {recorded}): draw is not deterministic"
-    );
 
     progress.say(&format!("starting the {} worker", options.backend.name()));
     let mut renderer = options.backend.start()?;
@@ -356,7 +346,8 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
 
     // The interpolation methods on the sequence.
     progress.say("interpolation methods on the middle frame");
-    let quintuplet = Quintuplet::load(&sample_dir)?;
+    let frames = rendered.frames.iter().enumerate().map(|(k, frame)| frame.read_back(k));
+    let quintuplet = Quintuplet::new(frames.collect::<Result<_>>()?)?;
     let rendered_middle = aces_srgb(&quintuplet.frame(MIDDLE).color);
     let motion_seconds = time_motion(&quintuplet, &drawn.frames, options.resolution)?;
     let mut method_rows = Vec::new();
@@ -377,10 +368,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
             motion_seconds: motion,
         });
     }
-    let sequence_seconds: Vec<f64> = sample["render"]["seconds_per_frame"]
-        .as_array()
-        .map(|a| a.iter().filter_map(Value::as_f64).collect())
-        .unwrap_or_default();
+    let sequence_seconds = &rendered.seconds_per_frame;
 
     let wall_seconds = progress.start.elapsed().as_secs_f64();
     let json = study_json(StudyJson {
@@ -396,7 +384,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         aux_times: &aux_times,
         resolutions: &resolution_rows,
         methods: &method_rows,
-        sequence_seconds: &sequence_seconds,
+        sequence_seconds,
         wall_seconds,
     });
     let study = Study {
@@ -412,42 +400,46 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     Ok(study)
 }
 
-/// Renders the sequence with `quintet generate` (the quick recipe with the study's scene,
-/// resolution, spp and seed), trying further variants until one passes its filters.
-fn make_sequence(
-    options: &StudyOptions,
-    scene: &Path,
-    out: &Path,
-    progress: &mut Progress,
-) -> Result<(crate::recipe::Recipe, PathBuf)> {
+/// The studied sequence: a variant that passed generate's filters, its frames with their
+/// exact flows, and the scene it was drawn from.
+struct Sequence {
+    base: BaseScene,
+    filtered: FilteredVariant,
+}
+
+/// Makes the sequence as `quintet generate` makes a variant ([`generate::make_variant`]: the
+/// quick recipe with the study's scene, resolution, spp and seed), in memory, trying further
+/// variants until one passes the filters. With `--keep-sequence` it is also written as a
+/// sample into `out/sequence`.
+fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) -> Result<Sequence> {
     let mut recipe = LoadedRecipe::load(None)?;
-    for tries in 1..=VARIANT_TRIES {
-        let overrides = Overrides {
-            scenes: vec![scene.to_path_buf()],
-            variants: Some(tries),
-            resolution: Some(options.resolution),
-            spp: Some(options.sequence_spp),
-            seed: Some(options.seed),
-        };
-        overrides.apply(&mut recipe, &std::env::current_dir()?)?;
-        let generate_options = GenerateOptions {
-            out: out.to_path_buf(),
-            jobs: 1,
-            shard: (0, 1),
-            finalize: true,
-            backend: options.backend,
-        };
-        let summary = generate::generate(&recipe, &generate_options)?;
-        if summary.accepted > 0 {
-            let entries = quintet_interp::eval::read_manifest(out)?;
-            let entry = entries.first().context("the sequence's manifest is empty")?;
-            return Ok((recipe.recipe, out.join(&entry.path)));
+    let overrides = Overrides {
+        scenes: vec![scene.to_path_buf()],
+        variants: Some(VARIANT_TRIES),
+        resolution: Some(options.resolution),
+        spp: Some(options.sequence_spp),
+        seed: Some(options.seed),
+    };
+    overrides.apply(&mut recipe, &std::env::current_dir()?)?;
+    let (base, split) = generate::load_scenes(&recipe)?.into_iter().next().context("the recipe has no scene")?;
+    let recipe = recipe.recipe;
+    let mut worker = None;
+    for v in 0..VARIANT_TRIES {
+        let planned = Planned::new(0, &base.scene.name, recipe.seed, v);
+        match generate::make_variant(&recipe, &base, &planned, options.backend, &mut worker)? {
+            Ok(filtered) => {
+                if options.keep_sequence {
+                    let renderer = generate::renderer_record(options.backend);
+                    let origin = SampleOrigin { recipe: &recipe, renderer: &renderer, base: &base, split };
+                    generate::write_sample_to(&options.out.join("sequence"), &origin, &filtered)?;
+                }
+                return Ok(Sequence { base, filtered });
+            }
+            Err(rejection) => progress.say(&format!(
+                "variant {v} was rejected ({}: {}); trying the next",
+                rejection.reason, rejection.details
+            )),
         }
-        progress.say(&format!(
-            "variant {} was rejected ({:?}); trying the next",
-            tries - 1,
-            summary.rejected_by_reason
-        ));
     }
     bail!("none of {VARIANT_TRIES} variants of {} passed generate's filters; try another --seed", scene.display())
 }
