@@ -1,20 +1,24 @@
 //! Packaging a variant: the sample's metadata (`sample.json`: poses, cameras, what was drawn,
 //! how it was rendered, its statistics) next to its frames, and the rejection record of a
 //! variant that was not kept. The files themselves are written by [`crate::package`].
+//! [`write_sample_to`] needs no run state, for `quintet study --keep-sequence`.
+
+use std::path::Path;
 
 use glam::DMat4;
+use serde_json::Value;
 
 use anyhow::Result;
 
 use quintet_contract::records;
 use quintet_contract::{RejectionRecord, SampleRecord};
 
+use super::cpu::FilteredVariant;
 use super::plan::Planned;
-use super::render::RenderedVariant;
 use super::Shared;
-use crate::motion::CameraModel;
 use crate::package;
-use crate::variant::Rejection;
+use crate::recipe::{Recipe, Split};
+use crate::variant::{BaseScene, Rejection};
 
 /// Writes a variant's rejection record.
 pub(super) fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Rejection) -> Result<()> {
@@ -32,15 +36,26 @@ pub(super) fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Re
 }
 
 /// Writes an accepted sample: its frames and its `sample.json`.
-pub(super) fn write_sample(
-    shared: &Shared,
-    rendered: &RenderedVariant,
-    cameras: &[CameraModel],
-    environment: &[f64],
-    max_flow: f32,
-) -> Result<u64> {
-    let meta = sample_meta(shared, rendered, cameras, environment, max_flow);
-    package::write_sample(&shared.out, &rendered.planned.id, &rendered.frames, meta)
+pub(super) fn write_sample(shared: &Shared, filtered: &FilteredVariant) -> Result<u64> {
+    let (base, split) = &shared.scenes[filtered.rendered.planned.scene];
+    let origin = SampleOrigin { recipe: &shared.recipe, renderer: &shared.renderer, base, split: *split };
+    write_sample_to(&shared.out, &origin, filtered)
+}
+
+/// Where a sample came from, for its `sample.json`: the recipe, the renderer (as
+/// [`super::renderer_record`] describes it) and the scene.
+pub struct SampleOrigin<'a> {
+    pub recipe: &'a Recipe,
+    pub renderer: &'a Value,
+    pub base: &'a BaseScene,
+    pub split: Split,
+}
+
+/// Writes an accepted sample into dataset folder `out` (`samples/<id>`), as `generate` does.
+/// Returns the pixels clamped to the half range.
+pub fn write_sample_to(out: &Path, origin: &SampleOrigin, filtered: &FilteredVariant) -> Result<u64> {
+    let rendered = &filtered.rendered;
+    package::write_sample(out, &rendered.planned.id, &rendered.frames, sample_meta(origin, filtered))
 }
 
 fn matrix_rows(m: &DMat4) -> records::Matrix4 {
@@ -49,15 +64,10 @@ fn matrix_rows(m: &DMat4) -> records::Matrix4 {
 
 /// `sample.json` but its `files` and `stats.clamped_pixels`, which
 /// [`package::write_sample`] fills in as it writes the frames.
-fn sample_meta(
-    shared: &Shared,
-    rendered: &RenderedVariant,
-    cameras: &[CameraModel],
-    environment: &[f64],
-    max_flow: f32,
-) -> SampleRecord {
+fn sample_meta(origin: &SampleOrigin, filtered: &FilteredVariant) -> SampleRecord {
+    let FilteredVariant { rendered, cameras, environment, max_flow } = filtered;
+    let SampleOrigin { recipe, renderer, base, split } = origin;
     let planned = &rendered.planned;
-    let (base, split) = &shared.scenes[planned.scene];
     let variant = &rendered.variant;
     let frames = variant
         .frames
@@ -83,8 +93,7 @@ fn sample_meta(
             time: pose.time,
         })
         .collect();
-    let recipe = &shared.recipe;
-    let renderer = |key: &str| shared.renderer[key].as_str().unwrap_or_default().to_string();
+    let renderer = |key: &str| renderer[key].as_str().unwrap_or_default().to_string();
     SampleRecord {
         camera_path: variant.camera_path.name().into(),
         contract_version: quintet_contract::CONTRACT_VERSION,
@@ -119,7 +128,7 @@ fn sample_meta(
             clamped_pixels: 0,
             environment_fraction: environment.iter().sum::<f64>() / environment.len().max(1) as f64,
             // As f64, as it was written when this was a JSON map (its shortest f64 digits).
-            max_flow_px: f64::from(max_flow),
+            max_flow_px: f64::from(*max_flow),
         },
         variant: planned.variant,
     }
