@@ -121,3 +121,19 @@ pub fn bsdf_type(bsdf: &Bsdf) -> &'static str {
         Bsdf::DiffuseTransmission { .. } => "diffuse_transmission",
     }
 }
+
+#[cfg(test)]
+mod tests {
+    /// Counted as the primitives they are (the cylinders become meshes when loaded).
+    #[test]
+    fn a_summary_counts_every_primitive() {
+        let scene = crate::scene::tungsten::load_str(
+            r#"{"primitives": [
+                {"type": "cylinder", "power": 10, "transform": {"position": [0, 1, 0], "scale": [1, 4, 3]}},
+                {"type": "cylinder", "capped": false}]}"#,
+        )
+        .unwrap();
+        let summary = super::summary(&scene);
+        assert!(summary.contains("primitives  2 total"), "{summary}");
+    }
+}

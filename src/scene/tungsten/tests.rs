@@ -91,8 +91,6 @@ fn a_cylinder_is_tungstens_round_cylinder_as_a_mesh() {
     let PrimitiveKind::Surface(open) = &scene.primitives[1].kind else { panic!() };
     let Shape::Mesh { mesh: open, .. } = &open.shape else { panic!() };
     assert!(open.triangles.len() < mesh.triangles.len(), "no caps");
-    let summary = crate::inspect::summary(&scene);
-    assert!(summary.contains("primitives  2 total"), "{summary}");
 }
 
 #[test]
