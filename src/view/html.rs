@@ -94,6 +94,22 @@ pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
     html
 }
 
+/// An eval report's `methods` object (method name → its mean scores) as a table: every
+/// metric some method has (PSNR always), the report's units.
+pub fn methods_table(methods: &Value) -> String {
+    let metrics = ["psnr", "ssim", "flip", "smape", "seconds_per_frame", "lpips", "vmaf"];
+    let methods = methods.as_object().cloned().unwrap_or_default();
+    let present: Vec<&str> =
+        metrics.iter().copied().filter(|m| methods.values().any(|v| !v[m].is_null() || *m == "psnr")).collect();
+    let mut header = vec!["method"];
+    header.extend(present.iter().map(|m| if *m == "seconds_per_frame" { "seconds" } else { m }));
+    let rows: Vec<Vec<String>> = methods
+        .iter()
+        .map(|(name, v)| std::iter::once(escape(name)).chain(present.iter().map(|m| cell(&v[m]))).collect())
+        .collect();
+    table(&header, &rows)
+}
+
 /// Pretty JSON in a collapsed block (for what the page does not lay out field by field).
 pub fn json_details(summary: &str, value: &Value) -> String {
     let text = serde_json::to_string_pretty(value).expect("a Value serializes");

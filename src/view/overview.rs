@@ -190,16 +190,6 @@ fn eval(dataset: &Dataset) -> String {
             .to_owned();
     };
     let report = &eval.report;
-    let metrics = ["psnr", "ssim", "flip", "smape", "seconds_per_frame", "lpips", "vmaf"];
-    let methods = report["methods"].as_object().cloned().unwrap_or_default();
-    let present: Vec<&str> =
-        metrics.iter().copied().filter(|m| methods.values().any(|v| !v[m].is_null() || *m == "psnr")).collect();
-    let mut header = vec!["method"];
-    header.extend(present.iter().map(|m| if *m == "seconds_per_frame" { "seconds" } else { m }));
-    let rows: Vec<Vec<String>> = methods
-        .iter()
-        .map(|(name, v)| std::iter::once(escape(name)).chain(present.iter().map(|m| cell(&v[m]))).collect())
-        .collect();
     format!(
         "<h2>Eval</h2>\n<p>Split {}, {} samples, frames {} from key frames {} (tonemap: {}); each sample's page has \
          its scores and picture.</p>\n{}",
@@ -208,7 +198,7 @@ fn eval(dataset: &Dataset) -> String {
         cell(&report["frames"]),
         cell(&report["keys"]),
         cell(&report["tonemap"]),
-        html::table(&header, &rows)
+        html::methods_table(&report["methods"])
     )
 }
 

@@ -190,18 +190,8 @@ fn info(meta: &SampleRecord, entry: &ManifestEntry) -> String {
 
 fn eval_section(entry: &Value, picture: Option<u32>) -> String {
     let mut html = String::from("<h2 id=\"eval\">Eval</h2>\n");
-    let metrics = ["psnr", "ssim", "flip", "smape", "seconds_per_frame", "lpips", "vmaf"];
-    let methods = entry["methods"].as_object().cloned().unwrap_or_default();
-    let present: Vec<&str> =
-        metrics.iter().copied().filter(|m| methods.values().any(|v| !v[m].is_null() || *m == "psnr")).collect();
-    let mut header = vec!["method"];
-    header.extend(present.iter().map(|m| if *m == "seconds_per_frame" { "seconds" } else { m }));
-    let rows: Vec<Vec<String>> = methods
-        .iter()
-        .map(|(name, v)| std::iter::once(escape(name)).chain(present.iter().map(|m| cell(&v[m]))).collect())
-        .collect();
     html.push_str("<p>Means over the evaluated frames:</p>\n");
-    html.push_str(&html::table(&header, &rows));
+    html.push_str(&html::methods_table(&entry["methods"]));
     let mut frame_rows = Vec::new();
     for frame in entry["frames"].as_array().into_iter().flatten() {
         for (name, v) in frame["methods"].as_object().into_iter().flatten() {
