@@ -1,42 +1,20 @@
 //! `quintet eval` on a tiny dataset of synthetic quintuplets.
 
+mod common;
+
 use std::path::Path;
 
-use quintet_contract::{sample_path, ManifestEntry};
 use quintet_interp::eval::{ordering_sentence, run, table, EvalOptions, Frames, Summary, KEYS};
 use quintet_interp::exr_io::write_color;
 use quintet_interp::extra_metrics::write_png;
 use quintet_interp::image::Image;
 use quintet_interp::methods::Method;
 use quintet_interp::quintuplet::Quintuplet;
-use quintet_interp::synthetic::Scene;
 use quintet_interp::task::Task;
 use quintet_interp::tonemap::{aces_srgb, TONEMAP_NAME};
 use serde_json::Value;
 
-/// Writes `samples/<id>/frame_*.exr` and a manifest line for each (id, split, speed).
-fn dataset(dir: &Path, samples: &[(&str, &str, f32)]) {
-    let mut manifest = String::new();
-    for (id, split, speed) in samples {
-        let sample = dir.join("samples").join(id);
-        std::fs::create_dir_all(&sample).unwrap();
-        Scene::occluding_planes(160, 96, *speed).quintuplet().save(&sample).unwrap();
-        manifest.push_str(
-            &(serde_json::to_string(&ManifestEntry {
-                camera_path: "move_camera".into(),
-                contract_version: quintet_contract::CONTRACT_VERSION,
-                id: id.to_string(),
-                path: sample_path(id),
-                scene: "planes".into(),
-                split: split.to_string(),
-                variant: 0,
-            })
-            .unwrap()
-                + "\n"),
-        );
-    }
-    std::fs::write(dir.join("manifest.jsonl"), manifest).unwrap();
-}
+use common::dataset;
 
 fn options(dataset: &Path, out: &Path, split: &str, frames: Frames) -> EvalOptions {
     EvalOptions {

@@ -1,18 +1,19 @@
 //! `quintet eval` with `extra_metrics` (LPIPS and VMAF through the Python helper).
 //!
-//! Runs only with QUINTET_EXTRA_METRICS_TEST set: the first run installs the metrics venv
-//! (python/requirements-metrics.txt: about 1 GB and a minute or two with the package index
-//! reachable), which is too much for every CI run. Later runs take seconds.
+//! Runs only with QUINTET_EXTRA_METRICS_TEST set (scripts/test.sh, and so CI, sets it): the first
+//! run installs the metrics venv (python/requirements-metrics.txt: about 1 GB and a few minutes
+//! with the package index reachable). Later runs take seconds.
+
+mod common;
 
 use std::io::Write as _;
-use std::path::Path;
 
-use quintet_contract::{sample_path, ManifestEntry};
 use quintet_interp::eval::{run, EvalOptions, Frames};
 use quintet_interp::methods::Method;
-use quintet_interp::synthetic::Scene;
 use quintet_interp::task::Task;
 use serde_json::Value;
+
+use common::dataset;
 
 fn enabled() -> bool {
     if std::env::var_os("QUINTET_EXTRA_METRICS_TEST").is_some() {
@@ -27,29 +28,6 @@ fn enabled() -> bool {
     false
 }
 
-fn dataset(dir: &Path, samples: &[(&str, f32)]) {
-    let mut manifest = String::new();
-    for (id, speed) in samples {
-        let sample = dir.join("samples").join(id);
-        std::fs::create_dir_all(&sample).unwrap();
-        Scene::occluding_planes(160, 96, *speed).quintuplet().save(&sample).unwrap();
-        manifest.push_str(
-            &(serde_json::to_string(&ManifestEntry {
-                camera_path: "move_camera".into(),
-                contract_version: quintet_contract::CONTRACT_VERSION,
-                id: id.to_string(),
-                path: sample_path(id),
-                scene: "planes".into(),
-                split: "eval".to_string(),
-                variant: 0,
-            })
-            .unwrap()
-                + "\n"),
-        );
-    }
-    std::fs::write(dir.join("manifest.jsonl"), manifest).unwrap();
-}
-
 fn number(value: &Value) -> f64 {
     value.as_f64().unwrap_or_else(|| panic!("not a number: {value}"))
 }
@@ -61,7 +39,7 @@ fn lpips_and_vmaf_join_the_report() {
     }
     let temp = tempfile::tempdir().unwrap();
     let (data, out) = (temp.path().join("data"), temp.path().join("report"));
-    dataset(&data, &[("planes-0000", 2.0), ("planes-0001", 1.5), ("still-0000", 0.0)]);
+    dataset(&data, &[("planes-0000", "eval", 2.0), ("planes-0001", "eval", 1.5), ("still-0000", "eval", 0.0)]);
     let options = EvalOptions {
         dataset: data,
         out: out.clone(),
