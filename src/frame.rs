@@ -13,7 +13,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use half::f16;
 
-use quintet_contract::channels::quintuplet::{self as channels, flow_to};
+use quintet_contract::channels::quintuplet::{self as channels, flow_to, reliable_to};
 use quintet_contract::channels::{ChannelGroup, PixelType};
 use quintet_contract::exr_write::{ExrWriter, FrameCamera};
 #[cfg(test)]
@@ -37,6 +37,8 @@ pub struct FrameBuffers {
     pub depth: Option<Vec<f32>>,
     /// Primitive index of the first hit, [`quintet_contract::NO_ID`] where no surface.
     pub id: Option<Vec<u32>>,
+    /// [`quintet_contract::SurfaceClass`] code of the first hit, per pixel.
+    pub surface_class: Option<Vec<u32>>,
     /// The colour before denoising, when kept.
     pub noisy: Option<Vec<[f32; 3]>>,
     /// Motion to other frames of the same sample, in the order they are written.
@@ -53,6 +55,8 @@ pub struct FlowBuffer {
     pub xy: Vec<[f32; 2]>,
     /// 1 where the point is inside frame `to` and not occluded there, else 0.
     pub visible: Vec<f32>,
+    /// 1 where the flow carries the colour too (`flow_to_J.reliable`), else 0.
+    pub reliable: Option<Vec<f32>>,
 }
 
 /// What writing a frame had to change to keep the contract.
@@ -113,19 +117,26 @@ impl FrameBuffers {
                 if j == index || !stored.iter().any(|c| [&x, &y, &v].contains(&&c.name)) {
                     return Ok(None);
                 }
-                Ok(Some(Motion { flow: image(&[&x, &y])?, visible: image(&[&v])? }))
+                let reliable_name = reliable_to(j);
+                let reliable = stored.iter().any(|c| c.name == reliable_name).then(|| image(&[&reliable_name])).transpose()?;
+                Ok(Some(Motion { flow: image(&[&x, &y])?, visible: image(&[&v])?, reliable }))
             })
             .collect::<Result<Vec<_>>>()?;
-        let id = match &find(channels::ID.names[0])?.values {
-            Values::Uint(v) => v.clone(),
-            _ => bail!("frame {index}: channel `{}` is not uint", channels::ID.names[0]),
+        let uint = |name: &str| match &find(name)?.values {
+            Values::Uint(v) => Ok(v.clone()),
+            _ => bail!("frame {index}: channel `{name}` is not uint"),
         };
+        let id = uint(channels::ID.names[0])?;
+        let surface_class_name = channels::SURFACE_CLASS.names[0];
+        let surface_class =
+            stored.iter().any(|c| c.name == surface_class_name).then(|| uint(surface_class_name)).transpose()?;
         Ok(Frame {
             color: image(channels::COLOR.names)?,
             albedo: image(channels::ALBEDO.names)?,
             normal: image(channels::NORMAL.names)?,
             depth: image(channels::DEPTH.names)?,
             id,
+            surface_class,
             motion,
         })
     }
@@ -155,6 +166,12 @@ impl FrameBuffers {
         if let Some(id) = &self.id {
             stored.push(Stored { name: channels::ID.names[0].to_string(), values: Values::Uint(id.clone()) });
         }
+        if let Some(classes) = &self.surface_class {
+            stored.push(Stored {
+                name: channels::SURFACE_CLASS.names[0].to_string(),
+                values: Values::Uint(classes.clone()),
+            });
+        }
         for flow in &self.flows {
             let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
             let x: Vec<f32> = flow.xy.iter().map(|f| finite(f[0])).collect();
@@ -164,6 +181,10 @@ impl FrameBuffers {
             stored.push(Stored::real(&channels::FLOW, &x_name, x));
             stored.push(Stored::real(&channels::FLOW, &y_name, y));
             stored.push(Stored::real(&channels::VISIBLE, &v_name, v));
+            if let Some(reliable) = &flow.reliable {
+                let r: Vec<f32> = reliable.iter().map(|&r| if r > 0.5 { 1.0 } else { 0.0 }).collect();
+                stored.push(Stored::real(&channels::RELIABLE, &reliable_to(flow.to as usize), r));
+            }
         }
         (stored, stats)
     }
@@ -256,7 +277,12 @@ mod tests {
 
     #[test]
     fn read_back_is_the_exr_read_back() {
-        let flow = |to| FlowBuffer { to, xy: vec![[0.1, -2.5e-3], [f32::INFINITY, 7.0]], visible: vec![0.7, 0.2] };
+        let flow = |to| FlowBuffer {
+            to,
+            xy: vec![[0.1, -2.5e-3], [f32::INFINITY, 7.0]],
+            visible: vec![0.7, 0.2],
+            reliable: Some(vec![1.0, 0.0]),
+        };
         let frame = FrameBuffers {
             width: 2,
             height: 1,
@@ -266,6 +292,7 @@ mod tests {
             noisy: Some(vec![[0.3, 0.2, 0.1], [0.0, 0.0, 0.0]]),
             depth: Some(vec![1.234_567_9, f32::NAN]),
             id: Some(vec![3, NO_ID]),
+            surface_class: Some(vec![2, 0]),
             flows: vec![flow(0), flow(2)],
             camera: None,
         };

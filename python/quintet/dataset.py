@@ -47,9 +47,13 @@ _VECTOR_BUFFERS = {
 }
 _DEPTH = "Z"
 _ID = "id"
+_SURFACE_CLASS = "surface_class"
+# The surface_class codes, by name (crates/contract's SurfaceClass).
+SURFACE_CLASSES = {"environment": 0, "opaque": 1, "specular": 2, "transmissive": 3, "emissive": 4}
+_RELIABLE = "reliable"  # flow_to_J.reliable, beside the flow's X, Y and V
 _FLOW_PREFIX = "flow_to_"
 _FLOW_AXES = "XYV"  # flow x, flow y, visibility
-_FLOW_CHANNEL = re.compile(rf"^{_FLOW_PREFIX}(\d+)\.([{_FLOW_AXES}])$")
+_FLOW_CHANNEL = re.compile(rf"^{_FLOW_PREFIX}(\d+)\.([{_FLOW_AXES}]|{_RELIABLE})$")
 ITEM_KEYS = ("color", "noisy", "albedo", "normal", "depth", "id", "flow")
 DEFAULT_FRAMES = (0, 2, 4)  # the key frames around the middle target
 DEFAULT_KEYS = ("color", "albedo", "normal", "depth")
@@ -103,7 +107,8 @@ def _stack(channels: Dict[str, np.ndarray], names: Sequence[str], path: Path) ->
 
 
 def _flows(channels: Dict[str, np.ndarray], path: Path) -> Dict[int, Dict[str, np.ndarray]]:
-    """Every ``flow_to_J`` group: {J: {"flow": (H, W, 2) float32 pixels, "visible": (H, W) bool}}."""
+    """Every ``flow_to_J`` group: {J: {"flow": (H, W, 2) float32 pixels, "visible": (H, W) bool,
+    and "reliable": (H, W) bool where the file has it}}."""
     targets = sorted({int(m.group(1)) for m in map(_FLOW_CHANNEL.match, channels) if m})
     flows = {}
     for j in targets:
@@ -115,6 +120,9 @@ def _flows(channels: Dict[str, np.ndarray], path: Path) -> Dict[int, Dict[str, n
             "flow": _stack(channels, names[:2], path),
             "visible": channels[names[2]] > 0.5,
         }
+        reliable = _reliable_name(j)
+        if reliable in channels:
+            flows[j]["reliable"] = channels[reliable] > 0.5
     return flows
 
 
@@ -123,13 +131,20 @@ def _flow_names(j: int) -> List[str]:
     return [f"{_FLOW_PREFIX}{j}.{axis}" for axis in _FLOW_AXES]
 
 
+def _reliable_name(j: int) -> str:
+    """``flow_to_J.reliable``: where the motion to frame ``j`` carries the colour."""
+    return f"{_FLOW_PREFIX}{j}.{_RELIABLE}"
+
+
 def read_frame(path, data: Optional[bytes] = None) -> Dict[str, object]:
     """Reads one ``frame_K.exr`` into numpy arrays, returning only the buffers the file has.
     With ``data``, the file's bytes are those (a shard member) and ``path`` only names it.
 
     Keys: ``color``, ``noisy``, ``albedo``, ``normal`` (H, W, 3) float32; ``depth`` (H, W) float32
     with the contract's +inf kept where no surface was hit, and ``depth_valid`` = isfinite(depth);
-    ``id`` (H, W) uint32 (NO_ID for none); ``flows`` {J: {"flow", "visible"}}, empty if none.
+    ``id`` (H, W) uint32 (NO_ID for none); ``surface_class`` (H, W) uint32 (``SURFACE_CLASSES``);
+    ``flows`` {J: {"flow", "visible", "reliable"}}, empty if none. ``surface_class`` and
+    ``reliable`` are absent in datasets written before them.
     Channels the contract does not name are ignored.
     """
     channels = _open_exr(data if data is not None else Path(path), path)
@@ -145,6 +160,10 @@ def read_frame(path, data: Optional[bytes] = None) -> Dict[str, object]:
         if channels[_ID].dtype != np.uint32:
             raise FormatError(f"{path}: channel {_ID} is {channels[_ID].dtype}, the contract has uint")
         frame["id"] = channels[_ID]
+    if _SURFACE_CLASS in channels:
+        if channels[_SURFACE_CLASS].dtype != np.uint32:
+            raise FormatError(f"{path}: channel {_SURFACE_CLASS} is {channels[_SURFACE_CLASS].dtype}, the contract has uint")
+        frame["surface_class"] = channels[_SURFACE_CLASS]
     frame["flows"] = _flows(channels, path)
     return frame
 

@@ -109,7 +109,7 @@ pub fn filter_and_flow(recipe: &Recipe, mut rendered: RenderedVariant) -> Result
         for j in (0..count).filter(|&j| j != k) {
             let flow = motion::flow(&geometry(k), &geometry(j))?;
             max_flow = flow.xy.iter().map(|f| f[0].hypot(f[1])).filter(|m| m.is_finite()).fold(max_flow, f32::max);
-            to_others.push(FlowBuffer { to: j as u32, xy: flow.xy, visible: flow.visible });
+            to_others.push(FlowBuffer { to: j as u32, xy: flow.xy, visible: flow.visible, reliable: None });
         }
         flows.push(to_others);
     }

@@ -133,6 +133,15 @@ pub mod quintuplet {
         meaning: "which primitive the first hit belongs to (index into sample.json `objects`, which lists \
                   every primitive of the variant's scene), `4294967295` for none",
     };
+    pub const SURFACE_CLASS: ChannelGroup = ChannelGroup {
+        key: "surface_class",
+        names: &["surface_class"],
+        pixel: PixelType::Uint,
+        frames: Frames::Every,
+        when: None,
+        meaning: "what kind of surface the first hit is, by how its colour moves (the table of classes \
+                  below): 0 environment, 1 opaque, 2 specular, 3 transmissive, 4 emissive",
+    };
     pub const FLOW: ChannelGroup = ChannelGroup {
         key: "flow",
         names: &["flow_to_{J}.X", "flow_to_{J}.Y"],
@@ -150,15 +159,31 @@ pub mod quintuplet {
         when: None,
         meaning: "1 where that surface point is inside frame J and not occluded there, else 0",
     };
+    pub const RELIABLE: ChannelGroup = ChannelGroup {
+        key: "reliable",
+        names: &["flow_to_{J}.reliable"],
+        pixel: PixelType::Half,
+        frames: Frames::EveryOther,
+        when: None,
+        meaning: "1 where the flow carries the colour too: the first hit is opaque, emissive or the \
+                  environment (`surface_class`) and its direct lighting is the same in frame J (no shadow \
+                  or light moves across it), else 0; independent of `V`",
+    };
 
     /// Every channel group of a frame, in the doc's order.
-    pub const TABLE: [ChannelGroup; 8] = [COLOR, NOISY, ALBEDO, NORMAL, DEPTH, ID, FLOW, VISIBLE];
+    pub const TABLE: [ChannelGroup; 10] =
+        [COLOR, NOISY, ALBEDO, NORMAL, DEPTH, ID, SURFACE_CLASS, FLOW, VISIBLE, RELIABLE];
 
     /// `flow_to_J.X`, `.Y` and `.V`: the motion to frame `j`.
     pub fn flow_to(j: usize) -> [String; 3] {
         let [x, y] = <[String; 2]>::try_from(FLOW.names_at(j)).expect("two flow channels");
         let [v] = <[String; 1]>::try_from(VISIBLE.names_at(j)).expect("one visibility channel");
         [x, y, v]
+    }
+
+    /// `flow_to_J.reliable`: where the motion to frame `j` carries the colour.
+    pub fn reliable_to(j: usize) -> String {
+        RELIABLE.names_at(j).remove(0)
     }
 }
 
@@ -283,6 +308,7 @@ pub fn json() -> serde_json::Value {
             "half_max": HALF_MAX,
             "conventions": conventions(),
             "channels": quintuplet::TABLE,
+            "surface_classes": crate::surface_class::json(),
         },
         "flowset": {
             "format": FLOWSET_FORMAT,
@@ -314,6 +340,7 @@ mod tests {
     #[test]
     fn names_take_their_frame() {
         assert_eq!(quintuplet::flow_to(3), ["flow_to_3.X", "flow_to_3.Y", "flow_to_3.V"]);
+        assert_eq!(quintuplet::reliable_to(1), "flow_to_1.reliable");
         assert_eq!(flowset::NORMAL.names_at("t"), ["At.normal.X", "At.normal.Y", "At.normal.Z"]);
         assert_eq!(written(&["R".into(), "G".into(), "B".into()]), "`R`, `G`, `B`");
         assert_eq!(written(&["flow_to_J.X".into(), "flow_to_J.Y".into()]), "`flow_to_J.X/Y`");

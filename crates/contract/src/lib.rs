@@ -10,7 +10,9 @@ pub mod exr_read;
 pub mod exr_write;
 pub mod flow_colour;
 pub mod records;
+pub mod surface_class;
 
 pub use channels::{ChannelGroup, Frames, PixelType};
 pub use constants::*;
+pub use surface_class::SurfaceClass;
 pub use records::{sample_path, DatasetCard, ManifestEntry, RejectionRecord, SampleRecord};

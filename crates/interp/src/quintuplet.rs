@@ -5,7 +5,9 @@ use std::path::Path;
 
 use anyhow::{ensure, Context, Result};
 
-use quintet_contract::channels::quintuplet::{flow_to, ALBEDO, COLOR, DEPTH, FLOW, ID, NORMAL, VISIBLE};
+use quintet_contract::channels::quintuplet::{
+    flow_to, reliable_to, ALBEDO, COLOR, DEPTH, FLOW, ID, NORMAL, RELIABLE, SURFACE_CLASS, VISIBLE,
+};
 use quintet_contract::{frame_file, ENVIRONMENT_DEPTH, HALF_MAX};
 
 use crate::exr_io::{ChannelImage, ExrChannels, ExrWriter, HalfImage};
@@ -20,6 +22,9 @@ pub struct Motion {
     pub flow: Image,
     /// 1 channel: 1 where the point is inside frame J and not occluded there, else 0.
     pub visible: Image,
+    /// 1 channel: 1 where the motion carries the colour too (`flow_to_J.reliable`), else 0;
+    /// `None` for datasets written before the channel.
+    pub reliable: Option<Image>,
 }
 
 /// One rendered frame.
@@ -35,6 +40,9 @@ pub struct Frame {
     pub depth: Image,
     /// Primitive index per pixel, [`quintet_contract::NO_ID`] for none.
     pub id: Vec<u32>,
+    /// [`quintet_contract::SurfaceClass`] code per pixel; `None` for datasets written before
+    /// the channel.
+    pub surface_class: Option<Vec<u32>>,
     /// `motion[j]`: motion to frame j, `None` for the frame itself or when not rendered.
     pub motion: Vec<Option<Motion>>,
 }
@@ -59,7 +67,9 @@ impl Frame {
                 if j == index || !(file.has(&x) || file.has(&y) || file.has(&v)) {
                     return Ok(None);
                 }
-                Ok(Some(Motion { flow: file.image(&[&x, &y])?, visible: file.image(&[&v])? }))
+                let r = reliable_to(j);
+                let reliable = file.has(&r).then(|| file.image(&[&r])).transpose()?;
+                Ok(Some(Motion { flow: file.image(&[&x, &y])?, visible: file.image(&[&v])?, reliable }))
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
@@ -68,6 +78,7 @@ impl Frame {
             normal: file.image(NORMAL.names)?,
             depth: file.image(DEPTH.names)?,
             id: file.uint(ID.names[0])?.to_vec(),
+            surface_class: file.has(SURFACE_CLASS.names[0]).then(|| file.uint(SURFACE_CLASS.names[0]).map(<[u32]>::to_vec)).transpose()?,
             motion,
         })
     }
@@ -80,6 +91,9 @@ impl Frame {
             .half_image(NORMAL.names, &self.normal)
             .float(DEPTH.names[0], self.depth.data())
             .uint(ID.names[0], &self.id);
+        if let Some(classes) = &self.surface_class {
+            writer = writer.uint(SURFACE_CLASS.names[0], classes);
+        }
         for (j, motion) in self.motion.iter().enumerate() {
             if let Some(motion) = motion {
                 let [x, y, v] = flow_to(j);
@@ -87,6 +101,9 @@ impl Frame {
                     .float(&x, &motion.flow.plane(0))
                     .float(&y, &motion.flow.plane(1))
                     .half(&v, motion.visible.data());
+                if let Some(reliable) = &motion.reliable {
+                    writer = writer.half(&reliable_to(j), reliable.data());
+                }
             }
         }
         writer.write(path)
@@ -110,6 +127,15 @@ impl Frame {
         expect(NORMAL.key, &self.normal, NORMAL.names.len())?;
         expect(DEPTH.key, &self.depth, DEPTH.names.len())?;
         ensure!(self.id.len() == w * h, "frame {index}: id has {} values, expected {}", self.id.len(), w * h);
+        if let Some(classes) = &self.surface_class {
+            ensure!(
+                classes.len() == w * h,
+                "frame {index}: {} has {} values, expected {}",
+                SURFACE_CLASS.key,
+                classes.len(),
+                w * h
+            );
+        }
         ensure!(
             self.motion.len() == FRAME_COUNT,
             "frame {index}: motion has {} entries, expected {FRAME_COUNT}",
@@ -120,6 +146,9 @@ impl Frame {
                 let [.., v] = flow_to(j);
                 expect(&format!("{} to frame {j}", FLOW.key), &motion.flow, FLOW.names.len())?;
                 expect(&v, &motion.visible, VISIBLE.names.len())?;
+                if let Some(reliable) = &motion.reliable {
+                    expect(&reliable_to(j), reliable, RELIABLE.names.len())?;
+                }
             }
         }
         Ok(())
@@ -145,6 +174,9 @@ impl Frame {
                     *v = 0.0;
                 }
                 *v = if *v > 0.5 { 1.0 } else { 0.0 };
+            }
+            for r in motion.reliable.iter_mut().flat_map(Image::data_mut) {
+                *r = if *r > 0.5 { 1.0 } else { 0.0 };
             }
         }
     }

@@ -95,7 +95,7 @@ impl Scene {
         });
         let id = (0..w * h).map(|p| hits(p % w, p / w).map_or(NO_ID, |(plane, _)| plane as u32)).collect();
         let motion = (0..FRAME_COUNT).map(|j| (j != i).then(|| self.motion(i, j))).collect();
-        Frame { color, albedo, normal, depth, id, motion }
+        Frame { color, albedo, normal, depth, id, surface_class: None, motion }
     }
 
     /// Motion from frame i to frame j and whether frame j sees each point.
@@ -122,7 +122,7 @@ impl Scene {
                 out.copy_from_slice(&[v[0] * dt, v[1] * dt]);
             }
         });
-        Motion { flow, visible }
+        Motion { flow, visible, reliable: None }
     }
 
     /// The nearest plane at screen point (x, y) at `time`, and the point in its texture.

@@ -34,11 +34,14 @@ def test_constants(contract):
 
 def test_the_loader_reads_every_quintuplet_channel(contract):
     table = groups(contract, "quintuplet")
-    assert set(table) == set(dataset._VECTOR_BUFFERS) | {"depth", "id", "flow", "visible"}
+    assert set(table) == set(dataset._VECTOR_BUFFERS) | {"depth", "id", "surface_class", "flow", "visible", "reliable"}
     for key, names in dataset._VECTOR_BUFFERS.items():
         assert tuple(table[key]["names"]) == names, key
     assert table["depth"]["names"] == [dataset._DEPTH]
     assert (table["id"]["names"], table["id"]["type"]) == ([dataset._ID], "uint")
+    assert (table["surface_class"]["names"], table["surface_class"]["type"]) == ([dataset._SURFACE_CLASS], "uint")
+    classes = {c["name"]: c["code"] for c in contract["quintuplet"]["surface_classes"]}
+    assert dataset.SURFACE_CLASSES == classes
 
 
 def test_flow_names(contract):
@@ -47,6 +50,8 @@ def test_flow_names(contract):
         expected = [name.replace("{J}", str(j)) for name in table["flow"]["names"] + table["visible"]["names"]]
         assert dataset._flow_names(j) == expected
         assert all(dataset._FLOW_CHANNEL.match(name) for name in expected)
+        assert [dataset._reliable_name(j)] == [name.replace("{J}", str(j)) for name in table["reliable"]["names"]]
+        assert dataset._FLOW_CHANNEL.match(dataset._reliable_name(j))
 
 
 def test_flowgen_stream_groups_every_flow_set_channel(contract):

@@ -44,7 +44,7 @@ pub(super) fn run_estimated(inputs: &Inputs) -> Image {
             || estimate_flow(&key_features, &target_features, &settings),
         );
         let visible = forward_backward_visibility(&to_key, &from_key);
-        Motion { flow: to_key, visible }
+        Motion { flow: to_key, visible, reliable: None }
     };
     let (a, b) = rayon::join(|| estimate(inputs.keys[0]), || estimate(inputs.keys[1]));
     blend(inputs, [&a, &b])
