@@ -8,7 +8,8 @@
 //! `QUINTET_REFERENCES=all` for every reference (or a part of their names, e.g. `skydome`) and
 //! `QUINTET_REFERENCE_SPP=N` for another spp, `QUINTET_REFERENCE_SEED=K` for another sampler seed
 //! (default 1; the seed Mitsuba's `render` is given), `QUINTET_REFERENCE_BACKEND=blender` for the
-//! Blender backend (figures only: the thresholds are the Mitsuba backend's).
+//! Blender backend (figures only: the thresholds are the Mitsuba backend's),
+//! `QUINTET_REFERENCE_ROOT=DIR` for references laid out as `../shared/references/` elsewhere.
 //! The figures are printed as one table row per scene; `docs/benchmarks.md` holds them.
 
 mod common;
@@ -31,8 +32,14 @@ fn shared() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared")
 }
 
+/// `../shared/references/`, or `QUINTET_REFERENCE_ROOT`: a folder laid out the same way, e.g.
+/// Tungsten renders of changed scenes made with the references' `render.sh`.
+fn reference_root() -> PathBuf {
+    std::env::var_os("QUINTET_REFERENCE_ROOT").map_or_else(|| shared().join("references"), PathBuf::from)
+}
+
 fn references(filter: Option<&str>) -> Vec<Reference> {
-    let root = shared().join("references");
+    let root = reference_root();
     let mut found: Vec<Reference> = [
         ("cornell-box", shared().join("scenes/cornell-box/scene.json")),
         ("spaceship", shared().join("scenes/spaceship/scene.json")),
