@@ -114,6 +114,7 @@ fn sample_record(id: &str, split: &str, files: BTreeMap<String, FileEntry>) -> S
         resolution: [1, 1],
         scene: "s".into(),
         seed: 0,
+        self_check: None,
         split: split.into(),
         stats: records::SampleStats { clamped_pixels: 0, environment_fraction: 0.0, max_flow_px: 0.0 },
         variant: 0,

@@ -223,6 +223,7 @@ fn a_ten_thousand_sample_overview_stays_small_and_fast() {
         renderer_messages: Vec::new(),
         scene_warnings: BTreeMap::new(),
         seed: 7,
+        self_check: None,
         split: Splits { eval: strings(&["study"]), train: strings(&["kitchen", "living-room", "bathroom"]) },
     };
     let summaries: BTreeMap<String, SampleSummary> = manifest

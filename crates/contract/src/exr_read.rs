@@ -115,6 +115,72 @@ impl ExrChannels {
     }
 }
 
+/// A frame's camera as its header records it ([`crate::exr_write::FrameCamera`]'s attributes),
+/// as stored: OpenEXR's `worldToCamera` and `worldToNDC` (32-bit floats, rows first) and the
+/// intrinsics. Kept raw so that a check compares the file with the camera it should hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeaderCamera {
+    pub world_to_camera: [f32; 16],
+    pub world_to_ndc: [f32; 16],
+    /// `fx`, `fy`, `cx`, `cy`.
+    pub intrinsics: [f64; 4],
+    /// `width`, `height`.
+    pub size: [i32; 2],
+}
+
+impl HeaderCamera {
+    /// Reads the camera from the header of `path` (the pixels are not read); an error names
+    /// the attribute that is missing or of another type.
+    pub fn read(path: &Path) -> Result<Self> {
+        let context = || format!("cannot read the camera in the header of {}", path.display());
+        let meta = exr::meta::MetaData::read_from_file(path, false).with_context(context)?;
+        let header = meta.headers.first().with_context(context)?;
+        let attributes = &header.own_attributes;
+        let matrix =
+            |value: Option<[f32; 16]>, name: &str| value.with_context(|| format!("no `{name}`")).with_context(context);
+        let other = |name: &str| attributes.other.get(&exr::prelude::Text::from(name));
+        use exr::meta::attribute::AttributeValue;
+        let double = |name: &str| match other(name) {
+            Some(AttributeValue::F64(v)) => Ok(*v),
+            _ => Err(anyhow::anyhow!("no double `{name}`")).with_context(context),
+        };
+        let int = |name: &str| match other(name) {
+            Some(AttributeValue::I32(v)) => Ok(*v),
+            _ => Err(anyhow::anyhow!("no int `{name}`")).with_context(context),
+        };
+        let [fx, fy, cx, cy, width, height] = crate::exr_write::INTRINSICS_ATTRIBUTES;
+        Ok(Self {
+            world_to_camera: matrix(attributes.world_to_camera, "worldToCamera")?,
+            world_to_ndc: matrix(attributes.world_to_normalized_device, "worldToNDC")?,
+            intrinsics: [double(fx)?, double(fy)?, double(cx)?, double(cy)?],
+            size: [int(width)?, int(height)?],
+        })
+    }
+
+    /// The largest difference between this header and the one `camera` is written as,
+    /// relative to each value (at least 1): f32 rounding of the matrices gives about 6e-8;
+    /// the intrinsics are stored exactly.
+    pub fn max_error(&self, camera: &crate::exr_write::FrameCamera) -> f64 {
+        let relative = |got: f64, want: f64| (got - want).abs() / want.abs().max(1.0);
+        let matrix = |got: &[f32; 16], want: [[f64; 4]; 4]| {
+            got.iter().zip(want.iter().flatten()).map(|(g, w)| relative(f64::from(*g), *w)).fold(0.0, f64::max)
+        };
+        let intrinsics = [camera.fx, camera.fy, camera.cx, camera.cy];
+        let size = [camera.width, camera.height].map(|v| i32::try_from(v).unwrap_or(i32::MAX));
+        let scalars = self.intrinsics.iter().zip(intrinsics).map(|(g, w)| relative(*g, w));
+        let sizes = self.size.iter().zip(size).map(|(g, w)| relative(f64::from(*g), f64::from(w)));
+        let error = matrix(&self.world_to_camera, camera.openexr_world_to_camera())
+            .max(matrix(&self.world_to_ndc, camera.openexr_world_to_ndc()))
+            .max(scalars.chain(sizes).fold(0.0, f64::max));
+        // A NaN in the file is as wrong as can be, and is written as a finite number.
+        if error.is_nan() {
+            f64::MAX
+        } else {
+            error.min(f64::MAX)
+        }
+    }
+}
+
 /// No EXR compression packs more than about 1032 bytes of pixels into one byte of file
 /// (deflate's limit; RLE, PIZ and B44 pack less), so a header that promises more decoded
 /// samples than this many bytes per byte of file, beyond a fixed allowance, is refused before
@@ -160,4 +226,38 @@ fn check_header(path: &Path) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::exr_write::{ExrWriter, FrameCamera};
+
+    #[test]
+    fn the_header_camera_reads_back_and_a_changed_one_is_measured() {
+        let camera = FrameCamera {
+            world_to_camera: [[-1.0, 0.0, 0.0, 0.1], [0.0, -1.0, 0.0, 2.7], [0.0, 0.0, 1.0, 3.3], [0.0, 0.0, 0.0, 1.0]],
+            fx: 7.123_456_789,
+            fy: 7.123_456_789,
+            cx: 4.0,
+            cy: 3.0,
+            width: 8,
+            height: 6,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let (with, without) = (dir.path().join("camera.exr"), dir.path().join("plain.exr"));
+        ExrWriter::new(8, 6).float("Z", &[1.0; 48]).camera(camera).write(&with).unwrap();
+        ExrWriter::new(8, 6).float("Z", &[1.0; 48]).write(&without).unwrap();
+        let header = HeaderCamera::read(&with).unwrap();
+        assert_eq!(header.intrinsics, [camera.fx, camera.fy, 4.0, 3.0]);
+        assert_eq!(header.size, [8, 6]);
+        let error = header.max_error(&camera);
+        assert!(error < 1e-7, "f32 rounding only: {error}");
+        let mut moved = camera;
+        moved.world_to_camera[0][3] = 0.2;
+        assert!(header.max_error(&moved) > 0.05, "{}", header.max_error(&moved));
+        assert!(header.max_error(&FrameCamera { width: 9, ..camera }) > 0.1);
+        let error = format!("{:#}", HeaderCamera::read(&without).unwrap_err());
+        assert!(error.contains("worldToCamera") && error.contains("plain.exr"), "{error}");
+    }
 }

@@ -177,6 +177,10 @@ pub struct SampleRecord {
     pub scene: String,
     /// The variant's seed.
     pub seed: u64,
+    /// What the generator's self-check found when it re-read the sample; absent in samples
+    /// written before the check existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub self_check: Option<SelfCheck>,
     /// `train` or `eval`.
     pub split: String,
     /// Measures of the sample.
@@ -281,6 +285,56 @@ pub struct SampleStats {
     pub max_flow_px: f64,
 }
 
+/// `sample.json`'s `self_check`: the sample's files re-read after writing (sizes, sha256,
+/// channels, the header's camera) and its depth, ids and flows recomputed at a seeded subset of
+/// pixels by ray casts against the scene's geometry, independently of the renderer's buffers.
+/// Errors are the largest over the pixels compared; a sample that fails is rejected
+/// (`self_check`), so a kept sample has `passed` true.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SelfCheck {
+    /// The largest relative difference between a frame's written depth and the ray cast's
+    /// camera z, where both see the same primitive.
+    pub depth_max_rel_error: f64,
+    /// What failed, in words; empty when it passed.
+    pub failures: Vec<String>,
+    /// The frame pairs × pixels whose flow was compared.
+    pub flow_comparisons: u64,
+    /// The largest distance in pixels between a written flow and the ray-cast point moved with
+    /// its primitive and projected by the other frame's camera.
+    pub flow_max_error_px: f64,
+    /// The largest relative difference between a frame header's camera and sample.json's.
+    pub header_camera_max_error: f64,
+    /// The fraction of cast pixels whose written `id` is not the primitive the ray cast hits
+    /// (the environment counting as one).
+    pub id_mismatch_fraction: f64,
+    /// Whether every measure is within its limit and every file matched.
+    pub passed: bool,
+    /// Pixels cast, over all frames (fibre pixels left out).
+    pub pixels: u64,
+}
+
+/// The rejection reason of a variant whose sample failed its self-check.
+pub const SELF_CHECK_REASON: &str = "self_check";
+
+/// The card's `self_check`: the samples' self-checks over the dataset.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SelfCheckSummary {
+    /// The largest `depth_max_rel_error` of an accepted sample.
+    pub depth_max_rel_error: f64,
+    /// Variants rejected by their self-check (reason [`SELF_CHECK_REASON`]).
+    pub failed: u64,
+    /// The largest `flow_max_error_px` of an accepted sample.
+    pub flow_max_error_px: f64,
+    /// The largest `header_camera_max_error` of an accepted sample.
+    pub header_camera_max_error: f64,
+    /// The largest `id_mismatch_fraction` of an accepted sample.
+    pub id_mismatch_fraction: f64,
+    /// Accepted samples that carry a self-check.
+    pub samples: u64,
+    /// Accepted samples without one (written before the check existed).
+    pub unchecked: u64,
+}
+
 /// A dataset's card, `dataset.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DatasetCard {
@@ -306,6 +360,9 @@ pub struct DatasetCard {
     pub scene_warnings: BTreeMap<String, Vec<String>>,
     /// The master seed (the recipe's).
     pub seed: u64,
+    /// The samples' self-checks over the dataset; absent in cards written before the check.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub self_check: Option<SelfCheckSummary>,
     /// Which scenes are train and which are eval.
     pub split: Splits,
 }
@@ -505,6 +562,11 @@ mod tests {
             serde_json::to_value(&card.split).unwrap(),
             serde_json::to_value(&entry).unwrap(),
             serde_json::to_value(&rejection).unwrap(),
+            serde_json::to_value(SelfCheck::default()).unwrap(),
+            serde_json::to_value(SelfCheckSummary::default()).unwrap(),
+            serde_json::to_value(SampleRecord { self_check: Some(SelfCheck::default()), ..sample.clone() }).unwrap(),
+            serde_json::to_value(DatasetCard { self_check: Some(SelfCheckSummary::default()), ..card.clone() })
+                .unwrap(),
         ];
         let missing: Vec<&String> = objects
             .iter()
