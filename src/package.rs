@@ -13,7 +13,8 @@ use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 use quintet_contract::records::{
-    self, Counts, FileEntry, Generator, MessageSummary, RendererInfo, SampleRecord, Splits,
+    self, Counts, FileEntry, Generator, MessageSummary, RendererInfo, SampleRecord, SelfCheckSummary, Splits,
+    SELF_CHECK_REASON,
 };
 use quintet_contract::{sample_path, DatasetCard, ManifestEntry, RejectionRecord, CONTRACT_VERSION, NO_ID};
 
@@ -58,7 +59,28 @@ pub fn hex(digest: &[u8]) -> String {
 /// Writes one sample: its frames, preview and `sample.json` (with the files' checksums and
 /// `stats.clamped_pixels`, counted while writing the frames) go
 /// into a temporary folder that is renamed into place only when complete.
-pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: SampleRecord) -> Result<u64> {
+pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], meta: SampleRecord) -> Result<u64> {
+    let staged = stage_sample(out, id, frames, meta)?;
+    let clamped = staged.record.stats.clamped_pixels;
+    staged.commit()?;
+    Ok(clamped)
+}
+
+/// A sample written into its temporary folder (`samples/.tmp-<id>`, which `finalize` and
+/// resuming never take for a sample) and not yet in place, so that it can be checked as it
+/// is on disk first: [`StagedSample::commit`] moves it into place, [`StagedSample::discard`]
+/// removes it.
+pub struct StagedSample {
+    /// The temporary folder.
+    pub dir: PathBuf,
+    /// Its `sample.json` as written, `files` and `stats.clamped_pixels` filled in.
+    pub record: SampleRecord,
+    target: PathBuf,
+}
+
+/// Writes sample `id`'s frames, preview and `sample.json` into its temporary folder (see
+/// [`write_sample`]).
+pub fn stage_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: SampleRecord) -> Result<StagedSample> {
     let samples = samples_dir(out);
     let tmp = samples.join(format!(".tmp-{id}"));
     if tmp.exists() {
@@ -80,12 +102,26 @@ pub fn write_sample(out: &Path, id: &str, frames: &[FrameBuffers], mut meta: Sam
     meta.stats.clamped_pixels = clamped;
     meta.files = files;
     std::fs::write(tmp.join("sample.json"), serde_json::to_vec_pretty(&meta)?)?;
-    let target = samples.join(id);
-    if target.exists() {
-        std::fs::remove_dir_all(&target)?;
+    Ok(StagedSample { dir: tmp, record: meta, target: samples.join(id) })
+}
+
+impl StagedSample {
+    /// Writes `record` as the sample's `sample.json` (its own checksum is in no `files`) and
+    /// renames the folder into place, replacing what was there.
+    pub fn commit(self) -> Result<()> {
+        write_atomic(&self.dir.join("sample.json"), &serde_json::to_vec_pretty(&self.record)?)?;
+        if self.target.exists() {
+            std::fs::remove_dir_all(&self.target)?;
+        }
+        std::fs::rename(&self.dir, &self.target)
+            .with_context(|| format!("cannot move {} into place", self.dir.display()))?;
+        Ok(())
     }
-    std::fs::rename(&tmp, &target).with_context(|| format!("cannot move {} into place", tmp.display()))?;
-    Ok(clamped)
+
+    /// Removes the temporary folder: the sample is not kept.
+    pub fn discard(self) -> Result<()> {
+        std::fs::remove_dir_all(&self.dir).with_context(|| format!("cannot remove {}", self.dir.display()))
+    }
 }
 
 /// Reads `DIR/sample.json` through the contract (its version checked: a newer one is a
@@ -227,6 +263,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
     let mut manifest = String::new();
     let mut accepted = 0;
     let mut messages = RendererMessages::default();
+    let mut self_check = SelfCheckSummary::default();
     for dir in &ids {
         let redo = || {
             format!(
@@ -244,6 +281,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         manifest.push('\n');
         accepted += 1;
         messages.add_sample(&meta);
+        add_self_check(&mut self_check, &meta);
     }
     let mut rejected_lines = String::new();
     let mut by_reason: BTreeMap<String, u64> = BTreeMap::new();
@@ -263,6 +301,7 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         rejected: rejected_files.len() as u64,
         rejected_by_reason: by_reason,
     };
+    self_check.failed = summary.rejected_by_reason.get(SELF_CHECK_REASON).copied().unwrap_or(0);
     let seed = plan.recipe["seed"]
         .as_u64()
         .with_context(|| format!("{}: the recipe has no whole-number `seed`", plan_path.display()))?;
@@ -282,10 +321,24 @@ pub fn finalize(out: &Path) -> Result<Summary> {
         renderer_messages: messages.card(),
         scene_warnings: plan.scene_warnings,
         seed,
+        self_check: Some(self_check),
         split: plan.split,
     };
     write_atomic(&out.join("dataset.json"), &serde_json::to_vec_pretty(&card)?)?;
     Ok(summary)
+}
+
+/// Adds an accepted sample's self-check (or its lack) to the card's.
+fn add_self_check(summary: &mut SelfCheckSummary, meta: &SampleRecord) {
+    let Some(check) = &meta.self_check else {
+        summary.unchecked += 1;
+        return;
+    };
+    summary.samples += 1;
+    summary.depth_max_rel_error = summary.depth_max_rel_error.max(check.depth_max_rel_error);
+    summary.flow_max_error_px = summary.flow_max_error_px.max(check.flow_max_error_px);
+    summary.header_camera_max_error = summary.header_camera_max_error.max(check.header_camera_max_error);
+    summary.id_mismatch_fraction = summary.id_mismatch_fraction.max(check.id_mismatch_fraction);
 }
 
 /// The renderer's messages over a dataset, once per distinct message: messages that differ

@@ -16,7 +16,7 @@ use quintet_contract::{RejectionRecord, SampleRecord};
 use super::cpu::FilteredVariant;
 use super::plan::Planned;
 use super::Shared;
-use crate::package;
+use crate::package::{self, StagedSample};
 use crate::recipe::{Recipe, Split};
 use crate::variant::{BaseScene, Rejection};
 
@@ -35,11 +35,13 @@ pub(super) fn write_rejection(shared: &Shared, planned: &Planned, rejection: &Re
     package::write_rejection(&shared.out, &record)
 }
 
-/// Writes an accepted sample: its frames and its `sample.json`.
-pub(super) fn write_sample(shared: &Shared, filtered: &FilteredVariant) -> Result<u64> {
+/// Writes an accepted sample, its frames and its `sample.json`, into its temporary folder
+/// ([`package::stage_sample`]), where the self-check reads it before it is moved into place.
+pub(super) fn stage_sample(shared: &Shared, filtered: &FilteredVariant) -> Result<StagedSample> {
     let (base, split) = &shared.scenes[filtered.rendered.planned.scene];
     let origin = SampleOrigin { recipe: &shared.recipe, renderer: &shared.renderer, base, split: *split };
-    write_sample_to(&shared.out, &origin, filtered)
+    let rendered = &filtered.rendered;
+    package::stage_sample(&shared.out, &rendered.planned.id, &rendered.frames, sample_meta(&origin, filtered))
 }
 
 /// Where a sample came from, for its `sample.json`: the recipe, the renderer (as
@@ -124,6 +126,7 @@ fn sample_meta(origin: &SampleOrigin, filtered: &FilteredVariant) -> SampleRecor
         scene: base.scene.name.clone(),
         seed: planned.seed,
         split: split.name().into(),
+        self_check: None,
         stats: records::SampleStats {
             clamped_pixels: 0,
             environment_fraction: environment.iter().sum::<f64>() / environment.len().max(1) as f64,
