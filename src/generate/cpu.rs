@@ -5,13 +5,17 @@
 //! filters and flows ([`filter_and_flow`]) are apart from the packaging, in memory, for
 //! [`super::make_variant`].
 
+use std::time::Instant;
+
 use anyhow::Result;
 
+use quintet_contract::records::SELF_CHECK_REASON;
 use quintet_contract::NO_ID;
 
-use super::packaging::{write_rejection, write_sample};
+use super::packaging::{stage_sample, write_rejection};
+use super::pool::Corruption;
 use super::render::RenderedVariant;
-use super::Shared;
+use super::{self_check, Shared};
 use crate::frame::FlowBuffer;
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::recipe::Recipe;
@@ -36,20 +40,46 @@ pub struct FilteredVariant {
 }
 
 /// The CPU side of a rendered variant: the sample on disk (or its rejection), after
-/// [`filter_and_flow`].
+/// [`filter_and_flow`] and the [`self_check`] of the files as written, which a sample must
+/// pass to be moved into place.
 pub(super) fn finish(shared: &Shared, rendered: RenderedVariant) -> Result<Outcome> {
     let planned = rendered.planned.clone();
-    match filter_and_flow(&shared.recipe, rendered)? {
-        Ok(filtered) => {
-            write_sample(shared, &filtered)?;
-            Ok(Outcome::Accepted)
-        }
+    let mut filtered = match filter_and_flow(&shared.recipe, rendered)? {
+        Ok(filtered) => filtered,
         Err(rejection) => {
             write_rejection(shared, &planned, &rejection)?;
-            Ok(Outcome::Rejected(rejection.reason))
+            return Ok(Outcome::Rejected(rejection.reason));
         }
+    };
+    let corruption = shared.corruptions.iter().find(|(id, _)| *id == planned.id).map(|(_, c)| *c);
+    if corruption == Some(Corruption::Depth) {
+        let frame = &mut filtered.rendered.frames[CORRUPTED_FRAME];
+        frame.depth.iter_mut().flatten().for_each(|z| *z *= 1.01);
     }
+    let mut staged = stage_sample(shared, &filtered)?;
+    if corruption == Some(Corruption::File) {
+        let path = staged.dir.join(quintet_contract::frame_file(CORRUPTED_FRAME));
+        let mut bytes = std::fs::read(&path)?;
+        let middle = bytes.len() / 2;
+        bytes[middle] ^= 0xff;
+        std::fs::write(&path, bytes)?;
+    }
+    let start = Instant::now();
+    let check = self_check::check_sample(&staged.dir, &filtered.rendered.variant);
+    shared.self_check_time.lock().expect("timing lock").add(start.elapsed().as_secs_f64());
+    if check.passed {
+        staged.record.self_check = Some(check);
+        staged.commit()?;
+        return Ok(Outcome::Accepted);
+    }
+    staged.discard()?;
+    let rejection = Rejection { reason: SELF_CHECK_REASON, details: check.failures.join("; ") };
+    write_rejection(shared, &planned, &rejection)?;
+    Ok(Outcome::Rejected(rejection.reason))
 }
+
+/// The frame an injected [`Corruption`] spoils.
+const CORRUPTED_FRAME: usize = 2;
 
 /// The post-render filters and the flows between every pair of frames, in memory.
 /// `Ok(Err(_))` is a rejection.

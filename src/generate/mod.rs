@@ -18,6 +18,7 @@ mod packaging;
 pub mod plan;
 mod pool;
 mod render;
+mod self_check;
 pub mod status;
 
 use std::path::PathBuf;
@@ -89,11 +90,29 @@ struct Shared {
     backend: Backend,
     /// Variant ids with an injected fault (tests of crash handling): `QUINTET_INJECT_FAULT`.
     faults: Vec<(String, Fault)>,
+    /// Variant ids whose sample is spoilt before its self-check (its tests), the same way.
+    corruptions: Vec<(String, pool::Corruption)>,
+    /// The self-checks' count and seconds, for the run's summary line.
+    self_check_time: Mutex<Timing>,
     cancelled: AtomicBool,
     /// Seconds the renderer workers spent on jobs (scene build, colour, auxiliary, denoise).
     renderer_seconds: Mutex<f64>,
     /// `shards/<I>-of-<N>.json`, marked `terminated` on SIGTERM.
     status: ShardStatusWriter,
+}
+
+/// How many times something ran and the seconds it took in all.
+#[derive(Debug, Clone, Copy, Default)]
+struct Timing {
+    count: u64,
+    seconds: f64,
+}
+
+impl Timing {
+    fn add(&mut self, seconds: f64) {
+        self.count += 1;
+        self.seconds += seconds;
+    }
 }
 
 /// Generates (this shard of) the dataset and finalizes it (unless `options.finalize` is off).
@@ -136,6 +155,8 @@ fn generate_shard(recipe: &LoadedRecipe, options: &GenerateOptions, status: &Sha
         renderer,
         backend,
         faults: pool::injected_faults(),
+        corruptions: pool::injected_corruptions(),
+        self_check_time: Mutex::new(Timing::default()),
         cancelled: AtomicBool::new(false),
         renderer_seconds: Mutex::new(0.0),
         status: status.clone(),
@@ -150,6 +171,14 @@ fn generate_shard(recipe: &LoadedRecipe, options: &GenerateOptions, status: &Sha
             "quintet: {todo} variant(s) in {wall:.1} s wall; renderer busy {busy:.1} s over {jobs} worker(s): \
              {outside:.1}% of worker time outside the renderer"
         );
+        let checks = *shared.self_check_time.lock().expect("timing lock");
+        if checks.count > 0 {
+            eprintln!(
+                "quintet: self-check of {} sample(s): {:.3} s per sample",
+                checks.count,
+                checks.seconds / checks.count as f64
+            );
+        }
     }
     if shared.cancelled.load(Ordering::SeqCst) {
         bail!("stopped by Ctrl-C; completed samples are kept: rerun the same command to resume");

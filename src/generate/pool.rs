@@ -2,7 +2,7 @@
 //! a packager runs each rendered variant's CPU stage, so rendering and the CPU-side work
 //! overlap. Ctrl-C stops handing out work; SIGTERM (Slurm's scancel, time limits,
 //! preemption) is recorded in the shard's status and stops at once. Faults can be injected
-//! per variant (`QUINTET_INJECT_FAULT`) to test crash and hang handling.
+//! per variant (`QUINTET_INJECT_FAULT`) to test crash and hang handling, and the self-check.
 
 use std::collections::VecDeque;
 use std::sync::atomic::Ordering;
@@ -18,17 +18,41 @@ use super::Shared;
 use crate::progress::Progress;
 use crate::render::{Fault, Renderer};
 
+/// The renderer faults of `QUINTET_INJECT_FAULT` (`ID=crash`, `ID=hang`, comma-separated).
 pub(super) fn injected_faults() -> Vec<(String, Fault)> {
+    injected(|kind| match kind {
+        "crash" => Some(Fault::Crash),
+        "hang" => Some(Fault::Hang),
+        _ => None,
+    })
+}
+
+/// A sample spoilt on purpose between packaging and its self-check, to test that the check
+/// catches it: `QUINTET_INJECT_FAULT=ID=corrupt_depth` or `ID=corrupt_file`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Corruption {
+    /// Frame 2's depth is written 1 % too far (its checksums agree: only the ray casts see it).
+    Depth,
+    /// A byte of `frame_2.exr` is flipped after it was written and its checksum recorded.
+    File,
+}
+
+/// The corruptions of `QUINTET_INJECT_FAULT`.
+pub(super) fn injected_corruptions() -> Vec<(String, Corruption)> {
+    injected(|kind| match kind {
+        "corrupt_depth" => Some(Corruption::Depth),
+        "corrupt_file" => Some(Corruption::File),
+        _ => None,
+    })
+}
+
+/// The `ID=KIND` items of `QUINTET_INJECT_FAULT` whose kind `parse` knows.
+fn injected<T>(parse: impl Fn(&str) -> Option<T>) -> Vec<(String, T)> {
     let Ok(spec) = std::env::var("QUINTET_INJECT_FAULT") else { return Vec::new() };
     spec.split(',')
         .filter_map(|item| {
             let (id, kind) = item.split_once('=')?;
-            let fault = match kind {
-                "crash" => Fault::Crash,
-                "hang" => Fault::Hang,
-                _ => return None,
-            };
-            Some((id.to_string(), fault))
+            Some((id.to_string(), parse(kind)?))
         })
         .collect()
 }
