@@ -150,6 +150,11 @@ fn read_frames(
         failures.push(format!("sample.json has {count} frames, the variant {}", variant.frames.len()));
         return None;
     }
+    if record.objects.len() != variant.scene.primitives.len() {
+        let primitives = variant.scene.primitives.len();
+        failures.push(format!("sample.json lists {} objects for {primitives} primitives", record.objects.len()));
+        return None;
+    }
     let before = failures.len();
     let mut bvhs: Vec<std::sync::Arc<Bvh>> = Vec::with_capacity(count);
     let mut frames = Vec::with_capacity(count);
