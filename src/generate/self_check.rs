@@ -35,8 +35,12 @@ use crate::variant::Variant;
 /// of ray casts, enough to see a buffer that is wrong anywhere but at a few pixels.
 pub const PIXELS_PER_FRAME: usize = 64;
 
-/// Largest relative depth error (to the larger of the two depths): the renderer intersects in
-/// f32 (relative error ~1e-6 even at grazing angles), so anything near 1e-3 is a wrong buffer.
+/// Largest relative depth error: how far the point the file's depth puts on the pixel's ray lies
+/// from the cast surface (along its normal), relative to the larger of the two depths. Measured
+/// across the surface, not along the ray, so that a renderer's tessellation of a curved surface
+/// (Blender's spheres are 256×128 meshes: 7.5e-5 of the radius) stays that small even where
+/// the ray grazes it; the renderer intersects in f32 (~1e-6), so anything near 1e-3 is a
+/// wrong buffer.
 pub const MAX_DEPTH_REL_ERROR: f64 = 1e-3;
 
 /// Largest flow error in pixels. Both flows are exact reprojections; they differ by the f32
@@ -273,14 +277,18 @@ pub(crate) fn measure(frames: &[CheckedFrame], fibres: &[bool], seed: u64) -> Se
                 mismatches += 1;
                 continue;
             }
-            let (seen, depth) = match hit {
+            let (seen, depth, incidence) = match hit {
                 Some(hit) => {
                     let point = origin + hit.t * direction;
-                    (Seen::Surface(point, hit.primitive as usize), camera.world_to_camera.transform_point3(point).z)
+                    let depth = camera.world_to_camera.transform_point3(point).z;
+                    (Seen::Surface(point, hit.primitive as usize), depth, direction.normalize().dot(hit.normal).abs())
                 }
-                None => (Seen::Environment(direction), f64::INFINITY),
+                None => (Seen::Environment(direction), f64::INFINITY, 1.0),
             };
-            check.depth_max_rel_error = check.depth_max_rel_error.max(depth_error(f64::from(frame.depth[p]), depth));
+            let written = f64::from(frame.depth[p]);
+            let across = if written.is_finite() && depth.is_finite() { incidence } else { 1.0 };
+            let error = depth_error(written, depth) * across;
+            check.depth_max_rel_error = check.depth_max_rel_error.max(error);
             for (j, other) in frames.iter().enumerate() {
                 let Some((flow_x, flow_y)) = &frame.flows[j] else { continue };
                 let Some(landing) = landing(&seen, frame, other) else { continue };
