@@ -8,6 +8,7 @@ pub mod metals;
 pub mod model;
 pub mod node;
 pub mod refused;
+pub mod surface_class;
 pub mod transform;
 pub mod tungsten;
 
