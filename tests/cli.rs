@@ -54,7 +54,20 @@ fn render_and_check(scene: &std::path::Path, variant: Option<&str>, resolution: 
     let names: Vec<String> = image.layer_data[0].channel_data.list.iter().map(|c| c.name.to_string()).collect();
     assert_eq!(
         names,
-        ["B", "G", "R", "Z", "albedo.B", "albedo.G", "albedo.R", "id", "normal.X", "normal.Y", "normal.Z"]
+        [
+            "B",
+            "G",
+            "R",
+            "Z",
+            "albedo.B",
+            "albedo.G",
+            "albedo.R",
+            "id",
+            "normal.X",
+            "normal.Y",
+            "normal.Z",
+            "surface_class"
+        ]
     );
     assert!(out.path().join("frame.png").is_file());
 }

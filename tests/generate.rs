@@ -13,6 +13,7 @@ use std::sync::LazyLock;
 use common::{channels, fingerprint, floats, json, lines, sample_dirs, SCENES};
 use exr::prelude::*;
 use glam::{DMat3, DMat4, DVec3};
+use quintet_contract::SurfaceClass;
 use serde_json::Value;
 
 /// The test datasets' resolution.
@@ -188,10 +189,22 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
     assert_eq!(header.blocks, exr::meta::BlockDescription::ScanLines);
     assert_eq!(header.own_attributes.layer_position, Vec2(0, 0), "data window at (0, 0)");
     let channels = channels(path);
-    let mut expected: Vec<String> =
-        ["R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y", "normal.Z", "Z", "id"]
-            .map(String::from)
-            .to_vec();
+    let mut expected: Vec<String> = [
+        "R",
+        "G",
+        "B",
+        "albedo.R",
+        "albedo.G",
+        "albedo.B",
+        "normal.X",
+        "normal.Y",
+        "normal.Z",
+        "Z",
+        "id",
+        "surface_class",
+    ]
+    .map(String::from)
+    .to_vec();
     for j in (0..5).filter(|&j| j != k) {
         expected.extend(["X", "Y", "V"].map(|c| format!("flow_to_{j}.{c}")));
     }
@@ -203,7 +216,7 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
             FlatSamples::F32(_) => "float",
             FlatSamples::U32(_) => "uint",
         };
-        let expected_kind = if name == "id" {
+        let expected_kind = if name == "id" || name == "surface_class" {
             "uint"
         } else if name == "Z"
             || name.ends_with(".X") && name.starts_with("flow")
@@ -220,11 +233,15 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
     }
     let z = floats(&channels["Z"]);
     let FlatSamples::U32(id) = &channels["id"] else { unreachable!() };
-    for (z, &id) in z.iter().zip(id) {
+    let FlatSamples::U32(class) = &channels["surface_class"] else { unreachable!() };
+    for ((z, &id), &class) in z.iter().zip(id).zip(class) {
         if id == u32::MAX {
             assert_eq!(*z, f32::INFINITY, "environment has depth +inf");
+            assert_eq!(SurfaceClass::from_code(class), Some(SurfaceClass::Environment), "the environment's class");
         } else {
             assert!(z.is_finite() && *z > 0.0 && (id as usize) < object_count, "surface pixel: Z {z}, id {id}");
+            let class = SurfaceClass::from_code(class).unwrap_or_else(|| panic!("surface class {class}"));
+            assert_ne!(class, SurfaceClass::Environment, "a surface pixel's class");
         }
     }
     for j in (0..5).filter(|&j| j != k) {

@@ -13,7 +13,7 @@ use quintet::frame::{srgb_preview, FrameBuffers};
 use quintet::motion::{self, CameraModel, FrameGeometry};
 use quintet::render::{ColorPass, Request};
 use quintet::scene::{self, PixelFilter, Scene};
-use quintet_contract::NO_ID;
+use quintet_contract::{SurfaceClass, NO_ID};
 
 type Check = fn(&mut dyn FnMut(&Scene, Request) -> FrameBuffers);
 
@@ -197,6 +197,43 @@ fn agrees_with_mitsuba_on_the_shipped_scenes() {
         assert!(a.depth >= 0.99, "{}: depth agrees on {:.2}% of pixels", scene.name, 100.0 * a.depth);
         assert!(a.normal >= 0.99, "{}: normals agree on {:.2}% of pixels", scene.name, 100.0 * a.normal);
     }
+}
+
+/// Both backends write the same `surface_class` on the kitchen (glass, rough metals, the sky
+/// through the window) at 64×48, each following the scene's materials
+/// ([`contract::check_surface_classes`], run here on both, with glass and metal in view), on at
+/// least 99 % of pixels. Prints the pixels per class of each backend, the agreement, and how
+/// many of the pixels where the classes differ have different ids too
+/// (`cargo test --release --test render_blender surface_classes -- --nocapture`).
+#[test]
+fn surface_classes_agree_with_mitsuba() {
+    let Some(mut blender) = common::blender() else { return };
+    let scene = contract::kitchen((64, 48));
+    let mitsuba = common::mitsuba().render(&scene, contract::AUX).unwrap().buffers;
+    let cycles = blender.render(&scene, contract::AUX).unwrap().buffers;
+    for (what, frame) in [("Mitsuba", &mitsuba), ("Blender", &cycles)] {
+        let counts = contract::check_surface_classes(&scene, frame, what);
+        let by_name: Vec<String> =
+            SurfaceClass::ALL.iter().map(|c| format!("{} {}", c.name(), counts[c.code() as usize])).collect();
+        println!("{what}: {}", by_name.join(", "));
+        assert!(
+            counts[SurfaceClass::Specular.code() as usize] > 0
+                && counts[SurfaceClass::Transmissive.code() as usize] > 0,
+            "{what}: metal and glass are in view"
+        );
+    }
+    let (class_m, class_b) = (mitsuba.surface_class.as_ref().unwrap(), cycles.surface_class.as_ref().unwrap());
+    let (id_m, id_b) = (mitsuba.id.as_ref().unwrap(), cycles.id.as_ref().unwrap());
+    let differ: Vec<usize> = (0..class_m.len()).filter(|&i| class_m[i] != class_b[i]).collect();
+    let ids_differ = differ.iter().filter(|&&i| id_m[i] != id_b[i]).count();
+    let agreement = 1.0 - differ.len() as f64 / class_m.len() as f64;
+    println!(
+        "surface_class agrees on {:.2}% of {} pixels; of the {} that differ, {ids_differ} have different ids too",
+        100.0 * agreement,
+        class_m.len(),
+        differ.len()
+    );
+    assert!(agreement >= 0.99, "surface_class agrees on {:.2}% of pixels", 100.0 * agreement);
 }
 
 /// Mitsuba and Cycles render the same colour on every shipped scene (and the Cornell box),

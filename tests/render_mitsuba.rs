@@ -29,6 +29,11 @@ fn the_same_scene_twice_gives_identical_auxiliary_buffers() {
 }
 
 #[test]
+fn surface_classes_follow_the_materials() {
+    contract::surface_classes_follow_the_materials(&mut render);
+}
+
+#[test]
 fn extreme_fields_of_view() {
     contract::extreme_fields_of_view(&mut render);
 }

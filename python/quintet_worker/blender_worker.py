@@ -1,7 +1,7 @@
 """quintet's Blender worker: a long-lived process that renders jobs with Cycles through `bpy`.
 
 Protocol: the Mitsuba worker's (one JSON object per line), with a Blender scene description
-built by `src/render/blender.rs` in place of Mitsuba's dictionary:
+built by `src/render/blender/translate.rs` in place of Mitsuba's dictionary:
   start-up   -> {"ready": true, "blender": "5.0.1", "device": "CPU"}
   job        <- {"job": N, "scene": {...}, "camera": {"position": [...], "forward": [...]},
                  "color": {"spp": S, "seed": K} or null, "aux": true|false,
@@ -10,7 +10,7 @@ built by `src/render/blender.rs` in place of Mitsuba's dictionary:
   reply      -> {"job": N, "ok": true, "seconds": {...}, "width": W, "height": H, ...}
 
 Buffers go to DIR as raw little-endian arrays, row 0 at the top, exactly as the Mitsuba worker
-writes them (color.f32, albedo.f32, normal.f32, depth.f32, id.u32, noisy.f32), plus
+writes them (color.f32, albedo.f32, normal.f32, depth.f32, id.u32, class.u32, noisy.f32), plus
 vector.f32 (H*W*4, Cycles' Vector pass as it is) when the job asks for it.
 
 The scene is built in Blender's world axes as they are: Blender's z-up convention matters only
@@ -22,9 +22,10 @@ OIDN when asked). The auxiliary buffers are a second Cycles render of one sample
 closed: Cycles traces its first sample of every pixel through the pixel centre
 (`integrate_camera_sample`: rand_filter = (0.5, 0.5) for sample 0), so the Depth, Normal,
 Diffuse Color and the `quintet` AOV passes of that render are the pixel-centre first hit.
-The AOV carries (primitive id + 1, backfacing, 0): Cycles turns normals towards the viewer,
-the contract (and Mitsuba) keeps the surface's own orientation, so back-facing hits are
-flipped back here.
+The AOV carries (primitive id + 1, backfacing, surface class + 1), 0 where nothing is hit:
+Cycles turns normals towards the viewer, the contract (and Mitsuba) keeps the surface's own
+orientation, so back-facing hits are flipped back here. The class of each of an object's
+material slots comes with the object (`classes`, from the Rust side's one rule).
 """
 
 import json
@@ -35,6 +36,7 @@ import sys
 import time
 
 NO_ID = 0xFFFFFFFF
+ENVIRONMENT = 0  # the surface class where the ray hits nothing
 
 
 # --- reading Cycles' multilayer EXR (uncompressed scanlines, float channels) ---------------
@@ -325,8 +327,8 @@ class Builder:
         links.new(diffuse.outputs[0], both.inputs[1])
         return both.outputs[0]
 
-    def material(self, desc, emission):
-        key = json.dumps([desc, emission], sort_keys=True)
+    def material(self, desc, emission, surface_class):
+        key = json.dumps([desc, emission, surface_class], sort_keys=True)
         if key in self.materials:
             return self.materials[key]
         material = self.bpy.data.materials.new(f"m{len(self.materials)}")
@@ -353,13 +355,15 @@ class Builder:
         out = nodes.new("ShaderNodeOutputMaterial")
         out.target = "CYCLES"
         links.new(surface, out.inputs["Surface"])
-        # The AOV that carries the primitive id (an object property) and the backfacing flag.
+        # The AOV that carries the primitive id (an object property), the backfacing flag and
+        # the surface class (+ 1, so that 0 is no hit).
         ident = nodes.new("ShaderNodeAttribute")
         ident.attribute_type = "OBJECT"
         ident.attribute_name = "quintet_id"
         combine = nodes.new("ShaderNodeCombineXYZ")
         links.new(ident.outputs["Fac"], combine.inputs[0])
         links.new(geometry.outputs["Backfacing"], combine.inputs[1])
+        combine.inputs[2].default_value = float(surface_class + 1)
         aov = nodes.new("ShaderNodeOutputAOV")
         aov.aov_name = "quintet"
         links.new(combine.outputs[0], aov.inputs["Color"])
@@ -434,7 +438,10 @@ def build(bpy, np, mathutils, description, job):
     Matrix = mathutils.Matrix
     materials = description["materials"]
     for index, obj in enumerate(description["objects"]):
-        slots = [builder.material(materials[m], obj.get("emission")) for m in obj["materials"]]
+        slots = [
+            builder.material(materials[m], obj.get("emission"), surface_class)
+            for m, surface_class in zip(obj["materials"], obj["classes"])
+        ]
         mesh = builder.mesh(obj["mesh"], obj["smooth"], slots)
         blender_object = bpy.data.objects.new(f"p{obj['id']:05}_{index}", mesh)
         blender_object.matrix_world = matrix(Matrix, obj["matrix"])
@@ -643,6 +650,7 @@ def render(bpy, np, mathutils, job):
         hit = marker[:, 0] > 0.5
         ids = np.where(hit, np.rint(marker[:, 0]) - 1, 0).astype(np.uint32)
         ids[~hit] = NO_ID
+        classes = np.where(hit, np.rint(marker[:, 2]) - 1, ENVIRONMENT).astype(np.uint32)
         depth = pass_of(channels, "Depth", "Z")[0].reshape(-1).astype(np.float32)
         depth[~hit] = np.inf
         normal = np.stack(pass_of(channels, "Normal", "XYZ"), axis=-1).reshape(-1, 3)
@@ -658,6 +666,7 @@ def render(bpy, np, mathutils, job):
         normal.tofile(os.path.join(out_dir, "normal.f32"))
         depth.tofile(os.path.join(out_dir, "depth.f32"))
         ids.tofile(os.path.join(out_dir, "id.u32"))
+        classes.tofile(os.path.join(out_dir, "class.u32"))
         if job.get("vector"):
             vector = np.stack(pass_of(channels, "Vector", "XYZW"), axis=-1).astype(np.float32)
             vector.tofile(os.path.join(out_dir, "vector.f32"))

@@ -3,6 +3,7 @@
 Protocol (one JSON object per line):
   start-up   -> {"ready": true, "variant": ..., "mitsuba": ...}
   job        <- {"job": N, "scene": <load_dict dictionary>, "primitive_of_shape": {key: id},
+                 "class_of_shape": {key: surface class code},
                  "camera": {"position": [x, y, z], "forward": [x, y, z]},
                  "color": {"spp": S, "seed": K} or null, "aux": true|false,
                  "denoise": {"quality": "high", "keep_noisy": false, "clean_guides": true} or null,
@@ -11,7 +12,8 @@ Protocol (one JSON object per line):
 
 Buffers are written to DIR as raw little-endian arrays, row 0 at the top:
   color.f32 (H*W*3), albedo.f32 (H*W*3), normal.f32 (H*W*3), depth.f32 (H*W), id.u32 (H*W),
-  and noisy.f32 (H*W*3, the colour before denoising) when asked to keep it.
+  class.u32 (H*W, the hit shape's surface class, 0 = environment where none), and noisy.f32
+  (H*W*3, the colour before denoising) when asked to keep it.
 Denoising (Intel Open Image Denoise through `pyoidn`) is guided by albedo and normal filtered
 like the colour: the Rust side wraps the integrator of a job that denoises in Mitsuba's `aov`
 integrator, so the rendered image carries them as its last six channels (the pixel-centre
@@ -29,6 +31,7 @@ import sys
 import time
 
 NO_ID = 0xFFFFFFFF
+ENVIRONMENT = 0  # the surface class where the ray hits nothing
 
 
 def to_mitsuba(mi, value, key=None):
@@ -50,7 +53,7 @@ def pixel_centre_rays(mi, dr, sensor, width, height):
     return ray
 
 
-def auxiliary_vectorized(mi, dr, np, scene, shape_ids, camera, width, height):
+def auxiliary_vectorized(mi, dr, np, scene, shape_ids, shape_classes, camera, width, height):
     sensor = scene.sensors()[0]
     position = mi.Point3f(*camera["position"])
     forward = mi.Vector3f(*camera["forward"])
@@ -61,18 +64,23 @@ def auxiliary_vectorized(mi, dr, np, scene, shape_ids, camera, width, height):
     normal = dr.select(hit, si.sh_frame.n, 0.0)
     albedo = dr.select(hit, si.bsdf(ray).eval_diffuse_reflectance(si, hit), 0.0)
     ids = dr.full(mi.UInt32, NO_ID, width * height)
+    classes = dr.full(mi.UInt32, ENVIRONMENT, width * height)
     for shape in scene.shapes():
-        if shape.id() in shape_ids:
-            ids = dr.select(hit & (si.shape == mi.ShapePtr(shape)), shape_ids[shape.id()], ids)
+        key = shape.id()
+        if key in shape_ids:
+            this = hit & (si.shape == mi.ShapePtr(shape))
+            ids = dr.select(this, shape_ids[key], ids)
+            classes = dr.select(this, shape_classes[key], classes)
     return (
         np.asarray(albedo, dtype=np.float32).T.copy(),
         np.asarray(normal, dtype=np.float32).T.copy(),
         np.asarray(depth, dtype=np.float32),
         np.asarray(ids, dtype=np.uint32),
+        np.asarray(classes, dtype=np.uint32),
     )
 
 
-def auxiliary_scalar(mi, dr, np, scene, shape_ids, camera, width, height):
+def auxiliary_scalar(mi, dr, np, scene, shape_ids, shape_classes, camera, width, height):
     """The same as `auxiliary_vectorized`, one ray at a time (scalar variants)."""
     sensor = scene.sensors()[0]
     position = np.array(camera["position"], np.float64)
@@ -85,6 +93,7 @@ def auxiliary_scalar(mi, dr, np, scene, shape_ids, camera, width, height):
     normal = np.zeros((height * width, 3), np.float32)
     depth = np.full(height * width, np.inf, np.float32)
     ids = np.full(height * width, NO_ID, np.uint32)
+    classes = np.full(height * width, ENVIRONMENT, np.uint32)
     for i in range(width * height):
         film_position = mi.Point2f(((i % width) + 0.5) / width, ((i // width) + 0.5) / height)
         ray, _ = sensor.sample_ray(0.0, 0.5, film_position, mi.Point2f(0.5, 0.5))
@@ -95,7 +104,8 @@ def auxiliary_scalar(mi, dr, np, scene, shape_ids, camera, width, height):
         normal[i] = np.array(si.sh_frame.n)
         albedo[i] = np.array(si.bsdf(ray).eval_diffuse_reflectance(si))
         ids[i] = ids_of.get(si.shape.id(), NO_ID)
-    return albedo, normal, depth, ids
+        classes[i] = shape_classes.get(si.shape.id(), ENVIRONMENT)
+    return albedo, normal, depth, ids, classes
 
 
 def render(mi, dr, np, job):
@@ -119,12 +129,15 @@ def render(mi, dr, np, job):
     if job.get("aux"):
         start = time.perf_counter()
         compute = auxiliary_scalar if mi.variant().startswith("scalar") else auxiliary_vectorized
-        albedo, normal, depth, ids = compute(mi, dr, np, scene, job["primitive_of_shape"], job["camera"], width, height)
+        albedo, normal, depth, ids, classes = compute(
+            mi, dr, np, scene, job["primitive_of_shape"], job["class_of_shape"], job["camera"], width, height
+        )
         seconds["aux"] = time.perf_counter() - start
         albedo.tofile(os.path.join(out_dir, "albedo.f32"))
         normal.tofile(os.path.join(out_dir, "normal.f32"))
         depth.tofile(os.path.join(out_dir, "depth.f32"))
         ids.tofile(os.path.join(out_dir, "id.u32"))
+        classes.tofile(os.path.join(out_dir, "class.u32"))
         denoise = job.get("denoise")
         if denoise is not None and color is not None:
             import pyoidn

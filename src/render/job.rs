@@ -73,7 +73,8 @@ pub fn run_job(
     Ok((rendered, out_dir))
 }
 
-/// Reads the raw little-endian arrays a worker wrote into `dir` for `request`.
+/// Reads the raw little-endian arrays a worker wrote into `dir` for `request` (`id.u32` and
+/// `class.u32` as the bits they are).
 fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<FrameBuffers> {
     let n = width as usize * height as usize;
     let floats = |name: &str, per_pixel: usize| -> Result<Vec<f32>> {
@@ -87,6 +88,7 @@ fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<Fra
     let rgb = |name: &str| -> Result<Vec<[f32; 3]>> {
         Ok(floats(name, 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
     };
+    let uints = |name: &str| -> Result<Vec<u32>> { Ok(floats(name, 1)?.into_iter().map(f32::to_bits).collect()) };
     let mut frame = FrameBuffers { width, height, ..FrameBuffers::default() };
     if request.color.is_some() {
         frame.color = Some(rgb("color.f32")?);
@@ -98,7 +100,8 @@ fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<Fra
         frame.albedo = Some(rgb("albedo.f32")?);
         frame.normal = Some(rgb("normal.f32")?);
         frame.depth = Some(floats("depth.f32", 1)?);
-        frame.id = Some(floats("id.u32", 1)?.into_iter().map(f32::to_bits).collect());
+        frame.id = Some(uints("id.u32")?);
+        frame.surface_class = Some(uints("class.u32")?);
     }
     Ok(frame)
 }

@@ -104,6 +104,38 @@ fn is_everywhere(texture: &Texture, value: f64) -> bool {
     texture.constant() == Some(DVec3::splat(value))
 }
 
+/// A scene for the backends' tests of the classes they pass on: its first surface is a mesh of
+/// three triangles with per-triangle materials `[2, 0, 1]` over the slots `[paint, glass,
+/// steel]` (classes 1, 3, 2 by slot), its second an emitting glass quad (4), its third the
+/// environment.
+#[cfg(test)]
+pub fn test_scene() -> super::Scene {
+    use super::{MaterialSlot, PrimitiveKind, Shape};
+    let file = std::env::temp_dir().join(format!("quintet-classes-{}.json", std::process::id()));
+    std::fs::write(
+        &file,
+        r#"{"bsdfs": [{"name": "paint", "type": "lambert"}, {"name": "glass", "type": "dielectric"},
+                      {"name": "steel", "type": "rough_conductor", "roughness": 0.2}],
+            "primitives": [{"type": "quad", "bsdf": "paint"},
+                           {"type": "quad", "bsdf": "glass", "emission": 1.0},
+                           {"type": "infinite_sphere", "emission": 1.0}],
+            "camera": {"resolution": [4, 4], "transform": {"position": [0, 2, 0], "look_at": [0, 0, 0], "up": [0, 0, 1]}}}"#,
+    )
+    .unwrap();
+    let mut scene = super::load(&file).unwrap();
+    std::fs::remove_file(&file).unwrap();
+    let mesh = super::mesh::Mesh {
+        positions: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+        triangles: vec![[0, 1, 2]; 3],
+        materials: Some(vec![2, 0, 1]),
+        ..Default::default()
+    };
+    let PrimitiveKind::Surface(surface) = &mut scene.primitives[0].kind else { panic!("a surface") };
+    surface.shape = Shape::Mesh { mesh: std::sync::Arc::new(mesh), smooth: false };
+    surface.material = MaterialSlot::PerTriangle(vec![0, 1, 2]);
+    scene
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,8 +4,9 @@
 
 use quintet::frame::FrameBuffers;
 use quintet::render::{ColorPass, Request};
-use quintet::scene::{self, Scene};
-use quintet_contract::NO_ID;
+use quintet::scene::surface_class::surface_class;
+use quintet::scene::{self, MaterialSlot, PrimitiveKind, Scene};
+use quintet_contract::{SurfaceClass, NO_ID};
 
 pub const BOTH: Request =
     Request { color: Some(ColorPass { spp: 4, seed: 0 }), auxiliary: true, denoise: None, fault: None };
@@ -56,11 +57,12 @@ pub fn hits_quad(x: u32, y: u32, (w, h): (u32, u32), fov: f64, margin: f64) -> O
 /// Checks a render of `super::quad_scene(s, …)` against the analytic answer.
 pub fn check_quad(frame: &FrameBuffers, s: f64, resolution: (u32, u32), fov: f64) {
     let (w, h) = resolution;
-    let (depth, id, normal, albedo) = (
+    let (depth, id, normal, albedo, class) = (
         frame.depth.as_ref().unwrap(),
         frame.id.as_ref().unwrap(),
         frame.normal.as_ref().unwrap(),
         frame.albedo.as_ref().unwrap(),
+        frame.surface_class.as_ref().unwrap(),
     );
     let mut hit_count = 0;
     for y in 0..h {
@@ -82,12 +84,14 @@ pub fn check_quad(frame: &FrameBuffers, s: f64, resolution: (u32, u32), fov: f64
                         "normal {n:?} at ({x}, {y})"
                     );
                     assert_eq!(albedo[i], [0.25, 0.5, 0.75], "albedo at ({x}, {y})");
+                    assert_eq!(class[i], SurfaceClass::Opaque.code(), "surface class at ({x}, {y})");
                 }
                 Some(false) => {
                     assert_eq!(depth[i], f32::INFINITY, "Z at ({x}, {y})");
                     assert_eq!(id[i], NO_ID, "id at ({x}, {y})");
                     assert_eq!(normal[i], [0.0; 3]);
                     assert_eq!(albedo[i], [0.0; 3]);
+                    assert_eq!(class[i], SurfaceClass::Environment.code(), "surface class at ({x}, {y})");
                 }
                 None => {}
             }
@@ -264,4 +268,58 @@ pub fn checkers_have_tungstens_parity(render: &mut dyn FnMut(&Scene, Request) ->
         assert_eq!(ids[i], 0, "the quad covers the {cell} pixel");
         assert_eq!(albedo[i], colour, "{cell} cell");
     }
+}
+
+/// The shipped kitchen (a `dielectric` glass, rough metals below the specular threshold, the sky
+/// through its window) from its own camera at `resolution`.
+pub fn kitchen(resolution: (u32, u32)) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/kitchen/scene.json");
+    let mut scene = scene::load(&path).unwrap();
+    scene.camera.resolution = resolution;
+    scene
+}
+
+/// Checks a render's `surface_class` against the scene: every pixel has a defined code, the
+/// environment's exactly where depth is +inf, and a pixel that hit a primitive of one material
+/// has that material's class (glass transmissive, the metals specular). Returns the pixels per
+/// class, by code.
+pub fn check_surface_classes(scene: &Scene, frame: &FrameBuffers, what: &str) -> [usize; 5] {
+    let expected: Vec<Option<SurfaceClass>> = scene
+        .primitives
+        .iter()
+        .map(|p| match &p.kind {
+            PrimitiveKind::Surface(s) => match s.material {
+                MaterialSlot::One(m) => Some(surface_class(&scene.materials[m], s.emission.is_some())),
+                MaterialSlot::PerTriangle(_) => None,
+            },
+            _ => None,
+        })
+        .collect();
+    let (class, depth, id) =
+        (frame.surface_class.as_ref().unwrap(), frame.depth.as_ref().unwrap(), frame.id.as_ref().unwrap());
+    let mut counts = [0; 5];
+    for (i, ((&code, &z), &id)) in class.iter().zip(depth).zip(id).enumerate() {
+        let class =
+            SurfaceClass::from_code(code).unwrap_or_else(|| panic!("{what}: surface class {code} at pixel {i}"));
+        counts[code as usize] += 1;
+        assert_eq!(
+            class == SurfaceClass::Environment,
+            z == f32::INFINITY,
+            "{what}: class {code} and depth {z} at pixel {i}"
+        );
+        if let Some(Some(of_id)) = expected.get(id as usize) {
+            assert_eq!(class, *of_id, "{what}: pixel {i} hit primitive {id}");
+        }
+    }
+    counts
+}
+
+/// The kitchen's classes follow its materials ([`check_surface_classes`]), with glass and metal
+/// in view.
+pub fn surface_classes_follow_the_materials(render: &mut dyn FnMut(&Scene, Request) -> FrameBuffers) {
+    let scene = kitchen((64, 48));
+    let counts = check_surface_classes(&scene, &render(&scene, AUX), "kitchen");
+    let [specular, transmissive] =
+        [SurfaceClass::Specular, SurfaceClass::Transmissive].map(|c| counts[c.code() as usize]);
+    assert!(specular > 0 && transmissive > 0, "metal and glass are in view: {counts:?}");
 }

@@ -21,6 +21,7 @@ use crate::render::fibres;
 use crate::render::placement::{camera_to_world, clip_range, orthonormal_part};
 use crate::render::sky::Sky;
 use crate::scene::mesh::Mesh;
+use crate::scene::surface_class::surface_class;
 use crate::scene::{
     Bsdf, Camera, Distribution, Environment, Lens, Material, MaterialSlot, PixelFilter, PrimitiveKind, Scene, Shape,
     Texture,
@@ -70,6 +71,11 @@ pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
                     None => continue,
                 };
                 let materials: Vec<usize> = slots.iter().map(|&m| t.material(&primitive.name, m)).collect();
+                // Each slot's surface class (the `surface_class` buffer's value where it is hit).
+                let classes: Vec<u32> = slots
+                    .iter()
+                    .map(|&m| surface_class(&scene.materials[m], surface.emission.is_some()).code())
+                    .collect();
                 let emission = surface.emission.as_ref().map(|e| t.texture(e));
                 objects.push(json!({
                     "id": index,
@@ -78,6 +84,7 @@ pub fn translate(scene: &Scene, asset_dir: &Path) -> Translation {
                     "smooth": mesh.1,
                     "matrix": matrix(to_world),
                     "materials": materials,
+                    "classes": classes,
                     "emission": emission,
                 }));
             }
@@ -817,6 +824,16 @@ mod tests {
             let outside = cosine_weighted_mean(|cos| dielectric_reflectance(1.0 / ior, cos));
             assert!(((1.0 - diffuse_fresnel(ior)) * ior * ior - (1.0 - outside)).abs() < 1e-4, "ior {ior}");
         }
+    }
+
+    /// Each material slot of an object carries its class: a mesh with per-triangle materials
+    /// one per slot, an emitter emissive whatever its BSDF.
+    #[test]
+    fn every_slot_has_the_class_of_its_material() {
+        let description = translate(&crate::scene::surface_class::test_scene(), Path::new("")).description;
+        let objects = description["objects"].as_array().unwrap();
+        let classes: Vec<&Value> = objects.iter().map(|o| &o["classes"]).collect();
+        assert_eq!(classes, [&json!([1, 3, 2]), &json!([4])]);
     }
 
     #[test]

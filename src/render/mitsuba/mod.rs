@@ -88,7 +88,10 @@ impl Mitsuba {
             asset.write().with_context(|| format!("cannot write {}", asset.path.display()))?;
         }
         self.next_job += 1;
-        let extra = json!({"primitive_of_shape": translation.primitive_of_shape});
+        let extra = json!({
+            "primitive_of_shape": translation.primitive_of_shape,
+            "class_of_shape": translation.class_of_shape,
+        });
         let (rendered, _out_dir) = run_job(
             &mut self.worker,
             (self.next_job, self.timeout, start, &self.label),

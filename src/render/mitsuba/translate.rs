@@ -19,6 +19,7 @@ use crate::render::fibres;
 use crate::render::placement::{camera_to_world, clip_range, orthonormal_part};
 use crate::render::sky::Sky;
 use crate::scene::mesh::Mesh;
+use crate::scene::surface_class::surface_class;
 use crate::scene::{
     Bsdf, Camera, Curves, Distribution, Environment, Lens, Material, MaterialSlot, Medium, Phase, PixelFilter,
     PrimitiveKind, Scene, Shape, Texture,
@@ -30,6 +31,9 @@ pub struct Translation {
     pub dict: Value,
     /// Shape keys of `dict` → the primitive index they belong to (the `id` buffer's value).
     pub primitive_of_shape: BTreeMap<String, u32>,
+    /// Shape keys of `dict` → the [`surface_class`] code of their material and emission (the
+    /// `surface_class` buffer's value): a mesh split by material has one class per part.
+    pub class_of_shape: BTreeMap<String, u32>,
     /// Files to write under the asset directory before rendering (content-addressed names).
     pub assets: Vec<Asset>,
     /// Things this backend renders only approximately, one line per object.
@@ -47,12 +51,16 @@ pub fn translate(scene: &Scene, asset_dir: &Path, mitsuba_variant: &str) -> Tran
     dict.insert("integrator".into(), t.integrator());
     dict.insert("sensor".into(), t.sensor(&scene.camera));
     let mut primitive_of_shape = BTreeMap::new();
+    let mut class_of_shape = BTreeMap::new();
     for (index, primitive) in scene.primitives.iter().enumerate() {
         let key = |part: usize| format!("p{index:05}_{part:03}");
         match &primitive.kind {
             PrimitiveKind::Surface(surface) => {
-                for (part, shape) in t.surface(&primitive.name, primitive.to_world, surface).into_iter().enumerate() {
+                let parts = t.surface(&primitive.name, primitive.to_world, surface);
+                for (part, (shape, material)) in parts.into_iter().enumerate() {
+                    let class = surface_class(&scene.materials[material], surface.emission.is_some());
                     primitive_of_shape.insert(key(part), index as u32);
+                    class_of_shape.insert(key(part), class.code());
                     dict.insert(key(part), shape);
                 }
             }
@@ -69,7 +77,13 @@ pub fn translate(scene: &Scene, asset_dir: &Path, mitsuba_variant: &str) -> Tran
         }
     }
     let assets = t.assets.into_values().collect();
-    Translation { dict: Value::Object(dict), primitive_of_shape, assets, approximations: t.approximations }
+    Translation {
+        dict: Value::Object(dict),
+        primitive_of_shape,
+        class_of_shape,
+        assets,
+        approximations: t.approximations,
+    }
 }
 
 /// Wraps a translated scene's integrator in Mitsuba's `aov` integrator so that the colour
@@ -206,8 +220,9 @@ impl Translator<'_> {
         }
     }
 
-    /// One or more Mitsuba shapes for a surface (a mesh with per-triangle materials splits).
-    fn surface(&mut self, name: &str, to_world: DMat4, surface: &crate::scene::Surface) -> Vec<Value> {
+    /// One or more Mitsuba shapes for a surface (a mesh with per-triangle materials splits),
+    /// each with the index of its material.
+    fn surface(&mut self, name: &str, to_world: DMat4, surface: &crate::scene::Surface) -> Vec<(Value, usize)> {
         let mut parts: Vec<(Value, usize)> = match (&surface.shape, &surface.material) {
             (Shape::Mesh { mesh, smooth }, MaterialSlot::PerTriangle(list)) => split_by_material(mesh, list)
                 .into_iter()
@@ -237,7 +252,7 @@ impl Translator<'_> {
                 shape["exterior"] = medium_dict(&self.scene.media[medium]);
             }
         }
-        parts.into_iter().map(|(shape, _)| shape).collect()
+        parts
     }
 
     fn shape(&mut self, name: &str, shape: &Shape, m: DMat4) -> Value {
@@ -785,6 +800,16 @@ mod tests {
         assert!(text.contains("property float u\n") && !text.contains("nx"));
         let header_len = text.find("end_header\n").unwrap() + "end_header\n".len();
         assert_eq!(bytes.len() - header_len, 3 * 5 * 4 + 13);
+    }
+
+    /// Each shape's class is its own material's: a mesh with per-triangle materials gets one
+    /// per part, an emitter is emissive, and the environment has none (no shape is hit).
+    #[test]
+    fn every_shape_has_the_class_of_its_material() {
+        let translation = translate(&crate::scene::surface_class::test_scene(), Path::new(""), "llvm_ad_rgb");
+        let classes: Vec<(&str, u32)> = translation.class_of_shape.iter().map(|(k, &c)| (k.as_str(), c)).collect();
+        assert_eq!(classes, [("p00000_000", 1), ("p00000_001", 3), ("p00000_002", 2), ("p00001_000", 4)]);
+        assert!(translation.class_of_shape.keys().eq(translation.primitive_of_shape.keys()));
     }
 
     #[test]
