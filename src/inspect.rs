@@ -3,6 +3,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
+use crate::scene::surface_class::surface_class;
 use crate::scene::{Bsdf, Environment, Lens, PrimitiveKind, Scene, Shape};
 
 /// A readable, multi-line summary of `scene`.
@@ -46,8 +47,10 @@ pub fn summary(scene: &Scene) -> String {
         }
     }
     let mut bsdfs: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut classes: BTreeMap<&str, usize> = BTreeMap::new();
     for material in &scene.materials {
         *bsdfs.entry(bsdf_type(&material.bsdf)).or_default() += 1;
+        *classes.entry(surface_class(material, false).name()).or_default() += 1;
     }
 
     let mut out = String::new();
@@ -59,6 +62,7 @@ pub fn summary(scene: &Scene) -> String {
         let _ = writeln!(out, "curves      {curve_count}");
     }
     let _ = writeln!(out, "bsdfs       {} total: {}", scene.materials.len(), counts(&bsdfs));
+    let _ = writeln!(out, "classes     {} (the bsdfs' surface_class; an emitter is emissive)", counts(&classes));
     let _ = writeln!(out, "emitters    {} total: {}", emitters.values().sum::<usize>(), counts(&emitters));
     if !scene.media.is_empty() {
         let _ = writeln!(out, "media       {} homogeneous", scene.media.len());
@@ -135,5 +139,18 @@ mod tests {
         .unwrap();
         let summary = super::summary(&scene);
         assert!(summary.contains("primitives  2 total"), "{summary}");
+    }
+
+    #[test]
+    fn a_summary_counts_the_bsdfs_by_surface_class() {
+        let scene = crate::scene::tungsten::load_str(
+            r#"{"bsdfs": [{"name": "glass", "type": "dielectric"}, {"name": "paint", "type": "lambert"},
+                          {"name": "chalk", "type": "lambert"}],
+                "primitives": [{"type": "quad", "bsdf": "glass"}, {"type": "quad", "bsdf": "paint"},
+                               {"type": "quad", "bsdf": "chalk"}]}"#,
+        )
+        .unwrap();
+        let summary = super::summary(&scene);
+        assert!(summary.contains("classes     2 opaque, 1 transmissive"), "{summary}");
     }
 }
