@@ -40,12 +40,12 @@ pub const PREVIEW_BYTES_PER_SAMPLE: f64 = 275_205.0;
 pub const QUICK_ACCEPTANCE: f64 = 6.0 / 9.0;
 
 /// Raw bytes per pixel of one frame of `recipe` per the data contract: colour, albedo and
-/// normal as half (2 bytes × 3 each), noisy colour as half when kept, `Z` float, `id` uint, and
-/// to each other frame a flow (X, Y float) with its visibility (V half).
+/// normal as half (2 bytes × 3 each), noisy colour as half when kept, `Z` float, `id` and
+/// `surface_class` uint, and to each other frame a flow (X, Y float) with its visibility (V half).
 pub fn raw_bytes_per_pixel(recipe: &Recipe) -> u64 {
     let halves = 9 + if recipe.keep_noisy && recipe.denoise { 3 } else { 0 };
     let others = u64::from(recipe.frames.saturating_sub(1));
-    2 * halves + 4 + 4 + others * (4 + 4 + 2)
+    2 * halves + 4 + 4 + 4 + others * (4 + 4 + 2)
 }
 
 /// What `plan` estimates.
@@ -203,10 +203,10 @@ mod tests {
     #[test]
     fn bytes_per_pixel_follow_the_contract() {
         let recipe = Recipe::default();
-        // 9 halves (colour, albedo, normal), Z, id, 4 flows of X, Y float and V half.
-        assert_eq!(raw_bytes_per_pixel(&recipe), 18 + 4 + 4 + 4 * 10);
+        // 9 halves (colour, albedo, normal), Z, id, surface_class, 4 flows of X, Y float and V half.
+        assert_eq!(raw_bytes_per_pixel(&recipe), 18 + 4 + 4 + 4 + 4 * 10);
         let noisy = Recipe { keep_noisy: true, ..Recipe::default() };
-        assert_eq!(raw_bytes_per_pixel(&noisy), 66 + 6);
+        assert_eq!(raw_bytes_per_pixel(&noisy), 70 + 6);
     }
 
     #[test]
