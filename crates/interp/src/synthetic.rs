@@ -3,9 +3,11 @@
 //! A scene is a stack of textured, fronto-parallel planes translating in screen space: a
 //! background filling the view and rectangles in front of it. Frame i shows the scene at
 //! time i; every buffer, the motion to every other frame and its visibility follow exactly
-//! from the planes, the way a renderer would write them.
+//! from the planes, the way a renderer would write them. A plane may be a mirror, whose colour
+//! is a reflection sliding across it: its `surface_class` is `specular` and its motion is not
+//! `reliable`, so the error of the methods on it can be told apart from the rest.
 
-use quintet_contract::{ENVIRONMENT_DEPTH, NO_ID};
+use quintet_contract::{SurfaceClass, ENVIRONMENT_DEPTH, NO_ID};
 
 use crate::image::Image;
 use crate::quintuplet::{Frame, Motion, Quintuplet, FRAME_COUNT};
@@ -23,6 +25,33 @@ pub struct Plane {
     pub seed: u32,
     /// Extent at frame 0 as `[x0, y0, x1, y1]` in pixels, `None` for the whole view.
     pub rect: Option<[f32; 4]>,
+    /// What its colour is.
+    pub surface: Surface,
+}
+
+/// How a plane's colour moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Surface {
+    /// Lambertian: its texture, shaded by a fixed light, moves with the plane.
+    Diffuse,
+    /// A mirror: it shows a reflected texture that slides across the screen at `reflection`
+    /// pixels per frame whatever the plane does, so the plane's motion does not carry the
+    /// colour. Its albedo is still its own texture (a tint), as the G-buffer of a tinted
+    /// mirror would be.
+    Mirror {
+        /// Screen motion of the reflection, pixels per frame.
+        reflection: [f32; 2],
+    },
+}
+
+impl Surface {
+    /// The `surface_class` a renderer would write.
+    pub fn class(self) -> SurfaceClass {
+        match self {
+            Surface::Diffuse => SurfaceClass::Opaque,
+            Surface::Mirror { .. } => SurfaceClass::Specular,
+        }
+    }
 }
 
 /// Planes in front of a background, seen by a `width` × `height` camera.
@@ -51,6 +80,7 @@ impl Scene {
                     depth: 2.0,
                     normal: [0.0, 0.0, 1.0],
                     seed: 1,
+                    surface: Surface::Diffuse,
                     rect: rect(0.15, 0.2, 0.45, 0.6),
                 },
                 Plane {
@@ -58,6 +88,7 @@ impl Scene {
                     depth: 4.0,
                     normal: [0.6, 0.0, 0.8],
                     seed: 2,
+                    surface: Surface::Diffuse,
                     rect: rect(0.55, 0.15, 0.85, 0.75),
                 },
                 Plane {
@@ -65,10 +96,19 @@ impl Scene {
                     depth: 10.0,
                     normal: [0.0, 0.6, 0.8],
                     seed: 3,
+                    surface: Surface::Diffuse,
                     rect: None,
                 },
             ],
         }
+    }
+
+    /// [`Scene::occluding_planes`] with the nearest rectangle a mirror whose reflection moves
+    /// against it (`-speed` pixels per frame in x): the methods' error gathers there.
+    pub fn reflecting_planes(width: usize, height: usize, speed: f32) -> Self {
+        let mut scene = Self::occluding_planes(width, height, speed);
+        scene.planes[0].surface = Surface::Mirror { reflection: [-speed, 0.0] };
+        scene
     }
 
     /// Renders all five frames.
@@ -86,7 +126,10 @@ impl Scene {
             Some((plane, point)) => what(&self.planes[plane], point, out),
             None => out.fill(0.0),
         };
-        let color = Image::from_fn(w, h, 3, |x, y, out| surface(x, y, out, shade));
+        let color = Image::from_fn(w, h, 3, |x, y, out| match hits(x, y) {
+            Some((plane, point)) => shade(&self.planes[plane], point, [x as f32 + 0.5, y as f32 + 0.5], time, out),
+            None => out.fill(0.0),
+        });
         let albedo =
             Image::from_fn(w, h, 3, |x, y, out| surface(x, y, out, |p, s, o| o.copy_from_slice(&texture(p.seed, s))));
         let normal = Image::from_fn(w, h, 3, |x, y, out| surface(x, y, out, |p, _, o| o.copy_from_slice(&p.normal)));
@@ -94,12 +137,20 @@ impl Scene {
             out[0] = hits(x, y).map_or(ENVIRONMENT_DEPTH, |(plane, _)| self.planes[plane].depth);
         });
         let id = (0..w * h).map(|p| hits(p % w, p / w).map_or(NO_ID, |(plane, _)| plane as u32)).collect();
-        let motion = (0..FRAME_COUNT).map(|j| (j != i).then(|| self.motion(i, j))).collect();
-        Frame { color, albedo, normal, depth, id, surface_class: None, motion }
+        let classes: Vec<SurfaceClass> = (0..w * h)
+            .map(|p| {
+                hits(p % w, p / w).map_or(SurfaceClass::Environment, |(plane, _)| self.planes[plane].surface.class())
+            })
+            .collect();
+        let motion = (0..FRAME_COUNT).map(|j| (j != i).then(|| self.motion(i, j, &classes))).collect();
+        let surface_class = Some(classes.iter().map(|c| c.code()).collect());
+        Frame { color, albedo, normal, depth, id, surface_class, motion }
     }
 
-    /// Motion from frame i to frame j and whether frame j sees each point.
-    fn motion(&self, i: usize, j: usize) -> Motion {
+    /// Motion from frame i to frame j, whether frame j sees each point, and whether the
+    /// motion carries the colour: by the class alone, as the light is fixed and the planes
+    /// only translate (no shadow or shading changes).
+    fn motion(&self, i: usize, j: usize, classes: &[SurfaceClass]) -> Motion {
         let (w, h) = (self.width, self.height);
         let dt = j as f32 - i as f32;
         let visible = Image::from_fn(w, h, 1, |x, y, out| {
@@ -122,7 +173,9 @@ impl Scene {
                 out.copy_from_slice(&[v[0] * dt, v[1] * dt]);
             }
         });
-        Motion { flow, visible, reliable: None }
+        let reliable = classes.iter().map(|c| f32::from(u8::from(c.motion_carries_colour()))).collect();
+        let reliable = Image::from_vec(w, h, 1, reliable).expect("one value per pixel");
+        Motion { flow, visible, reliable: Some(reliable) }
     }
 
     /// The nearest plane at screen point (x, y) at `time`, and the point in its texture.
@@ -137,12 +190,21 @@ impl Scene {
     }
 }
 
-/// Lambertian shading of the plane's texture under a fixed light, in linear light.
-fn shade(plane: &Plane, point: [f32; 2], out: &mut [f32]) {
-    let light = [0.3f32, -0.5, 0.81];
-    let lambert = plane.normal.iter().zip(light).map(|(n, l)| n * l).sum::<f32>().max(0.0);
-    for (o, a) in out.iter_mut().zip(texture(plane.seed, point)) {
-        *o = a * (0.2 + 1.2 * lambert);
+/// The linear colour of `plane` at texture point `point`, seen at `screen` at `time`: its
+/// texture shaded by a fixed light (Lambertian), or for a mirror the reflection there.
+fn shade(plane: &Plane, point: [f32; 2], screen: [f32; 2], time: f32, out: &mut [f32]) {
+    match plane.surface {
+        Surface::Diffuse => {
+            let light = [0.3f32, -0.5, 0.81];
+            let lambert = plane.normal.iter().zip(light).map(|(n, l)| n * l).sum::<f32>().max(0.0);
+            for (o, a) in out.iter_mut().zip(texture(plane.seed, point)) {
+                *o = a * (0.2 + 1.2 * lambert);
+            }
+        }
+        Surface::Mirror { reflection } => {
+            let reflected = [screen[0] - reflection[0] * time, screen[1] - reflection[1] * time];
+            out.copy_from_slice(&texture(plane.seed + 7, reflected));
+        }
     }
 }
 
