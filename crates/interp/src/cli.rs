@@ -118,7 +118,8 @@ pub struct EvalArgs {
     pub predictions: Option<PathBuf>,
 }
 
-/// Runs `quintet eval`: progress on stderr, the task, the table and the ordering on stdout.
+/// Runs `quintet eval`: progress on stderr, the task, the table, the ordering and the error by
+/// region on stdout.
 pub fn run_eval(args: &EvalArgs) -> Result<()> {
     let options = EvalOptions {
         dataset: args.dataset.clone(),
@@ -134,6 +135,7 @@ pub fn run_eval(args: &EvalArgs) -> Result<()> {
     println!("task: {}", report.task);
     println!("{}", crate::eval::table(&report.methods));
     println!("{}", crate::eval::task_ordering_sentence(report.task, &report.methods));
+    println!("\n{}", report.by_region);
     println!("report: {}", args.out.join("report.md").display());
     Ok(())
 }

@@ -1,7 +1,8 @@
 //! `quintet eval`: every method of a task ([`Task`]: interpolation with the in-between frame's
 //! buffers, interpolation from the keys' motion vectors only, or extrapolation of frame 4), and
 //! a user's predictions, on every quintuplet of a dataset split, scored against the rendered
-//! frames, written as `report.json`, `report.md` and one picture per sample.
+//! frames, overall and split by region ([`crate::regions`]), written as `report.json`,
+//! `report.md` and one picture per sample.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -14,9 +15,10 @@ use crate::candidate::Candidate;
 use crate::extra_metrics::{ExtraMetrics, Job, Scored};
 use crate::image::Image;
 use crate::methods::Method;
-use crate::metrics::Metrics;
+use crate::metrics::{psnr_json, psnr_text, Metrics};
 use crate::predictions::Predictions;
 use crate::quintuplet::Quintuplet;
+use crate::regions::{self, RegionErrors, RegionMap};
 use crate::task::Task;
 use crate::tonemap::{aces_srgb, TONEMAP_NAME};
 
@@ -89,6 +91,9 @@ pub struct Summary {
     pub lpips: Option<f64>,
     /// Median VMAF over sequences (frame triplets), with `extra_metrics`.
     pub vmaf: Option<f64>,
+    /// The error by region pooled over the frames that have the channels for it; `None` when
+    /// none has.
+    pub regions: Option<RegionErrors>,
 }
 
 /// What [`run`] wrote.
@@ -104,6 +109,9 @@ pub struct Report {
     pub frames: Vec<usize>,
     /// The Markdown report (also written to `report.md`).
     pub markdown: String,
+    /// Its section on the error by region ([`regions::markdown`]), or the sentence saying why
+    /// there is none.
+    pub by_region: String,
 }
 
 /// Reads `DATASET/manifest.jsonl`, each line through the contract: a line of a newer contract
@@ -168,6 +176,8 @@ fn task_methods(options: &EvalOptions) -> Result<Vec<Method>> {
 struct Score {
     metrics: Metrics,
     seconds: Option<f64>,
+    /// `None` where the frame lacks the channels of the split.
+    regions: Option<RegionErrors>,
 }
 
 /// Runs the evaluation and writes `report.json`, `report.md` and `pictures/<id>.png` under
@@ -182,6 +192,7 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
          frame 4, which has no frame after it"
     );
     let frames = task.frames(options.frames);
+    let sources = task.sources();
     let mut methods: Vec<Candidate> = task_methods(options)?.into_iter().map(Candidate::Method).collect();
     if let Some(dir) = &options.predictions {
         progress(&format!("eval: checking the predictions in {}", dir.display()));
@@ -203,11 +214,12 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
     // scores[method][n]: every (sample, frame) in order.
     let mut scores: Vec<Vec<Score>> = vec![Vec::new(); methods.len()];
     let mut per_sample = Vec::new();
+    let mut split_frames = 0;
     for (number, entry) in entries.iter().enumerate() {
         let dir = options.dataset.join(&entry.path);
         let quintuplet =
             Quintuplet::load(&dir).with_context(|| format!("sample {} of {}", entry.id, manifest.display()))?;
-        let keys_display = task.shown_inputs().map(|k| aces_srgb(&quintuplet.frame(k).color));
+        let keys_display = sources.map(|k| aces_srgb(&quintuplet.frame(k).color));
         // The tonemapped rendered frames each sequence's reference triplet needs, as PNGs.
         let mut reference_pngs: BTreeMap<usize, PathBuf> = BTreeMap::new();
         if let Some(job) = job.as_mut() {
@@ -222,6 +234,8 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         let mut sample_scores: Vec<Vec<Score>> = vec![Vec::new(); methods.len()];
         for &k in &frames {
             let reference = aces_srgb(&quintuplet.frame(k).color);
+            let map = RegionMap::of(&quintuplet, k, sources);
+            split_frames += usize::from(map.is_some());
             let mut results = Vec::new();
             let mut frame_methods = serde_json::Map::new();
             let mut test_pngs = Vec::new();
@@ -238,7 +252,8 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
                     "{method} on frame {k} of sample {}: a metric is NaN ({metrics:?})",
                     entry.id
                 );
-                let score = Score { metrics, seconds };
+                let regions = map.as_ref().map(|map| RegionErrors::measure(map, &reference, &display));
+                let score = Score { metrics, seconds, regions };
                 scores[m].push(score);
                 sample_scores[m].push(score);
                 frame_methods.insert(method.name().to_owned(), score_json(&score));
@@ -266,7 +281,7 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
             "frames": frame_reports,
         }));
         let line: Vec<String> =
-            methods.iter().zip(&means).map(|(m, s)| format!("{m} {} dB", format_psnr(s.psnr))).collect();
+            methods.iter().zip(&means).map(|(m, s)| format!("{m} {} dB", psnr_text(s.psnr, 2))).collect();
         progress(&format!("eval [{}/{}] {}: {}", number + 1, entries.len(), entry.id, line.join(", ")));
     }
 
@@ -301,6 +316,9 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
     if let Some(scored) = &scored {
         report_json["extra_metrics"] = extra_settings_json(scored);
     }
+    if split_frames > 0 {
+        report_json["regions"] = regions::regions_json(split_frames, sources);
+    }
     // The default task leaves the report as it was before tasks existed.
     if task != Task::Interpolate {
         report_json["task"] = json!(task.name());
@@ -310,13 +328,17 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         .with_context(|| format!("cannot write {}", json_path.display()))?;
 
     let with_summaries: Vec<(Candidate, Summary)> = methods.into_iter().zip(summaries).collect();
-    let markdown = markdown(options, &with_summaries, entries.len(), &frames, scored.as_ref());
+    let by_region: Vec<(&str, RegionErrors)> =
+        with_summaries.iter().filter_map(|(c, s)| Some((c.name(), s.regions?))).collect();
+    let by_region = regions::markdown(&by_region, split_frames, evaluated, sources);
+    // The split comes last, so the report before it reads as it did before the split.
+    let markdown = markdown(options, &with_summaries, entries.len(), &frames, scored.as_ref()) + "\n" + &by_region;
     let md_path = options.out.join("report.md");
     std::fs::write(&md_path, &markdown).with_context(|| format!("cannot write {}", md_path.display()))?;
-    Ok(Report { task, methods: with_summaries, samples: entries.len(), frames, markdown })
+    Ok(Report { task, methods: with_summaries, samples: entries.len(), frames, markdown, by_region })
 }
 
-/// Means over frames; PSNR over the finite values only.
+/// Means over frames; PSNR over the finite values only; the errors by region pooled.
 fn summarize(scores: &[Score]) -> Summary {
     let mean =
         |values: Vec<f64>| if values.is_empty() { 0.0 } else { values.iter().sum::<f64>() / values.len() as f64 };
@@ -332,6 +354,10 @@ fn summarize(scores: &[Score]) -> Summary {
         seconds_per_frame: scores.iter().map(|s| s.seconds).collect::<Option<Vec<f64>>>().map(mean),
         lpips: None,
         vmaf: None,
+        regions: scores.iter().filter_map(|s| s.regions).reduce(|mut pooled, frame| {
+            pooled.add(&frame);
+            pooled
+        }),
     }
 }
 
@@ -379,18 +405,15 @@ fn extra_settings_json(scored: &Scored) -> Value {
     settings
 }
 
-fn psnr_json(psnr: f64) -> Value {
-    if psnr.is_infinite() {
-        Value::from("inf")
-    } else {
-        Value::from(psnr)
-    }
-}
-
-/// Seconds, or null where there are none (predictions).
+/// Seconds, or null where there are none (predictions); `regions` where the frame is split.
 fn score_json(score: &Score) -> Value {
     let m = &score.metrics;
-    json!({"psnr": psnr_json(m.psnr), "ssim": m.ssim, "flip": m.flip, "smape": m.smape, "seconds": score.seconds})
+    let mut value =
+        json!({"psnr": psnr_json(m.psnr), "ssim": m.ssim, "flip": m.flip, "smape": m.smape, "seconds": score.seconds});
+    if let Some(errors) = &score.regions {
+        value["regions"] = regions::summary_json(errors);
+    }
+    value
 }
 
 fn methods_json(methods: &[Candidate], summaries: &[Summary]) -> Value {
@@ -411,18 +434,13 @@ fn methods_json(methods: &[Candidate], summaries: &[Summary]) -> Value {
                 value["lpips"] = json!(lpips);
                 value["vmaf"] = json!(vmaf);
             }
+            if let Some(errors) = &s.regions {
+                value["regions"] = regions::summary_json(errors);
+            }
             (method.name().to_owned(), value)
         })
         .collect();
     Value::Object(map)
-}
-
-fn format_psnr(psnr: f64) -> String {
-    if psnr.is_infinite() {
-        "inf".to_owned()
-    } else {
-        format!("{psnr:.2}")
-    }
 }
 
 /// The report: the table, cheapest method first, and what ordering the numbers show.
@@ -533,7 +551,8 @@ pub fn table(methods: &[(Candidate, Summary)]) -> String {
         "| --- | ---: | ---: | ---: | ---: | ---: |\n"
     });
     for (method, s) in methods {
-        let _ = write!(text, "| {method} | {} | {:.4} | {:.4} | {:.4} |", format_psnr(s.psnr), s.ssim, s.flip, s.smape);
+        let _ =
+            write!(text, "| {method} | {} | {:.4} | {:.4} | {:.4} |", psnr_text(s.psnr, 2), s.ssim, s.flip, s.smape);
         if let (true, Some(lpips), Some(vmaf)) = (extra, s.lpips, s.vmaf) {
             let _ = write!(text, " {lpips:.4} | {vmaf:.2} |");
         }

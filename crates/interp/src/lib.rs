@@ -17,6 +17,7 @@ pub mod methods;
 pub mod metrics;
 pub mod predictions;
 pub mod quintuplet;
+pub mod regions;
 pub mod synthetic;
 pub mod task;
 pub mod tonemap;

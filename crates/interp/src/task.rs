@@ -59,8 +59,10 @@ impl Task {
         }
     }
 
-    /// The two frames shown in the top row of the pictures.
-    pub fn shown_inputs(self) -> [usize; 2] {
+    /// The two frames the methods take the scored frame's colour from: the keys, or frames 2
+    /// and 3 before the extrapolated frame 4. The pictures show them in their top row, and a
+    /// pixel is reliable when its motion to both carries the colour ([`crate::regions`]).
+    pub fn sources(self) -> [usize; 2] {
         match self {
             Task::Interpolate | Task::KeyMv => [0, 4],
             Task::Extrapolate => [2, 3],

@@ -62,10 +62,21 @@ fn reports_every_method_in_order() {
     assert!(psnr("aux-mv") > psnr("color-flow"), "{text}");
     assert!(psnr("color-flow") > psnr("blend"), "{text}");
 
+    // Every pixel of the occluding planes is opaque and reliable: no other region is listed.
+    for summary in methods.values() {
+        let regions: Vec<&str> = summary["regions"].as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(regions, ["all", "opaque", "reliable"], "{summary}");
+    }
+
     let markdown = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert_eq!(markdown, report.markdown);
+    assert!(markdown.ends_with(&report.by_region), "{markdown}");
+    assert!(report.by_region.contains("Every scored pixel is reliable"), "{markdown}");
+    // The first table: the methods' overall scores.
     let rows: Vec<&str> = markdown
         .lines()
+        .skip_while(|l| !l.starts_with("| method"))
+        .take_while(|l| l.starts_with('|'))
         .filter(|l| l.starts_with("| ") && !l.starts_with("| method") && !l.starts_with("| ---"))
         .collect();
     let order: Vec<&str> = rows.iter().map(|r| r.split('|').nth(1).unwrap().trim()).collect();
@@ -138,6 +149,7 @@ fn a_broken_ordering_is_said_plainly() {
         seconds_per_frame: Some(0.0),
         lpips: None,
         vmaf: None,
+        regions: None,
     };
     let methods = [
         (Method::Blend.into(), summary(30.0)),
@@ -165,6 +177,7 @@ fn the_table_has_lpips_and_vmaf_columns_only_when_every_method_has_them() {
         seconds_per_frame: Some(0.5),
         lpips: None,
         vmaf: None,
+        regions: None,
     };
     let with = Summary { lpips: Some(0.0123), vmaf: Some(87.654), ..base };
     let full = table(&[(Method::Blend.into(), with), (Method::AuxMv.into(), with)]);

@@ -15,7 +15,7 @@ use serde::{Serialize, Serializer};
 use crate::image::Image;
 
 pub use flip::flip;
-pub use psnr::psnr;
+pub use psnr::{psnr, psnr_json, psnr_of_mse, psnr_text};
 pub use smape::{smape, SMAPE_EPSILON};
 pub use ssim::ssim;
 
@@ -49,7 +49,7 @@ impl Metrics {
     pub fn to_lines(&self) -> String {
         format!(
             "psnr {}\nssim {:.6}\nsmape {:.6}\nflip {:.6}",
-            format_psnr(self.psnr),
+            psnr_text(self.psnr, 4),
             self.ssim,
             self.smape,
             self.flip
@@ -76,20 +76,8 @@ pub fn ensure_comparable(reference: &Image, test: &Image) -> Result<()> {
     Ok(())
 }
 
-fn format_psnr(psnr: f64) -> String {
-    if psnr.is_infinite() {
-        "inf".to_owned()
-    } else {
-        format!("{psnr:.4}")
-    }
-}
-
 fn serialize_psnr<S: Serializer>(psnr: &f64, serializer: S) -> Result<S::Ok, S::Error> {
-    if psnr.is_infinite() {
-        serializer.serialize_str("inf")
-    } else {
-        serializer.serialize_f64(*psnr)
-    }
+    psnr_json(*psnr).serialize(serializer)
 }
 
 #[cfg(test)]
