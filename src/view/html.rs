@@ -95,17 +95,33 @@ pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
 }
 
 /// An eval report's `methods` object (method name → its mean scores) as a table: every
-/// metric some method has (PSNR always), the report's units.
+/// metric some method has (PSNR always), the report's units, and the PSNR on the reliable
+/// and unreliable pixels where the report splits by region (`crates/interp/src/regions`).
 pub fn methods_table(methods: &Value) -> String {
-    let metrics = ["psnr", "ssim", "flip", "smape", "seconds_per_frame", "lpips", "vmaf"];
+    let columns: [(&str, &[&str]); 9] = [
+        ("psnr", &["psnr"]),
+        ("ssim", &["ssim"]),
+        ("flip", &["flip"]),
+        ("smape", &["smape"]),
+        ("seconds", &["seconds_per_frame"]),
+        ("lpips", &["lpips"]),
+        ("vmaf", &["vmaf"]),
+        ("psnr reliable", &["regions", "reliable", "psnr"]),
+        ("psnr unreliable", &["regions", "unreliable", "psnr"]),
+    ];
+    fn at<'a>(value: &'a Value, path: &[&str]) -> &'a Value {
+        path.iter().fold(value, |v, key| &v[*key])
+    }
     let methods = methods.as_object().cloned().unwrap_or_default();
-    let present: Vec<&str> =
-        metrics.iter().copied().filter(|m| methods.values().any(|v| !v[m].is_null() || *m == "psnr")).collect();
+    let present: Vec<(&str, &[&str])> = columns
+        .into_iter()
+        .filter(|(header, path)| *header == "psnr" || methods.values().any(|v| !at(v, path).is_null()))
+        .collect();
     let mut header = vec!["method"];
-    header.extend(present.iter().map(|m| if *m == "seconds_per_frame" { "seconds" } else { m }));
+    header.extend(present.iter().map(|(h, _)| *h));
     let rows: Vec<Vec<String>> = methods
         .iter()
-        .map(|(name, v)| std::iter::once(escape(name)).chain(present.iter().map(|m| cell(&v[m]))).collect())
+        .map(|(name, v)| std::iter::once(escape(name)).chain(present.iter().map(|(_, p)| cell(at(v, p)))).collect())
         .collect();
     table(&header, &rows)
 }
@@ -170,5 +186,16 @@ mod tests {
         assert_eq!(cell(&json!(null)), "–");
         assert_eq!(cell(&json!(3)), "3");
         assert_eq!(script_json(&json!({"id": "</script><b>"})), r#"{"id":"<\/script><b>"}"#);
+    }
+
+    #[test]
+    fn the_methods_table_shows_the_reliability_split_only_where_the_report_has_it() {
+        let plain = json!({"blend": {"psnr": 30.0, "seconds_per_frame": 0.1}});
+        assert!(!methods_table(&plain).contains("reliable"));
+        let split =
+            json!({"blend": {"psnr": 30.0, "regions": {"reliable": {"psnr": 31.5}, "unreliable": {"psnr": "inf"}}}});
+        let html = methods_table(&split);
+        assert!(html.contains("<th>psnr reliable</th><th>psnr unreliable</th>"), "{html}");
+        assert!(html.contains("<td>31.5000</td><td>inf</td>"), "{html}");
     }
 }
