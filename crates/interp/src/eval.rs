@@ -328,9 +328,9 @@ pub fn run(options: &EvalOptions, mut progress: impl FnMut(&str)) -> Result<Repo
         .with_context(|| format!("cannot write {}", json_path.display()))?;
 
     let with_summaries: Vec<(Candidate, Summary)> = methods.into_iter().zip(summaries).collect();
-    let by_region: Vec<(&str, RegionErrors)> =
+    let split: Vec<(&str, RegionErrors)> =
         with_summaries.iter().filter_map(|(c, s)| Some((c.name(), s.regions?))).collect();
-    let by_region = regions::markdown(&by_region, split_frames, evaluated, sources);
+    let by_region = regions::markdown(&split, split_frames, evaluated, sources);
     // The split comes last, so the report before it reads as it did before the split.
     let markdown = markdown(options, &with_summaries, entries.len(), &frames, scored.as_ref()) + "\n" + &by_region;
     let md_path = options.out.join("report.md");

@@ -122,10 +122,10 @@ fn where_sentence(methods: &[(&str, RegionErrors)], unreliable: u64, total: u64)
         .iter()
         .filter_map(|(name, e)| Some((*name, e.psnr(Region::Reliable)? - e.psnr(Region::Unreliable)?)))
         .collect();
-    let list = |pairs: &[&(&str, f64)]| {
+    let list = |pairs: &[(&str, f64)]| {
         pairs.iter().map(|(name, m)| format!("{name} {}", margin(*m))).collect::<Vec<_>>().join(", ")
     };
-    let (more, not): (Vec<&(&str, f64)>, Vec<&(&str, f64)>) = margins.iter().partition(|(_, m)| *m > 0.0);
+    let (more, not): (Vec<_>, Vec<_>) = margins.into_iter().partition(|&(_, m)| m > 0.0);
     if not.is_empty() {
         let _ =
             write!(text, "every method's error is concentrated there (PSNR reliable − unreliable: {}).", list(&more));
