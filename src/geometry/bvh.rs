@@ -15,7 +15,7 @@ use super::Triangle;
 use crate::scene::{Bounds, Scene};
 
 /// Tolerances are this fraction of the bounds' diagonal.
-const RELATIVE_EPSILON: f64 = 1e-6;
+pub const RELATIVE_EPSILON: f64 = 1e-6;
 /// Centroid bins per axis for the SAH.
 const BINS: usize = 16;
 /// A node with this many elements or fewer may stay a leaf when splitting does not pay.
@@ -66,7 +66,13 @@ impl Bvh {
     /// Over every surface of the scene in world space, spheres analytic (see
     /// [`scene_triangles`](super::scene_triangles) for the tessellation of the others).
     pub fn for_scene(scene: &Scene) -> Bvh {
-        Bvh::build(scene_elements(scene))
+        Bvh::for_surfaces(scene, |_| true)
+    }
+
+    /// Over the surfaces of the scene whose primitive index satisfies `keep`, as
+    /// [`for_scene`](Self::for_scene) (the still or the moving part of a scene).
+    pub fn for_surfaces(scene: &Scene, keep: impl Fn(usize) -> bool) -> Bvh {
+        Bvh::build(scene_elements(scene, keep))
     }
 
     fn build(elements: Vec<Element>) -> Bvh {
@@ -109,8 +115,14 @@ impl Bvh {
     /// Whether the segment a→b crosses a surface. Surfaces within `epsilon()` of either end do
     /// not count, so a segment between two points on surfaces (touching) is not occluded.
     pub fn occluded(&self, a: DVec3, b: DVec3) -> bool {
+        self.occluded_beyond(a, b, self.epsilon)
+    }
+
+    /// As [`occluded`](Self::occluded), with surfaces within `epsilon` (not this BVH's own) of
+    /// either end not counting: BVHs over parts of one scene then answer as one over all of it.
+    pub fn occluded_beyond(&self, a: DVec3, b: DVec3, epsilon: f64) -> bool {
         let Some(ray) = Ray::new(a, b - a) else { return false };
-        let margin = self.epsilon / (b - a).length();
+        let margin = epsilon / (b - a).length();
         margin < 0.5 && self.cast(&ray, margin, 1.0 - margin, true).is_some()
     }
 

@@ -21,7 +21,7 @@ mod tessellate;
 
 use glam::DVec3;
 
-pub use bvh::{Bvh, Hit};
+pub use bvh::{Bvh, Hit, RELATIVE_EPSILON};
 pub use enclosure::fibonacci_directions;
 pub use tessellate::{primitive_triangles, scene_triangles, sphere_center_radius, CIRCLE_SEGMENTS};
 

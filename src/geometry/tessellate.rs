@@ -50,10 +50,12 @@ pub fn primitive_triangles(scene: &Scene, index: usize, to_world: DMat4) -> Vec<
         .collect()
 }
 
-/// What the BVH holds for the scene: as [`scene_triangles`], but spheres analytic.
-pub(crate) fn scene_elements(scene: &Scene) -> Vec<Element> {
+/// What the BVH holds for the surfaces whose index satisfies `keep`: as [`scene_triangles`],
+/// but spheres analytic.
+pub(crate) fn scene_elements(scene: &Scene, keep: impl Fn(usize) -> bool) -> Vec<Element> {
     scene
         .surfaces()
+        .filter(|(index, _, _)| keep(*index))
         .flat_map(|(index, primitive, surface)| match surface.shape {
             Shape::Sphere => {
                 let (center, radius) = sphere_center_radius(primitive.to_world);

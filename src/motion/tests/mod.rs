@@ -3,6 +3,7 @@
 //! projects it with the test camera's own basis (not from the depth buffer, not through the
 //! matrices the code under test composes).
 
+mod reliability;
 mod scene;
 
 use glam::{DMat4, DVec2, DVec3};
