@@ -51,8 +51,8 @@ pub(super) fn finish(shared: &Shared, rendered: RenderedVariant) -> Result<Outco
     }
 }
 
-/// The post-render filters and the flows between every pair of frames, in memory.
-/// `Ok(Err(_))` is a rejection.
+/// The post-render filters and the flows between every pair of frames, in memory, with their
+/// `reliable` masks ([`fill_reliable`]) once the variant passes. `Ok(Err(_))` is a rejection.
 pub fn filter_and_flow(recipe: &Recipe, mut rendered: RenderedVariant) -> Result<Result<FilteredVariant, Rejection>> {
     let reject = |reason: &'static str, details: String| Ok(Err(Rejection { reason, details }));
     if rendered.non_finite_pixels > 0 {
@@ -128,11 +128,39 @@ pub fn filter_and_flow(recipe: &Recipe, mut rendered: RenderedVariant) -> Result
             format!("the largest visible motion from the first to the last frame is {motion:.3} px"),
         );
     }
+    fill_reliable(&rendered, &geometry, &mut flows)?;
     for ((frame, flows), camera) in rendered.frames.iter_mut().zip(flows).zip(&cameras) {
         frame.flows = flows;
         frame.camera = Some(camera.frame_camera());
     }
     Ok(Ok(FilteredVariant { rendered, cameras, environment, max_flow }))
+}
+
+/// Fills every flow's `reliable` mask ([`motion::VariantLight::reliable`], one variant light
+/// over every frame's scene). A frame rendered without the `surface_class` buffer leaves the
+/// variant's masks `None` (the channel is not written): without the class nothing can be
+/// called reliable, and the contract lets readers do without the channel.
+fn fill_reliable<'a>(
+    rendered: &'a RenderedVariant,
+    geometry: &impl Fn(usize) -> FrameGeometry<'a>,
+    flows: &mut [Vec<FlowBuffer>],
+) -> Result<()> {
+    let (Some(normals), Some(classes)) = (
+        rendered.frames.iter().map(|f| f.normal.as_deref()).collect::<Option<Vec<_>>>(),
+        rendered.frames.iter().map(|f| f.surface_class.as_deref()).collect::<Option<Vec<_>>>(),
+    ) else {
+        return Ok(());
+    };
+    let scenes: Vec<_> = (0..rendered.frames.len()).map(|k| rendered.variant.frame_scene(k)).collect();
+    let light = motion::VariantLight::new(&scenes)?;
+    for (k, to_others) in flows.iter_mut().enumerate() {
+        let frame = motion::ShadedFrame { geometry: geometry(k), normal: normals[k], surface_class: classes[k] };
+        let to: Vec<usize> = to_others.iter().map(|f| f.to as usize).collect();
+        for (flow, mask) in to_others.iter_mut().zip(light.reliable(k, &frame, &to)?) {
+            flow.reliable = Some(mask);
+        }
+    }
+    Ok(())
 }
 
 /// Rec. 709 luminance of linear RGB, averaged over the image.
