@@ -10,10 +10,14 @@
 //! frame J's emitters and geometry; the light has changed when the two E differ by more than
 //! [`LIGHTING_CHANGE`] of the larger E0.
 //!
-//! The cost is in the shadow rays, so they are traced once per frame against the surfaces that
-//! never move, and per pair of frames only against those that do, except for points on moving
-//! primitives and samples of moving emitters, which are traced again in full. This is exact:
-//! the answer is the one a single BVH over frame J's scene gives.
+//! The cost is in the shadow rays. Most points stay put between two frames, and so do most
+//! emitters: then a sample's unshadowed light is the same in both frames and so are the
+//! surfaces that never move, so the two sums can differ only by the samples that the moving
+//! surfaces shadow in one frame and not in the other. Those are found against a small BVH of
+//! the moving surfaces alone, and only they are traced through the rest of the scene. Points
+//! on moving primitives and samples of moving emitters are traced in full in both frames.
+//! The answer is the one that tracing every ray through one BVH over each frame's scene gives
+//! (up to the order of summation).
 
 use anyhow::{bail, ensure, Result};
 use glam::{DAffine3, DMat3, DMat4, DVec2, DVec3};
@@ -48,11 +52,49 @@ pub struct VariantLight {
     occluders: Occluders,
 }
 
-/// A pixel's light in frame K, kept for the pairs from K.
+/// A point's direct light in one frame: the sums E0 and E of the module's doc.
 #[derive(Debug, Clone, Copy, Default)]
 struct Lit {
     unshadowed: f64,
     shadowed: f64,
+}
+
+/// One frame J that frame K's masks go to, where something moved.
+struct Target {
+    frame: usize,
+    /// Per primitive, as [`VariantLight::motions`].
+    motions: Vec<Option<Motion>>,
+    /// Per primitive, whether its pose is the same in both frames.
+    emitter_still: Vec<bool>,
+}
+
+/// What has been traced from one pixel's point in frame K, shared by its targets.
+struct Traced {
+    /// Per sample: whether the still surfaces shadow it.
+    still: Vec<Option<bool>>,
+    /// Per sample: whether frame K's moving surfaces shadow it.
+    moving_k: Vec<Option<bool>>,
+    /// The point's light in frame K, traced in full (points that move).
+    light: Option<Lit>,
+}
+
+impl Traced {
+    fn new(samples: usize) -> Traced {
+        Traced { still: vec![None; samples], moving_k: vec![None; samples], light: None }
+    }
+
+    /// Forgets everything, for the next pixel.
+    fn clear(&mut self) {
+        self.still.fill(None);
+        self.moving_k.fill(None);
+        self.light = None;
+    }
+}
+
+/// The light has changed when the shadowed sums differ by more than [`LIGHTING_CHANGE`] of the
+/// larger unshadowed sum; no light in either frame is no change.
+fn differs(difference: f64, unshadowed_k: f64, unshadowed_j: f64) -> bool {
+    difference.abs() > LIGHTING_CHANGE * unshadowed_k.max(unshadowed_j)
 }
 
 impl VariantLight {
@@ -104,95 +146,108 @@ impl VariantLight {
         let classes = classes(frame)?;
         let by_class: Vec<f32> = classes.iter().map(|c| f32::from(u8::from(c.motion_carries_colour()))).collect();
 
-        let lit_k = to.iter().any(|&j| self.poses[j] != self.poses[k]).then(|| self.light_frame(k, frame, &classes));
-        let Some((lit, still_clear)) = lit_k else { return Ok(vec![by_class; to.len()]) };
-        to.iter()
-            .map(|&j| {
-                if self.poses[j] == self.poses[k] {
-                    return Ok(by_class.clone());
+        let changing: Vec<usize> = to.iter().copied().filter(|&j| self.poses[j] != self.poses[k]).collect();
+        let changed = self.changed(k, frame, &classes, &changing)?;
+        Ok(to
+            .iter()
+            .map(|j| match changing.iter().position(|c| c == j) {
+                None => by_class.clone(),
+                Some(t) => {
+                    let changed = changed.iter().skip(t).step_by(changing.len());
+                    by_class.iter().zip(changed).map(|(&class, &changed)| if changed { 0.0 } else { class }).collect()
                 }
-                let changed = self.changed_towards(k, j, frame, &classes, &lit, &still_clear)?;
-                Ok(by_class.iter().zip(changed).map(|(&class, changed)| if changed { 0.0 } else { class }).collect())
             })
-            .collect()
+            .collect())
     }
 
-    /// Frame K's light at each lit pixel, and per pixel and sample whether the still surfaces
-    /// leave the sample unshadowed (bit `s % 64` of word `s / 64` of the pixel's words).
-    fn light_frame(&self, k: usize, frame: &ShadedFrame, classes: &[SurfaceClass]) -> (Vec<Lit>, Vec<u64>) {
-        let samples = &self.samples[k];
-        let words = words_per_pixel(samples);
+    /// Whether each pixel's light changes towards each frame of `to`, pixel by pixel (the
+    /// targets of one pixel together, so that they share what is traced in frame K).
+    fn changed(&self, k: usize, frame: &ShadedFrame, classes: &[SurfaceClass], to: &[usize]) -> Result<Vec<bool>> {
+        let targets = to
+            .iter()
+            .map(|&j| {
+                let emitter_still = self.poses[k].iter().zip(&self.poses[j]).map(|(a, b)| a == b).collect();
+                Ok(Target { frame: j, motions: self.motions(k, j, frame, classes)?, emitter_still })
+            })
+            .collect::<Result<Vec<_>>>()?;
         let width = frame.geometry.camera.width as usize;
         let points = SurfacePoints::new(&frame.geometry);
-        let mut lit = vec![Lit::default(); frame.geometry.pixel_count()];
-        let mut still_clear = vec![0u64; lit.len() * words];
-        let rows = lit.par_chunks_mut(width).zip(still_clear.par_chunks_mut(width * words));
-        rows.enumerate().for_each(|(y, (lit_row, clear_row))| {
-            for (x, lit) in lit_row.iter_mut().enumerate() {
+        let mut changed = vec![false; frame.geometry.pixel_count() * to.len()];
+        if to.is_empty() {
+            return Ok(changed);
+        }
+        changed.par_chunks_mut(width * to.len()).enumerate().for_each(|(y, row)| {
+            let mut traced = Traced::new(self.samples[k].len());
+            for (x, changed) in row.chunks_mut(to.len()).enumerate() {
                 let p = y * width + x;
                 let Some((point, normal)) = points.at(frame, classes, p) else { continue };
-                let origin = point + self.occluders.epsilon * normal;
-                for (s, sample, light) in lighting(samples, point, normal, self.occluders.epsilon) {
-                    lit.unshadowed += light;
-                    if !self.occluders.still_shadows(sample, origin) {
-                        clear_row[x * words + s / 64] |= 1 << (s % 64);
-                        if !self.occluders.moving_shadows(k, sample, origin) {
-                            lit.shadowed += light;
+                traced.clear();
+                for (changed, target) in changed.iter_mut().zip(&targets) {
+                    let motion = target.motions[frame.geometry.id[p] as usize];
+                    *changed = match motion {
+                        None => self.still_point_changes(k, target, point, normal, &mut traced),
+                        Some(motion) => {
+                            let before = *traced.light.get_or_insert_with(|| self.light(k, point, normal));
+                            let moved_normal = (motion.normals * normal).normalize_or_zero();
+                            let after = self.light(target.frame, motion.points.transform_point3(point), moved_normal);
+                            differs(after.shadowed - before.shadowed, before.unshadowed, after.unshadowed)
+                        }
+                    };
+                }
+            }
+        });
+        Ok(changed)
+    }
+
+    /// Whether the light of a point that stays put (with its normal) changes from frame K to
+    /// the target. A sample of an emitter that stays put too gives the same unshadowed light
+    /// in both frames and, as the still surfaces are the same, differs only where the moving
+    /// surfaces shadow it in one frame and not in the other; only there is the ray through the
+    /// still surfaces traced (once per pixel, in `traced`). Samples of moving emitters are
+    /// traced in full in both frames.
+    fn still_point_changes(&self, k: usize, target: &Target, point: DVec3, normal: DVec3, traced: &mut Traced) -> bool {
+        let (j, epsilon) = (target.frame, self.occluders.epsilon);
+        let origin = point + epsilon * normal;
+        let (mut unshadowed_k, mut unshadowed_j, mut difference) = (0.0, 0.0, 0.0);
+        for (s, (sample_k, sample_j)) in self.samples[k].iter().zip(&self.samples[j]).enumerate() {
+            if target.emitter_still[sample_k.emitter] {
+                let light = sample_k.unshadowed(point, normal, epsilon);
+                if light > 0.0 {
+                    unshadowed_k += light;
+                    unshadowed_j += light;
+                    let shadowed_k =
+                        *traced.moving_k[s].get_or_insert_with(|| self.occluders.moving_shadows(k, sample_k, origin));
+                    if shadowed_k != self.occluders.moving_shadows(j, sample_k, origin)
+                        && !*traced.still[s].get_or_insert_with(|| self.occluders.still_shadows(sample_k, origin))
+                    {
+                        difference += if shadowed_k { light } else { -light };
+                    }
+                }
+            } else {
+                for (sign, frame, sample, unshadowed) in
+                    [(-1.0, k, sample_k, &mut unshadowed_k), (1.0, j, sample_j, &mut unshadowed_j)]
+                {
+                    let light = sample.unshadowed(point, normal, epsilon);
+                    if light > 0.0 {
+                        *unshadowed += light;
+                        if !self.occluders.shadows(frame, sample, origin) {
+                            difference += sign * light;
                         }
                     }
                 }
             }
-        });
-        (lit, still_clear)
+        }
+        differs(difference, unshadowed_k, unshadowed_j)
     }
 
-    /// Per pixel of frame K, whether its light in frame J differs from `lit` (frame K's).
-    fn changed_towards(
-        &self,
-        k: usize,
-        j: usize,
-        frame: &ShadedFrame,
-        classes: &[SurfaceClass],
-        lit: &[Lit],
-        still_clear: &[u64],
-    ) -> Result<Vec<bool>> {
-        let motions = self.motions(k, j, frame, classes)?;
-        let emitter_still: Vec<bool> = self.poses[k].iter().zip(&self.poses[j]).map(|(a, b)| a == b).collect();
-        let (samples, epsilon) = (&self.samples[j], self.occluders.epsilon);
-        let words = words_per_pixel(samples);
-        let width = frame.geometry.camera.width as usize;
-        let points = SurfacePoints::new(&frame.geometry);
-        let mut changed = vec![false; lit.len()];
-        changed.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
-            for (x, changed) in row.iter_mut().enumerate() {
-                let p = y * width + x;
-                let Some((point_k, normal_k)) = points.at(frame, classes, p) else { continue };
-                let motion = &motions[frame.geometry.id[p] as usize];
-                let (point, normal) = match motion {
-                    None => (point_k, normal_k),
-                    Some(m) => (m.points.transform_point3(point_k), (m.normals * normal_k).normalize_or_zero()),
-                };
-                let origin = point + epsilon * normal;
-                let clear = &still_clear[p * words..(p + 1) * words];
-                let (mut unshadowed, mut shadowed) = (0.0, 0.0);
-                for (s, sample, light) in lighting(samples, point, normal, epsilon) {
-                    unshadowed += light;
-                    // A still point lit by a still emitter: the sample is where it was in K and
-                    // so are the still surfaces; only the moving ones are traced again.
-                    let visible = if motion.is_none() && emitter_still[sample.emitter] {
-                        clear[s / 64] & (1 << (s % 64)) != 0 && !self.occluders.moving_shadows(j, sample, origin)
-                    } else {
-                        !self.occluders.shadows(j, sample, origin)
-                    };
-                    if visible {
-                        shadowed += light;
-                    }
-                }
-                let before = lit[p];
-                *changed = (before.shadowed - shadowed).abs() > LIGHTING_CHANGE * before.unshadowed.max(unshadowed);
-            }
-        });
-        Ok(changed)
+    /// A point's direct light in `frame`, every sample traced through that frame's geometry.
+    fn light(&self, frame: usize, point: DVec3, normal: DVec3) -> Lit {
+        let epsilon = self.occluders.epsilon;
+        let origin = point + epsilon * normal;
+        lighting(&self.samples[frame], point, normal, epsilon).fold(Lit::default(), |lit, (_, sample, light)| Lit {
+            unshadowed: lit.unshadowed + light,
+            shadowed: lit.shadowed + if self.occluders.shadows(frame, sample, origin) { 0.0 } else { light },
+        })
     }
 
     /// How each primitive moves in the world from frame K to frame J: `None` when its pose is
@@ -264,11 +319,6 @@ impl SurfacePoints {
         let normal = if normal == DVec3::ZERO { towards_camera } else { normal };
         Some((point, if normal.dot(towards_camera) < 0.0 { -normal } else { normal }))
     }
-}
-
-/// 64-bit words per pixel for one bit per sample (at least one, so rows are never empty).
-fn words_per_pixel(samples: &[LightSample]) -> usize {
-    samples.len().div_ceil(64).max(1)
 }
 
 /// The frame's classes, or the first undefined code in row-major order.
