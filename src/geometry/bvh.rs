@@ -137,10 +137,12 @@ impl Bvh {
         if self.elements.is_empty() {
             return None;
         }
+        // A ray that misses everything (most shadow rays tested against a few moving objects)
+        // returns before the stack is set up.
+        let mut next = Some((0u32, ray.enters(&self.nodes[0].bounds, t_min, t_max)?));
         let mut best = None;
         let mut stack = [(0u32, 0f64); STACK];
         let mut depth = 0;
-        let mut next = ray.enters(&self.nodes[0].bounds, t_min, t_max).map(|t| (0u32, t));
         loop {
             let (index, entry) = match next.take() {
                 Some(found) => found,
