@@ -54,7 +54,18 @@ _RELIABLE = "reliable"  # flow_to_J.reliable, beside the flow's X, Y and V
 _FLOW_PREFIX = "flow_to_"
 _FLOW_AXES = "XYV"  # flow x, flow y, visibility
 _FLOW_CHANNEL = re.compile(rf"^{_FLOW_PREFIX}(\d+)\.([{_FLOW_AXES}]|{_RELIABLE})$")
-ITEM_KEYS = ("color", "noisy", "albedo", "normal", "depth", "id", "flow")
+ITEM_KEYS = ("color", "noisy", "albedo", "normal", "depth", "id", "surface_class", "flow")
+# How an item's per-pixel values may be resampled, decided here for the loader, ``to_chw`` and
+# quintet.transforms alike. Labels are uint32 codes per frame, (F, H, W): a code is a category,
+# so they are only ever moved as whole pixels (never interpolated) and widened to int64 for torch.
+LABEL_KEYS = ("id", "surface_class")
+# Masks of frame K's pixels, one per ordered pair, ``<mask>_K_to_J`` (H, W) bool, beside
+# ``flow_K_to_J``: visible (where the flow lands in frame J unoccluded) and reliable (where the
+# motion carries the colour; absent in datasets written before it).
+PAIR_MASKS = ("visible", "reliable")
+# Why an item key may be missing from a frame, for the error that says so.
+_ABSENT_BECAUSE = {"surface_class": "the dataset was written before the surface_class channel existed "
+                                    "(docs/dataset-format.md, \"Versions\"); generate it again to have it"}
 DEFAULT_FRAMES = (0, 2, 4)  # the key frames around the middle target
 DEFAULT_KEYS = ("color", "albedo", "normal", "depth")
 
@@ -230,7 +241,7 @@ def check_file(path, size: int, sha256: Callable[[], str], expected: Dict[str, o
 def check_resolution(frame: Dict[str, object], meta: Dict[str, object], path) -> None:
     """Every image of a frame must be (h, w) for sample.json's resolution [w, h]."""
     width, height = meta["resolution"]
-    for key in ("color", "noisy", "albedo", "normal", "depth", "id"):
+    for key in ("color", "noisy", "albedo", "normal", "depth") + LABEL_KEYS:
         if key in frame and frame[key].shape[:2] != (height, width):
             raise FormatError(f"{path}: {key} is {frame[key].shape[:2]}, sample.json says (h, w) = ({height}, {width})")
 
@@ -277,12 +288,15 @@ def _frame_item(frames: List[Dict[str, object]], key: str, sample_id: str, indic
     """One key over the chosen frames, stacked on a leading frame axis; an error if any lacks it."""
     for frame, index in zip(frames, indices):
         if key not in frame:
-            raise FormatError(f"sample {sample_id} frame {index} has no {key!r} buffer (the recipe did not write it)")
+            why = _ABSENT_BECAUSE.get(key, "the recipe did not write it")
+            raise FormatError(f"sample {sample_id} frame {index} has no {key!r} buffer ({why})")
     return np.stack([frame[key] for frame in frames])
 
 
 def _flow_items(frames, sample_id: str, indices: Sequence[int]) -> Dict[str, np.ndarray]:
-    """``flow_K_to_J`` (H, W, 2) and ``visible_K_to_J`` (H, W) for each ordered pair of chosen frames."""
+    """``flow_K_to_J`` (H, W, 2) and ``visible_K_to_J`` (H, W) for each ordered pair of chosen frames,
+    and ``reliable_K_to_J`` (H, W) for each pair whose frame K has it (datasets written before the
+    channel lack it, and an item simply has no such key: there is no value that would not lie)."""
     items = {}
     for frame, k in zip(frames, indices):
         for j in indices:
@@ -292,6 +306,8 @@ def _flow_items(frames, sample_id: str, indices: Sequence[int]) -> Dict[str, np.
                 raise FormatError(f"sample {sample_id} frame {k} has no flow_to_{j} channels")
             items[f"flow_{k}_to_{j}"] = frame["flows"][j]["flow"]
             items[f"visible_{k}_to_{j}"] = frame["flows"][j]["visible"]
+            if "reliable" in frame["flows"][j]:
+                items[f"reliable_{k}_to_{j}"] = frame["flows"][j]["reliable"]
     return items
 
 
@@ -302,8 +318,11 @@ class QuintupletDataset:
     around the middle target), each buffer stacked on a leading frame axis F:
     ``color``/``noisy``/``albedo``/``normal`` (F, H, W, 3) float32; ``depth`` (F, H, W) float32
     with +inf (no surface) replaced by 0, always with ``depth_valid`` (F, H, W) bool; ``id``
-    (F, H, W) uint32; for "flow", ``flow_K_to_J`` (H, W, 2) and ``visible_K_to_J`` (H, W) bool
-    between every two chosen frames. Also ``sample`` (its id), ``frames`` (F,) int64 and ``time``
+    (F, H, W) uint32; ``surface_class`` (F, H, W) uint32 (codes in ``SURFACE_CLASSES``; asking for
+    it from a dataset written before the channel is a FormatError); for "flow", ``flow_K_to_J``
+    (H, W, 2) and ``visible_K_to_J`` (H, W) bool between every two chosen frames, with
+    ``reliable_K_to_J`` (H, W) bool (where the motion carries the colour) when the frames have it,
+    absent when not. Also ``sample`` (its id), ``frames`` (F,) int64 and ``time``
     (F,) float32 from sample.json, and each chosen frame's camera: ``intrinsics`` (F, 3, 3) and
     ``world_to_camera`` (F, 4, 4) float32 (the contract's conventions: pixel centres at x + 0.5,
     camera x right, y down, z forward). ``transform`` gets the item and returns the item to use
@@ -402,13 +421,14 @@ def _check_split(split: str, card, entries, root: Path) -> None:
 
 # Keys whose last axis is channels, moved to CHW for torch; per-pixel scalars get a channel axis.
 _CHANNELS_LAST = ("color", "noisy", "albedo", "normal", "flow_")
-_SCALAR_IMAGES = ("depth", "depth_valid", "id", "visible_")
+_SCALAR_IMAGES = ("depth", "depth_valid") + LABEL_KEYS + tuple(f"{mask}_" for mask in PAIR_MASKS)
 
 
 def to_chw(item: Dict[str, object]) -> Dict[str, object]:
     """An item with its images in CHW layout: (F, H, W, 3) -> (F, 3, H, W), (F, H, W) -> (F, 1, H, W),
-    (H, W, 2) flows -> (2, H, W), (H, W) visibility -> (1, H, W); uint32 ids become int64 (torch's
-    uint32 supports few operations). Other values are returned as they are.
+    (H, W, 2) flows -> (2, H, W), (H, W) masks (visible, reliable) -> (1, H, W); uint32 labels (id,
+    surface_class) become int64 (torch's uint32 supports few operations). Other values are
+    returned as they are.
     """
     out = {}
     for key, value in item.items():
@@ -426,7 +446,7 @@ def to_chw(item: Dict[str, object]) -> Dict[str, object]:
 
 def from_chw(item: Dict[str, object]) -> Dict[str, object]:
     """The inverse of ``to_chw``: CHW arrays (or torch tensors, moved to numpy) back to the
-    loader's layout, int64 ids back to uint32. Lets numpy transforms run on torch items."""
+    loader's layout, int64 labels back to uint32. Lets numpy transforms run on torch items."""
     out = {}
     for key, value in item.items():
         if hasattr(value, "detach") and hasattr(value, "numpy"):  # a torch tensor
@@ -436,7 +456,7 @@ def from_chw(item: Dict[str, object]) -> Dict[str, object]:
                 value = np.moveaxis(value, -3, -1)
             elif key.startswith(_SCALAR_IMAGES):
                 value = value[..., 0, :, :]
-            if key == "id":
+            if key in LABEL_KEYS:
                 value = value.astype(np.uint32)
             value = np.ascontiguousarray(value)
         out[key] = value
@@ -543,9 +563,13 @@ def format_summary(summary: Dict[str, object]) -> str:
     times = summary["frame_times"]
     lines.append(f"  frames: {summary['frames']}" + (f" at times {times}" if times else ""))
     channels = summary["channels"]
-    flows = sorted({c.split(".")[0] for c in channels if c.startswith(_FLOW_PREFIX)})
+    flow_channels = [c.split(".", 1) for c in channels if c.startswith(_FLOW_PREFIX)]
+    flows = sorted({group for group, _ in flow_channels})
+    # The parts the flow groups have, in the contract's order (reliable only in newer datasets).
+    parts = [part for part in (*_FLOW_AXES, _RELIABLE) if part in {p for _, p in flow_channels}]
     plain = [c for c in channels if not c.startswith(_FLOW_PREFIX)]
-    lines.append(f"  channels ({len(channels)}): {' '.join(plain)}" + (f" + {'/'.join(flows)}.X/Y/V" if flows else ""))
+    lines.append(f"  channels ({len(channels)}): {' '.join(plain)}"
+                 + (f" + {'/'.join(flows)}.{'/'.join(parts)}" if flows else ""))
     counts = summary["counts"]
     known = [f"{key} {counts[key]}" for key in ("planned", "accepted", "rejected") if key in counts]
     lines.append("  counts: " + (", ".join(known) or "-"))

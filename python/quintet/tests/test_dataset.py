@@ -2,16 +2,20 @@
 
 Two 8x6 samples: kitchen-0000 (train, keeps noisy.*) and attic-0001 (eval, no noisy.*). Every
 buffer is a known function of (sample, frame, pixel), so the tests check values, not just shapes.
+The same two samples are written without surface_class and flow_to_J.reliable too (``old_root``),
+as datasets made before those channels are.
 Needs OpenEXR and, for the torch tests, torch (python/requirements-test.txt): without them the
 tests fail rather than skip, so that CI cannot pass without running them.
 """
 
 import hashlib
+import io
 import json
 import os
 import re
 import subprocess
 import sys
+import tarfile
 from pathlib import Path
 
 import numpy as np
@@ -21,14 +25,17 @@ import pytest
 from quintet.dataset import (
     CONTRACT_VERSION,
     NO_ID,
+    SURFACE_CLASSES,
     ChecksumError,
     FormatError,
     QuintupletDataset,
+    format_summary,
     read_frame,
     read_quintuplet,
     summarize,
     to_chw,
 )
+from quintet.shards import QuintupletShards
 
 W, H = 8, 6
 YY, XX = np.mgrid[0:H, 0:W].astype(np.float32)
@@ -43,17 +50,20 @@ def expected(sample: int, k: int) -> dict:
     normal = np.where(ENV[..., None], 0, np.stack([np.zeros_like(XX), np.zeros_like(XX), np.ones_like(XX)], -1))
     depth = np.where(ENV, np.inf, 1 + k + XX + 0.5 * YY + sample).astype(np.float32)
     ids = np.where(ENV, np.uint32(NO_ID), (XX + W * YY).astype(np.uint32))  # ints: NO_ID is not a float32
+    classes = np.where(ENV, 0, 1 + (XX + YY + k + sample) % 4).astype(np.uint32)  # every code, 0 on the environment
     flows = {}
     for j in range(5):
         if j != k:
             flow = np.stack([(j - k) * 1.5 + XX * 0.001, np.full_like(XX, -(j - k) * 0.25)], -1)
-            flows[j] = {"flow": flow.astype(np.float32), "visible": XX < W - abs(j - k)}
+            flows[j] = {"flow": flow.astype(np.float32), "visible": XX < W - abs(j - k),
+                        "reliable": (XX + 2 * YY + k + 2 * j) % 3 != 0}  # unlike visible, per pair
     return {"color": color, "noisy": color + 0.125, "albedo": albedo, "normal": normal,
-            "depth": depth, "id": ids, "flows": flows}
+            "depth": depth, "id": ids, "surface_class": classes, "flows": flows}
 
 
-def exr_channels(buffers: dict, noisy: bool) -> dict:
-    """Contract channel names and types (half / float / uint) for the buffers of one frame."""
+def exr_channels(buffers: dict, noisy: bool, newer: bool = True) -> dict:
+    """Contract channel names and types (half / float / uint) for the buffers of one frame;
+    without ``newer``, as written before surface_class and flow_to_J.reliable."""
     half = np.float16
     channels = {}
     groups = [("", "RGB", "color"), ("albedo.", "RGB", "albedo"), ("normal.", "XYZ", "normal")]
@@ -64,10 +74,14 @@ def exr_channels(buffers: dict, noisy: bool) -> dict:
             channels[prefix + axis] = buffers[key][..., c].astype(half)
     channels["Z"] = buffers["depth"]
     channels["id"] = buffers["id"]
+    if newer:
+        channels["surface_class"] = buffers["surface_class"]
     for j, motion in buffers["flows"].items():
         channels[f"flow_to_{j}.X"] = np.ascontiguousarray(motion["flow"][..., 0])
         channels[f"flow_to_{j}.Y"] = np.ascontiguousarray(motion["flow"][..., 1])
         channels[f"flow_to_{j}.V"] = motion["visible"].astype(half)
+        if newer:
+            channels[f"flow_to_{j}.reliable"] = motion["reliable"].astype(half)
     return channels
 
 
@@ -103,9 +117,9 @@ def sample_json(number: int, sample_id: str, scene: str, split: str, files: dict
     }
 
 
-@pytest.fixture
-def root(tmp_path: Path) -> Path:
-    """A dataset directory with the two samples, manifest.jsonl, rejected.jsonl and dataset.json."""
+def write_dataset(tmp_path: Path, newer: bool = True) -> Path:
+    """A dataset directory with the two samples, manifest.jsonl, rejected.jsonl and dataset.json;
+    without ``newer``, its frames lack surface_class and flow_to_J.reliable."""
     manifest = []
     for number, (sample_id, scene, split, noisy) in enumerate(SAMPLES):
         sample_dir = tmp_path / "samples" / sample_id
@@ -113,7 +127,7 @@ def root(tmp_path: Path) -> Path:
         files = {}
         for k in range(5):
             path = sample_dir / f"frame_{k}.exr"
-            write_exr(path, exr_channels(expected(number, k), noisy))
+            write_exr(path, exr_channels(expected(number, k), noisy, newer))
             files[path.name] = file_entry(path)
         meta = sample_json(number, sample_id, scene, split, files)
         (sample_dir / "sample.json").write_text(json.dumps(meta, indent=2))
@@ -127,6 +141,18 @@ def root(tmp_path: Path) -> Path:
     return tmp_path
 
 
+@pytest.fixture
+def root(tmp_path: Path) -> Path:
+    """The test dataset with every channel of the contract."""
+    return write_dataset(tmp_path)
+
+
+@pytest.fixture
+def old_root(tmp_path: Path) -> Path:
+    """The test dataset as written before surface_class and flow_to_J.reliable existed."""
+    return write_dataset(tmp_path / "old", newer=False)  # beside root, which is tmp_path itself
+
+
 def frame_path(root: Path, sample: int, k: int) -> Path:
     return root / "samples" / SAMPLES[sample][0] / f"frame_{k}.exr"
 
@@ -134,7 +160,8 @@ def frame_path(root: Path, sample: int, k: int) -> Path:
 def test_read_frame_gives_every_buffer_with_contract_shapes_dtypes_and_values(root):
     frame = read_frame(frame_path(root, 0, 2))
     want = expected(0, 2)
-    assert set(frame) == {"color", "noisy", "albedo", "normal", "depth", "depth_valid", "id", "flows"}
+    assert set(frame) == {"color", "noisy", "albedo", "normal", "depth", "depth_valid", "id", "surface_class",
+                          "flows"}
     for key in ("color", "noisy", "albedo", "normal"):
         assert frame[key].shape == (H, W, 3) and frame[key].dtype == np.float32, key
         np.testing.assert_array_equal(frame[key], want[key].astype(np.float16).astype(np.float32), err_msg=key)
@@ -143,6 +170,8 @@ def test_read_frame_gives_every_buffer_with_contract_shapes_dtypes_and_values(ro
     assert frame["id"].shape == (H, W) and frame["id"].dtype == np.uint32
     np.testing.assert_array_equal(frame["id"], want["id"])
     assert frame["id"][0, 0] == NO_ID
+    assert frame["surface_class"].shape == (H, W) and frame["surface_class"].dtype == np.uint32
+    np.testing.assert_array_equal(frame["surface_class"], want["surface_class"])
 
 
 def test_depth_keeps_inf_and_the_valid_mask_marks_surfaces(root):
@@ -161,8 +190,10 @@ def test_flows_go_to_every_other_frame_with_pixels_and_visibility(root):
         for j, motion in frame["flows"].items():
             assert motion["flow"].shape == (H, W, 2) and motion["flow"].dtype == np.float32
             assert motion["visible"].shape == (H, W) and motion["visible"].dtype == bool
+            assert motion["reliable"].shape == (H, W) and motion["reliable"].dtype == bool
             np.testing.assert_array_equal(motion["flow"], want[j]["flow"])
             np.testing.assert_array_equal(motion["visible"], want[j]["visible"])
+            np.testing.assert_array_equal(motion["reliable"], want[j]["reliable"])
 
 
 def test_absent_buffers_are_absent_not_zero(root):
@@ -312,12 +343,67 @@ def test_dataset_optional_keys_flows_and_transform(root):
                              transform=lambda item: {**item, "seen": True})
     item = data[0]
     assert item["seen"] and item["noisy"].shape == (2, H, W, 3) and item["id"].dtype == np.uint32
-    assert sorted(k for k in item if k.startswith(("flow_", "visible_"))) == [
-        "flow_1_to_3", "flow_3_to_1", "visible_1_to_3", "visible_3_to_1"]
+    assert sorted(k for k in item if k.startswith(("flow_", "visible_", "reliable_"))) == [
+        "flow_1_to_3", "flow_3_to_1", "reliable_1_to_3", "reliable_3_to_1", "visible_1_to_3", "visible_3_to_1"]
     np.testing.assert_array_equal(item["flow_3_to_1"], expected(0, 3)["flows"][1]["flow"])
     np.testing.assert_array_equal(item["visible_1_to_3"], expected(0, 1)["flows"][3]["visible"])
+    assert item["reliable_3_to_1"].shape == (H, W) and item["reliable_3_to_1"].dtype == bool
+    np.testing.assert_array_equal(item["reliable_3_to_1"], expected(0, 3)["flows"][1]["reliable"])
     with pytest.raises(FormatError, match=r"sample attic-0001 frame 1 has no 'noisy' buffer"):
         data[1]
+
+
+def test_surface_class_items_stack_the_chosen_frames_like_ids(root):
+    item = QuintupletDataset(root, split="eval", frames=(0, 2, 4), keys=("id", "surface_class"))[0]
+    assert item["surface_class"].shape == item["id"].shape == (3, H, W)
+    assert item["surface_class"].dtype == np.uint32
+    for f, k in enumerate((0, 2, 4)):
+        np.testing.assert_array_equal(item["surface_class"][f], expected(1, k)["surface_class"])
+    assert (item["surface_class"][:, ENV] == SURFACE_CLASSES["environment"]).all()
+    assert set(np.unique(item["surface_class"])) == set(SURFACE_CLASSES.values())
+
+
+def test_a_dataset_older_than_the_new_channels_loads_unless_surface_class_is_asked_for(old_root):
+    """surface_class and flow_to_J.reliable are additions (docs/dataset-format.md, "Versions"): a
+    dataset written before them reads as before, with no reliable_K_to_J keys; asking for
+    surface_class is an error that names the sample, the frame and why."""
+    frame = read_frame(frame_path(old_root, 0, 2))
+    assert "surface_class" not in frame and all("reliable" not in m for m in frame["flows"].values())
+    item = QuintupletDataset(old_root, keys=("color", "depth", "id", "flow"))[0]
+    assert sorted(k for k in item if k.startswith(("flow_", "visible_", "reliable_"))) == sorted(
+        f"{kind}_{k}_to_{j}" for kind in ("flow", "visible") for k in (0, 2, 4) for j in (0, 2, 4) if j != k)
+    assert "surface_class" not in item and item["id"].shape == (3, H, W)
+    with pytest.raises(FormatError, match=r"sample kitchen-0000 frame 0 has no 'surface_class' buffer "
+                                          r"\(the dataset was written before the surface_class channel existed"):
+        QuintupletDataset(old_root, keys=("color", "surface_class"))[0]
+
+
+def test_the_summary_names_the_flow_parts_a_dataset_has(root, old_root):
+    assert "surface_class + flow_to_1/flow_to_2/flow_to_3/flow_to_4.X/Y/V/reliable" in format_summary(summarize(root))
+    assert "normal.Z + flow_to_1/flow_to_2/flow_to_3/flow_to_4.X/Y/V\n" in format_summary(summarize(old_root))
+
+
+def test_shards_of_the_samples_give_the_folder_items_with_the_new_channels(root, old_root):
+    """quintet.shards decodes the same bytes through make_item: a tar of each sample's members
+    (as `quintet export` writes them) yields the folder items, reliable_K_to_J included."""
+    keys = ("color", "id", "surface_class", "flow")
+    for dataset_root, choice in ((root, keys), (old_root, ("color", "id", "flow"))):
+        stream = io.BytesIO()
+        with tarfile.open(fileobj=stream, mode="w") as tar:
+            for sample_id, *_ in SAMPLES:
+                for name in ["sample.json"] + [f"frame_{k}.exr" for k in range(5)]:
+                    tar.add(dataset_root / "samples" / sample_id / name, arcname=f"{sample_id}.{name}")
+        stream.seek(0)
+        got = list(QuintupletShards([stream], frames=(0, 2, 4), keys=choice))
+        data = QuintupletDataset(dataset_root, frames=(0, 2, 4), keys=choice)
+        assert len(got) == len(data) == 2
+        for a, b in zip(got, (data[0], data[1])):
+            assert a.keys() == b.keys()
+            assert bool([k for k in a if k.startswith("reliable_")]) == (dataset_root == root)
+            for key, value in b.items():
+                if isinstance(value, np.ndarray):
+                    assert a[key].dtype == value.dtype, key
+                    np.testing.assert_array_equal(a[key], value, err_msg=key)
 
 
 def test_bad_frames_or_keys_are_rejected_up_front(root):
@@ -336,13 +422,17 @@ def test_importing_the_loader_loads_neither_torch_nor_openexr():
 
 
 def test_to_chw_moves_channels_first_and_widens_ids(root):
-    item = QuintupletDataset(root, keys=("color", "depth", "id", "flow"))[0]
+    item = QuintupletDataset(root, keys=("color", "depth", "id", "surface_class", "flow"))[0]
     chw = to_chw(item)
     assert chw["color"].shape == (3, 3, H, W) and chw["color"].flags["C_CONTIGUOUS"]
     np.testing.assert_array_equal(chw["color"][1, 0], item["color"][1, ..., 0])
     assert chw["depth"].shape == chw["depth_valid"].shape == chw["id"].shape == (3, 1, H, W)
     assert chw["id"].dtype == np.int64 and chw["id"][0, 0, 0, 0] == NO_ID
+    assert chw["surface_class"].shape == (3, 1, H, W) and chw["surface_class"].dtype == np.int64
+    np.testing.assert_array_equal(chw["surface_class"][:, 0], item["surface_class"])
     assert chw["flow_0_to_2"].shape == (2, H, W) and chw["visible_0_to_2"].shape == (1, H, W)
+    assert chw["reliable_0_to_2"].shape == (1, H, W) and chw["reliable_0_to_2"].dtype == bool
+    np.testing.assert_array_equal(chw["reliable_0_to_2"][0], item["reliable_0_to_2"])
     np.testing.assert_array_equal(chw["flow_0_to_2"][1], item["flow_0_to_2"][..., 1])
     assert chw["sample"] == "kitchen-0000" and chw["time"].shape == (3,)
 
@@ -350,13 +440,15 @@ def test_to_chw_moves_channels_first_and_widens_ids(root):
 def test_torch_wrapper_gives_chw_tensors(root):
     import torch
 
-    data = QuintupletDataset(root, keys=("color", "depth", "id", "flow")).as_torch()
+    data = QuintupletDataset(root, keys=("color", "depth", "id", "surface_class", "flow")).as_torch()
     assert isinstance(data, torch.utils.data.Dataset) and len(data) == 2
     item = data[0]
     assert item["color"].shape == (3, 3, H, W) and item["color"].dtype == torch.float32
     assert item["depth"].shape == item["depth_valid"].shape == (3, 1, H, W)
     assert item["depth_valid"].dtype == torch.bool and item["id"].dtype == torch.int64
     assert item["flow_0_to_2"].shape == (2, H, W) and item["visible_0_to_2"].shape == (1, H, W)
+    assert item["surface_class"].shape == (3, 1, H, W) and item["surface_class"].dtype == torch.int64
+    assert item["reliable_0_to_2"].shape == (1, H, W) and item["reliable_0_to_2"].dtype == torch.bool
     batch = next(iter(torch.utils.data.DataLoader(data, batch_size=2)))
     assert batch["color"].shape == (2, 3, 3, H, W) and batch["sample"] == ["kitchen-0000", "attic-0001"]
 
@@ -373,7 +465,8 @@ def test_items_carry_each_chosen_frames_camera(root):
 def test_from_chw_undoes_to_chw(root):
     from quintet.dataset import from_chw
 
-    item = QuintupletDataset(root, keys=("color", "depth", "id", "flow", "normal"))[0]
+    item = QuintupletDataset(root, keys=("color", "depth", "id", "surface_class", "flow", "normal"))[0]
+    assert "reliable_0_to_2" in item
     back = from_chw(to_chw(item))
     assert set(back) == set(item)
     for key, value in item.items():
@@ -386,7 +479,8 @@ def test_torch_dataloader_with_two_workers_gives_finite_batches_and_masked_depth
     import torch
     import torch.utils.data
 
-    data = QuintupletDataset(root, keys=("color", "albedo", "normal", "depth", "id", "flow")).as_torch()
+    data = QuintupletDataset(root, keys=("color", "albedo", "normal", "depth", "id", "surface_class",
+                                         "flow")).as_torch()
     loader = torch.utils.data.DataLoader(data, batch_size=2, num_workers=2)
     batches = list(loader)
     assert len(batches) == 1
@@ -398,6 +492,8 @@ def test_torch_dataloader_with_two_workers_gives_finite_batches_and_masked_depth
     assert batch["depth"].dtype == torch.float32 and batch["depth_valid"].dtype == torch.bool
     assert batch["id"].dtype == torch.int64 and batch["flow_2_to_4"].shape == (2, 2, H, W)
     assert batch["visible_2_to_4"].dtype == torch.bool and batch["visible_2_to_4"].shape == (2, 1, H, W)
+    assert batch["reliable_2_to_4"].dtype == torch.bool and batch["reliable_2_to_4"].shape == (2, 1, H, W)
+    assert batch["surface_class"].dtype == torch.int64 and batch["surface_class"].shape == (2, 3, 1, H, W)
     assert batch["intrinsics"].shape == (2, 3, 3, 3) and batch["world_to_camera"].shape == (2, 3, 4, 4)
     for key, value in batch.items():
         if isinstance(value, torch.Tensor) and value.is_floating_point():
@@ -407,4 +503,5 @@ def test_torch_dataloader_with_two_workers_gives_finite_batches_and_masked_depth
     assert (batch["depth"][:, :, 0][:, :, env] == 0).all()
     assert not batch["depth_valid"][:, :, 0][:, :, env].any() and batch["depth_valid"][:, :, 0][:, :, ~env].all()
     assert (batch["id"][:, :, 0][:, :, env] == NO_ID).all()
+    assert (batch["surface_class"][:, :, 0][:, :, env] == SURFACE_CLASSES["environment"]).all()
     np.testing.assert_array_equal(batch["depth"][1, 2, 0].numpy()[~ENV], expected(1, 4)["depth"][~ENV])

@@ -50,8 +50,10 @@ def test_summary_of_a_generated_dataset(real_root):
     assert "3 samples (quintuplet/1)" in text
     assert "train: 2 samples (kitchen 1, living-room 1)" in text and "eval: 1 samples (study 1)" in text
     assert "resolution: 64x40" in text and "frames: 5 at times [0.0, 0.25, 0.5, 0.75, 1.0]" in text
-    assert "channels (23): B G R Z albedo.B albedo.G albedo.R id normal.X normal.Y normal.Z" in text
-    assert "flow_to_1/flow_to_2/flow_to_3/flow_to_4.X/Y/V" in text
+    # 24 channels, or 28 from a binary that writes flow_to_J.reliable (4 more in frame 0).
+    reliable = "reliable" in " ".join(dataset._frame_channels(real_root / "samples" / "kitchen-0000" / "frame_0.exr"))
+    assert (f"channels ({28 if reliable else 24}): B G R Z albedo.B albedo.G albedo.R id normal.X normal.Y normal.Z "
+            "surface_class + flow_to_1/flow_to_2/flow_to_3/flow_to_4.X/Y/V" + ("/reliable" if reliable else "\n")) in text
     assert "counts: planned 3, accepted 3, rejected 0" in text
     as_json = json.loads(subprocess.run([sys.executable, "-m", "quintet.dataset", str(real_root), "--json"],
                                         capture_output=True, text=True, check=True).stdout)
