@@ -4,9 +4,10 @@ They work on the dict a ``QuintupletDataset`` item is (numpy, frames stacked on 
 H x W x C) and return a new dict; the input is never modified. After any of them, and any
 composition, the item still follows the contract: ``p + flow_K_to_J(p)`` is where frame J sees the
 surface point that frame K sees at pixel centre ``p``; ``visible_K_to_J`` is 1 only where that point
-is inside frame J (the new frame) and not occluded; ``depth`` is camera z; ``normal`` is a
-world-space unit normal; ``intrinsics`` and ``world_to_camera`` project world points to the new
-pixels.
+is inside frame J (the new frame) and not occluded; ``reliable_K_to_J`` is 1 where the motion from
+that pixel carries its colour; ``depth`` is camera z; ``normal`` is a world-space unit normal;
+``id`` and ``surface_class`` are the first hit's; ``intrinsics`` and ``world_to_camera`` project
+world points to the new pixels.
 
     from quintet.dataset import QuintupletDataset
     from quintet.transforms import Compose, RandomCrop, HorizontalFlip, TimeReversal, ColorJitter
@@ -26,23 +27,43 @@ What the geometric transforms do to each buffer:
 
 - crop: every image is cut to the same window; flows keep their values (a translation of both
   frames cancels); visibility is cleared where the target falls outside the window on a side
-  that was cut; cx, cy shift by the window's origin.
-- flips: images mirrored; the flow component along the flipped axis negated; cx -> W - cx (cy ->
-  H - cy), skew negated. A flipped image is what a proper camera sees of a mirrored world, so
-  the world is mirrored through the plane x = 0 (y = 0 for a vertical flip) of the reference
-  camera (the middle chosen frame): world-space normals become ``S n``, with ``S`` that
-  reflection, so in the reference camera's space their x (y) component is negated; every
-  frame's ``world_to_camera`` becomes ``D . world_to_camera . S`` (D = diag(-1, 1, 1) or
+  that was cut; reliability is only cut (below); cx, cy shift by the window's origin.
+- flips: images, labels and masks mirrored; the flow component along the flipped axis negated;
+  cx -> W - cx (cy -> H - cy), skew negated. A flipped image is what a proper camera sees of a
+  mirrored world, so the world is mirrored through the plane x = 0 (y = 0 for a vertical flip)
+  of the reference camera (the middle chosen frame): world-space normals become ``S n``, with
+  ``S`` that reflection, so in the reference camera's space their x (y) component is negated;
+  every frame's ``world_to_camera`` becomes ``D . world_to_camera . S`` (D = diag(-1, 1, 1) or
   diag(1, -1, 1)), which stays a rotation and translation; depth is unchanged.
 - time reversal: the chosen frames in reverse order (the ``frames`` indices stay, the content
   behind them is reversed: frame frames[i] now holds what frames[F-1-i] held); each
-  ``flow_A_to_B`` becomes the old ``flow_pi(A)_to_pi(B)``; times become t[0] + t[F-1] - t.
+  ``flow_A_to_B`` (and its ``visible_``, ``reliable_``) becomes the old ``flow_pi(A)_to_pi(B)``;
+  times become t[0] + t[F-1] - t.
 - resize: colour by area averaging (downscale) or bilinear interpolation (upscale); every other
-  buffer (albedo, normal, depth, depth_valid, id, flow, visibility) by nearest pixel, so that no
-  value is a blend of two surfaces (the contract's "first hit through the pixel centre"); flows
-  scaled by the size ratio; fx, skew, cx scaled by the x ratio, fy, cy by the y ratio.
+  buffer (albedo, normal, depth, depth_valid, the labels id and surface_class, flow, visibility,
+  reliability) by nearest pixel, so that no value is a blend of two surfaces (the contract's
+  "first hit through the pixel centre") and no label a code between two; flows scaled by the
+  size ratio; fx, skew, cx scaled by the x ratio, fy, cy by the y ratio.
 - colour jitter: brightness, contrast, saturation, gamma on ``color`` and ``noisy`` only, with the
   same parameters for every frame of the item; nothing else is touched.
+
+Labels and masks (``quintet.dataset.LABEL_KEYS``, ``PAIR_MASKS``): ``id`` and ``surface_class``
+are categories of each frame's pixels, moved as whole pixels and never interpolated. The masks
+``visible_K_to_J`` and ``reliable_K_to_J`` belong to frame K's pixels and move exactly as those
+pixels do, but they say different things. Visibility is about where the flow lands, so a crop
+clears it where the target left the new frame J. Reliability is about the pixel's own surface
+point: its class (opaque, emissive or environment) and whether its direct lighting is the same
+in frame J (no shadow or light moving across it). None of the transforms changes that, so it is
+never recomputed: a crop only cuts it (where a target left the window the pixel is no longer
+visible, yet its motion would still carry its colour: the masks are independent, and a loss
+that wants both multiplies them, as the contract says); a flip
+mirrors the world together with its lights, which leaves the lighting of every point as it was;
+time reversal takes the old ``reliable_pi(K)_to_pi(J)`` with its flow; colour jitter maps every
+frame's colour by the same function, so colour that moved with a point still does. A resize
+takes each new pixel's reliability from the same source pixel as its flow and class; when
+shrinking, its colour is an average over several source pixels while the mask is the centre
+one's, so along the edge of an unreliable region (a mirror, a moving shadow) a pixel may be
+marked reliable whose colour is partly unreliable, as its flow is partly another pixel's.
 
 Keys this module does not know are passed through unchanged.
 """
@@ -54,14 +75,16 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from .dataset import LABEL_KEYS, PAIR_MASKS
+
 Item = Dict[str, object]
 Seed = Union[None, int, np.random.Generator, np.random.SeedSequence]
 
 # Per-frame images: (F, H, W, 3) and (F, H, W). Colour is the photometric part.
 COLOUR_KEYS = ("color", "noisy")
 FRAME_VECTOR_KEYS = ("color", "noisy", "albedo", "normal")
-FRAME_SCALAR_KEYS = ("depth", "depth_valid", "id")
-_PAIR_KEY = re.compile(r"^(flow|visible)_(\d+)_to_(\d+)$")
+FRAME_SCALAR_KEYS = ("depth", "depth_valid") + LABEL_KEYS
+_PAIR_KEY = re.compile(rf"^(flow|{'|'.join(PAIR_MASKS)})_(\d+)_to_(\d+)$")
 # Rec. 709 luminance of linear-light RGB, for saturation and contrast.
 _LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 
@@ -86,7 +109,7 @@ def image_size(item: Item) -> Tuple[int, int]:
         if _PAIR_KEY.match(key):
             shape = np.shape(value)
             return int(shape[1]), int(shape[0])
-    raise ValueError("the item has no image buffer (color, albedo, normal, depth, id, flow_K_to_J …)")
+    raise ValueError("the item has no image buffer (color, albedo, normal, depth, id, surface_class, flow_K_to_J …)")
 
 
 def _pairs(item: Item) -> List[Tuple[int, int]]:
@@ -97,6 +120,11 @@ def _pairs(item: Item) -> List[Tuple[int, int]]:
         if match and match.group(1) == "flow":
             pairs.append((int(match.group(2)), int(match.group(3))))
     return sorted(pairs)
+
+
+def _masks(item: Item, k: int, j: int) -> List[Tuple[str, str]]:
+    """(mask kind, key) of each of pair (K, J)'s masks the item has (``PAIR_MASKS``)."""
+    return [(mask, f"{mask}_{k}_to_{j}") for mask in PAIR_MASKS if f"{mask}_{k}_to_{j}" in item]
 
 
 def _centres(height: int, width: int) -> Tuple[np.ndarray, np.ndarray]:
@@ -122,19 +150,21 @@ def crop(item: Item, x: int, y: int, width: int, height: int) -> Item:
     for k, j in _pairs(item):
         flow = item[f"flow_{k}_to_{j}"]
         out[f"flow_{k}_to_{j}"] = np.ascontiguousarray(flow[y:y + height, x:x + width])
-        vis_key = f"visible_{k}_to_{j}"
-        if vis_key in item:
-            tx, ty = cx + flow[..., 0], cy + flow[..., 1]
-            inside = np.ones(tx.shape, dtype=bool)
-            if x > 0:
-                inside &= tx >= x
-            if x + width < full_w:
-                inside &= tx < x + width
-            if y > 0:
-                inside &= ty >= y
-            if y + height < full_h:
-                inside &= ty < y + height
-            out[vis_key] = np.ascontiguousarray((item[vis_key] & inside)[y:y + height, x:x + width])
+        for mask, key in _masks(item, k, j):
+            value = item[key]
+            if mask == "visible":  # where the flow lands: cleared where it leaves the window
+                tx, ty = cx + flow[..., 0], cy + flow[..., 1]
+                inside = np.ones(tx.shape, dtype=bool)
+                if x > 0:
+                    inside &= tx >= x
+                if x + width < full_w:
+                    inside &= tx < x + width
+                if y > 0:
+                    inside &= ty >= y
+                if y + height < full_h:
+                    inside &= ty < y + height
+                value = value & inside
+            out[key] = np.ascontiguousarray(value[y:y + height, x:x + width])
     if "intrinsics" in item:
         k = np.array(item["intrinsics"], dtype=np.float64)
         k[:, 0, 2] -= x
@@ -158,9 +188,8 @@ def _flip(item: Item, axis: int) -> Item:
         flow = np.flip(item[f"flow_{k}_to_{j}"], axis=pair_axis).copy()
         flow[..., axis] = -flow[..., axis]
         out[f"flow_{k}_to_{j}"] = flow
-        vis_key = f"visible_{k}_to_{j}"
-        if vis_key in item:
-            out[vis_key] = np.ascontiguousarray(np.flip(item[vis_key], axis=pair_axis))
+        for _, key in _masks(item, k, j):
+            out[key] = np.ascontiguousarray(np.flip(item[key], axis=pair_axis))
     if "intrinsics" in item:
         k = np.array(item["intrinsics"], dtype=np.float64)
         k[:, axis, 2] = extent - k[:, axis, 2]
@@ -265,9 +294,8 @@ def resize(item: Item, width: int, height: int) -> Item:
         flow[..., 0] *= sx
         flow[..., 1] *= sy
         out[f"flow_{k}_to_{j}"] = np.ascontiguousarray(flow.astype(item[f"flow_{k}_to_{j}"].dtype))
-        vis_key = f"visible_{k}_to_{j}"
-        if vis_key in item:
-            out[vis_key] = np.ascontiguousarray(np.asarray(item[vis_key])[rows][:, cols])
+        for _, key in _masks(item, k, j):
+            out[key] = np.ascontiguousarray(np.asarray(item[key])[rows][:, cols])
     if "intrinsics" in item:
         k = np.array(item["intrinsics"], dtype=np.float64)
         k[:, 0, :] *= sx

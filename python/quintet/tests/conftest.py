@@ -100,11 +100,21 @@ def _sky_colour(direction):
     return np.stack([0.2 + 0.1 * d[..., 0], 0.3 + 0.2 * d[..., 1], np.full(d.shape[:-1], 0.9)], -1)
 
 
+def _surface_class(point):
+    """A class code painted on the plane in bands, so that it moves with the surface: 1 opaque,
+    2 specular, 3 transmissive, 4 emissive."""
+    return (1 + np.floor(1.3 * point[..., 0] + 0.7 * point[..., 1]) % 4).astype(np.uint32)
+
+
 def make_analytic_item(frames=(0, 1, 2, 3, 4), size=(AW, AH)) -> dict:
     """An item laid out as QuintupletDataset gives it (keys color, noisy, albedo, normal, depth,
-    depth_valid, id, every flow_K_to_J / visible_K_to_J), computed from the scene above: flows
-    are exact projections, visibility is in-frame and not occluded (the sky is never in front of
-    the plane, and the plane does not hide itself), colour is view independent."""
+    depth_valid, id, surface_class, every flow_K_to_J / visible_K_to_J / reliable_K_to_J),
+    computed from the scene above: flows are exact projections, visibility is in-frame and not
+    occluded (the sky is never in front of the plane, and the plane does not hide itself), colour
+    is view independent. surface_class is 0 (environment) on the sky and bands of the other codes
+    on the plane; reliable_K_to_J is the contract's classes (environment, opaque, emissive) less
+    a pattern of pixels that differs from pair to pair (standing in for moving shadows), so that
+    a transform that moved it unlike frame K's pixels, or took another pair's, shows."""
     frames = tuple(frames)
     intrinsics, w2c = analytic_cameras(frames, size)
     width, height = size
@@ -113,7 +123,8 @@ def make_analytic_item(frames=(0, 1, 2, 3, 4), size=(AW, AH)) -> dict:
     item = {"sample": "analytic-0000", "frames": np.array(frames, dtype=np.int64),
             "time": np.array([k / 4 for k in frames], dtype=np.float32),
             "intrinsics": intrinsics.astype(np.float32), "world_to_camera": w2c.astype(np.float32)}
-    per_frame = {key: [] for key in ("color", "noisy", "albedo", "normal", "depth", "depth_valid", "id")}
+    per_frame = {key: [] for key in ("color", "noisy", "albedo", "normal", "depth", "depth_valid", "id",
+                                     "surface_class")}
     traced = []
     normal = PLANE_N / np.linalg.norm(PLANE_N)
     for f in range(len(frames)):
@@ -127,8 +138,9 @@ def make_analytic_item(frames=(0, 1, 2, 3, 4), size=(AW, AH)) -> dict:
         per_frame["depth"].append(np.where(hit, depth, 0.0))
         per_frame["depth_valid"].append(hit)
         per_frame["id"].append(np.where(hit, 0, NO_ID).astype(np.uint32))
+        per_frame["surface_class"].append(np.where(hit, _surface_class(point), 0).astype(np.uint32))
     for key, values in per_frame.items():
-        dtype = {"depth_valid": bool, "id": np.uint32}.get(key, np.float32)
+        dtype = {"depth_valid": bool, "id": np.uint32, "surface_class": np.uint32}.get(key, np.float32)
         item[key] = np.stack(values).astype(dtype)
     for a, k in enumerate(frames):
         point, hit, d_world = traced[a]
@@ -144,6 +156,8 @@ def make_analytic_item(frames=(0, 1, 2, 3, 4), size=(AW, AH)) -> dict:
             _, hit_j, _, _ = _trace(intrinsics[b], w2c[b], tu, tv)
             item[f"flow_{k}_to_{j}"] = np.stack([tu - u, tv - v], -1).astype(np.float32)
             item[f"visible_{k}_to_{j}"] = inside & (hit_j == hit)
+            carried = np.isin(item["surface_class"][a], [0, 1, 4])
+            item[f"reliable_{k}_to_{j}"] = carried & ((xx + 2 * yy + k + 3 * j) % 5 != 0)
     return item
 
 

@@ -13,6 +13,8 @@ The checks, for each transform T:
   within a tolerance of the same before T (the tolerances are argued where they are set);
 - reprojection: p, depth, intrinsics and world_to_camera of frame K, projected by frame J's
   camera, land at p + flow_K_to_J(p) on static surfaces, after T as before;
+- labels and masks: surface_class and reliable_K_to_J are, pixel for pixel, those of the pixel
+  (and frame pair) each pixel came from, as a probe in ``id`` traces it;
 - identities: flips twice, time reversal twice, the full-window crop, and jitter on the
   non-colour buffers.
 """
@@ -193,6 +195,24 @@ def matched_before(item, before_maps, probed):
     return matched
 
 
+def assert_moved_with_the_pixels(item, out, probed):
+    """``surface_class`` and every ``reliable_K_to_J`` of ``out`` are exactly those of the pixel
+    each of its pixels came from (per ``probed``, the same transform run on ``probe(item)``):
+    moved as the pixels of their frame K, never blended, never recomputed. Keys the item lacks (a
+    dataset written before them) are checked to stay absent."""
+    for key in ("surface_class",) + tuple(f"reliable_{k}_to_{j}" for k, j in pairs(item)):
+        assert (key in out) == (key in item), key
+    if "surface_class" in item:
+        assert out["surface_class"].dtype == np.uint32
+        codes = probed["id"].astype(np.int64)
+        np.testing.assert_array_equal(out["surface_class"], item["surface_class"].reshape(-1)[codes])
+    reliable = {(k, j): item[f"reliable_{k}_to_{j}"] for k, j in pairs(item) if f"reliable_{k}_to_{j}" in item}
+    if reliable:
+        for (k, j), want in matched_before(item, reliable, probed).items():
+            assert out[f"reliable_{k}_to_{j}"].dtype == bool
+            np.testing.assert_array_equal(out[f"reliable_{k}_to_{j}"], want, err_msg=f"reliable_{k}_to_{j}")
+
+
 def assert_geometry_kept(item, name, seed, static=None):
     """The property: after TRANSFORMS[name](seed), warping still matches and cameras still
     reproject, as well as before.
@@ -211,6 +231,7 @@ def assert_geometry_kept(item, name, seed, static=None):
     out = TRANSFORMS[name](seed)(item)
     probed = TRANSFORMS[name](seed)(probe(item))
     np.testing.assert_array_equal(probed["albedo"], out["albedo"])  # the probe drew the same
+    assert_moved_with_the_pixels(item, out, probed)
     # Reprojection: float precision for whole-pixel moves, plus the nearest-offset bound for resizing.
     before_static = None if static is None else static(item)
     after_static = None if static is None else static(out)
@@ -241,6 +262,16 @@ def assert_geometry_kept(item, name, seed, static=None):
 @pytest.mark.parametrize("name", sorted(TRANSFORMS))
 def test_analytic_geometry_survives(name, seed, analytic_item):
     assert_geometry_kept(analytic_item, name, seed)
+
+
+@pytest.mark.parametrize("name", sorted(TRANSFORMS))
+def test_an_item_without_the_newer_channels_transforms_without_them(name, analytic_item):
+    """Items of datasets written before surface_class and flow_to_J.reliable lack those keys:
+    every transform works on them and adds none."""
+    older = {k: v for k, v in analytic_item.items() if k != "surface_class" and not k.startswith("reliable_")}
+    out = TRANSFORMS[name](0)(older)
+    assert "surface_class" not in out and not [k for k in out if k.startswith("reliable_")]
+    assert_moved_with_the_pixels(older, out, TRANSFORMS[name](0)(probe(older)))
 
 
 @pytest.mark.parametrize("size", [(36, 24), (72, 48), (29, 19)])
@@ -346,6 +377,44 @@ def test_crop_shifts_the_principal_point_and_clears_visibility_that_left_the_win
         T.crop(analytic_item, 20, 0, 30, 20)
 
 
+def test_crop_cuts_labels_and_reliability_but_clears_only_visibility(analytic_item):
+    """Reliability is the pixel's own (its surface and lighting), not where its flow lands: a crop
+    cuts it with the pixels and leaves it set where visibility is cleared."""
+    out = T.crop(analytic_item, 5, 3, 30, 20)
+    np.testing.assert_array_equal(out["surface_class"], analytic_item["surface_class"][:, 3:23, 5:35])
+    for k, j in pairs(analytic_item):
+        np.testing.assert_array_equal(out[f"reliable_{k}_to_{j}"], analytic_item[f"reliable_{k}_to_{j}"][3:23, 5:35])
+    cleared = analytic_item["visible_2_to_0"][3:23, 5:35] & ~out["visible_2_to_0"]
+    assert (cleared & out["reliable_2_to_0"]).any()  # the case where the two masks part
+
+
+@pytest.mark.parametrize("flip, axis", [(T.hflip, 2), (T.vflip, 1)])
+def test_flips_mirror_labels_and_reliability(flip, axis, analytic_item):
+    out = flip(analytic_item)
+    np.testing.assert_array_equal(out["surface_class"], np.flip(analytic_item["surface_class"], axis))
+    np.testing.assert_array_equal(out["reliable_1_to_3"], np.flip(analytic_item["reliable_1_to_3"], axis - 1))
+
+
+def test_time_reversal_takes_each_pairs_reliability_with_its_flow(analytic_item):
+    out = T.reverse_time(analytic_item)
+    np.testing.assert_array_equal(out["surface_class"], analytic_item["surface_class"][::-1])
+    np.testing.assert_array_equal(out["reliable_0_to_1"], analytic_item["reliable_4_to_3"])
+    np.testing.assert_array_equal(out["reliable_3_to_2"], analytic_item["reliable_1_to_2"])
+
+
+@pytest.mark.parametrize("size", [(24, 16), (72, 48), (29, 19)])
+def test_resize_takes_labels_and_reliability_nearest(size, analytic_item):
+    """No code between two classes, no fractional mask: each new pixel has its source pixel's."""
+    out = T.resize(analytic_item, *size)
+    rows, cols = T._nearest_index(32, size[1]), T._nearest_index(48, size[0])
+    assert out["surface_class"].shape == (5, size[1], size[0]) and out["surface_class"].dtype == np.uint32
+    np.testing.assert_array_equal(out["surface_class"], analytic_item["surface_class"][:, rows][:, :, cols])
+    np.testing.assert_array_equal(out["reliable_4_to_0"], analytic_item["reliable_4_to_0"][rows][:, cols])
+    assert out["reliable_4_to_0"].dtype == bool
+    if size == (24, 16):
+        np.testing.assert_array_equal(out["surface_class"], analytic_item["surface_class"][:, 1::2, 1::2])
+
+
 def test_resize_scales_flow_and_intrinsics_and_keeps_ids_nearest(analytic_item):
     out = T.resize(analytic_item, 24, 16)
     assert out["color"].shape == (5, 16, 24, 3) and out["id"].dtype == np.uint32
@@ -379,7 +448,7 @@ def test_flip_without_cameras_but_with_normals_is_refused(analytic_item):
 # A real dataset rendered by the binary
 
 
-REAL_KEYS = ("color", "albedo", "normal", "depth", "id", "flow")
+REAL_KEYS = ("color", "albedo", "normal", "depth", "id", "surface_class", "flow")
 
 
 @pytest.fixture(scope="module")
