@@ -22,7 +22,7 @@ from quintet.dataset import ChecksumError, FormatError, QuintupletDataset, to_ch
 from quintet.shards import QuintupletShards, decode_sample, iter_samples, read_index
 
 # Every buffer the generated dataset has (it keeps no noisy frames), all five frames.
-CHOICE = {"frames": (0, 1, 2, 3, 4), "keys": ("color", "albedo", "normal", "depth", "id", "flow")}
+CHOICE = {"frames": (0, 1, 2, 3, 4), "keys": ("color", "albedo", "normal", "depth", "id", "surface_class", "flow")}
 
 
 def export(root: Path, out: Path, *args: str) -> Path:

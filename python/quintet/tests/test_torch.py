@@ -6,9 +6,9 @@ import torch
 import torch.utils.data
 
 from quintet import transforms as T
-from quintet.dataset import NO_ID, QuintupletDataset
+from quintet.dataset import NO_ID, SURFACE_CLASSES, QuintupletDataset
 
-KEYS = ("color", "albedo", "normal", "depth", "id", "flow")
+KEYS = ("color", "albedo", "normal", "depth", "id", "surface_class", "flow")
 
 
 def test_real_batches_through_two_workers(real_root):
@@ -26,6 +26,11 @@ def test_real_batches_through_two_workers(real_root):
     valid = batch["depth_valid"]
     assert (batch["depth"][~valid] == 0).all() and (batch["depth"][valid] > 0).all()
     assert (batch["id"][~valid] == NO_ID).all() and (batch["id"][valid] != NO_ID).all()
+    classes = batch["surface_class"]
+    assert classes.shape == (2, 3, 1, 40, 64) and classes.dtype == torch.int64
+    # The contract: environment exactly where no surface was hit.
+    assert ((classes == SURFACE_CLASSES["environment"]) == ~valid).all()
+    assert set(classes.unique().tolist()) <= set(SURFACE_CLASSES.values())
     normals = batch["normal"].permute(0, 1, 3, 4, 2)[valid[:, :, 0]]
     torch.testing.assert_close(normals.norm(dim=-1), torch.ones(len(normals)), atol=2e-3, rtol=0)
 
@@ -56,6 +61,8 @@ def test_the_tensor_adapter_matches_the_numpy_transform(real_root):
     np.testing.assert_array_equal(out["color"].numpy(), np.moveaxis(ref["color"], -1, -3))
     np.testing.assert_array_equal(out["flow_4_to_0"].numpy(), np.moveaxis(ref["flow_4_to_0"], -1, -3))
     np.testing.assert_array_equal(out["id"][:, 0].numpy(), ref["id"].astype(np.int64))
+    assert out["surface_class"].dtype == torch.int64 and out["surface_class"].shape == (3, 1, 12, 20)
+    np.testing.assert_array_equal(out["surface_class"][:, 0].numpy(), ref["surface_class"].astype(np.int64))
 
 
 def test_torch_is_really_here():
