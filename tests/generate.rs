@@ -206,7 +206,7 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
     .map(String::from)
     .to_vec();
     for j in (0..5).filter(|&j| j != k) {
-        expected.extend(["X", "Y", "V"].map(|c| format!("flow_to_{j}.{c}")));
+        expected.extend(["X", "Y", "V", "reliable"].map(|c| format!("flow_to_{j}.{c}")));
     }
     expected.sort();
     assert_eq!(channels.keys().cloned().collect::<Vec<_>>(), expected, "{}", path.display());
@@ -248,6 +248,12 @@ fn check_frame(path: &Path, k: usize, object_count: usize) {
         let v = floats(&channels[&format!("flow_to_{j}.V")]);
         assert!(v.iter().all(|&v| v == 0.0 || v == 1.0));
         assert!(floats(&channels[&format!("flow_to_{j}.X")]).iter().all(|f| f.is_finite()));
+        let reliable = floats(&channels[&format!("flow_to_{j}.reliable")]);
+        for (&r, &class) in reliable.iter().zip(class) {
+            assert!(r == 0.0 || r == 1.0, "flow_to_{j}.reliable is 0 or 1, not {r}");
+            let carries = SurfaceClass::from_code(class).is_some_and(SurfaceClass::motion_carries_colour);
+            assert!(carries || r == 0.0, "a specular or transmissive pixel is not reliable (class {class})");
+        }
     }
 }
 

@@ -93,6 +93,11 @@ pub fn markdown(
     text
 }
 
+/// The PSNR gap (reliable − unreliable) from which a method's error counts as gathered on the
+/// unreliable pixels: 1 dB is 26 % more squared error per pixel there; below it, the difference is
+/// within what the mix of scenes in a region moves it by.
+const CONCENTRATED_DB: f64 = 1.0;
+
 /// Whether the unreliable pixels are where each method's error is: their share of its squared
 /// error against their share of the pixels, and its PSNR there against on the reliable ones.
 fn where_sentence(methods: &[(&str, RegionErrors)], unreliable: u64, total: u64) -> String {
@@ -125,14 +130,14 @@ fn where_sentence(methods: &[(&str, RegionErrors)], unreliable: u64, total: u64)
     let list = |pairs: &[(&str, f64)]| {
         pairs.iter().map(|(name, m)| format!("{name} {}", margin(*m))).collect::<Vec<_>>().join(", ")
     };
-    let (more, not): (Vec<_>, Vec<_>) = margins.into_iter().partition(|&(_, m)| m > 0.0);
+    let (more, not): (Vec<_>, Vec<_>) = margins.into_iter().partition(|&(_, m)| m >= CONCENTRATED_DB);
     if not.is_empty() {
         let _ =
             write!(text, "every method's error is concentrated there (PSNR reliable − unreliable: {}).", list(&more));
     } else {
         let _ = write!(
             text,
-            "the error is NOT concentrated there for {} (PSNR reliable − unreliable: {})",
+            "the error is NOT concentrated there (a gap under {CONCENTRATED_DB} dB) for {} (PSNR reliable − unreliable: {})",
             not.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(", "),
             list(&not)
         );
