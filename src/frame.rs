@@ -118,7 +118,8 @@ impl FrameBuffers {
                     return Ok(None);
                 }
                 let reliable_name = reliable_to(j);
-                let reliable = stored.iter().any(|c| c.name == reliable_name).then(|| image(&[&reliable_name])).transpose()?;
+                let reliable =
+                    stored.iter().any(|c| c.name == reliable_name).then(|| image(&[&reliable_name])).transpose()?;
                 Ok(Some(Motion { flow: image(&[&x, &y])?, visible: image(&[&v])?, reliable }))
             })
             .collect::<Result<Vec<_>>>()?;

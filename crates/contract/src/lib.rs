@@ -14,5 +14,5 @@ pub mod surface_class;
 
 pub use channels::{ChannelGroup, Frames, PixelType};
 pub use constants::*;
-pub use surface_class::SurfaceClass;
 pub use records::{sample_path, DatasetCard, ManifestEntry, RejectionRecord, SampleRecord};
+pub use surface_class::SurfaceClass;

@@ -109,6 +109,9 @@ mod tests {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/dataset-format.md");
         let doc = std::fs::read_to_string(path).expect("docs/dataset-format.md");
         let expected = markdown();
-        assert!(doc.contains(&expected), "docs/dataset-format.md lacks the surface class table; it should read:\n{expected}");
+        assert!(
+            doc.contains(&expected),
+            "docs/dataset-format.md lacks the surface class table; it should read:\n{expected}"
+        );
     }
 }

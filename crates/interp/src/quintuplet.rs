@@ -78,7 +78,10 @@ impl Frame {
             normal: file.image(NORMAL.names)?,
             depth: file.image(DEPTH.names)?,
             id: file.uint(ID.names[0])?.to_vec(),
-            surface_class: file.has(SURFACE_CLASS.names[0]).then(|| file.uint(SURFACE_CLASS.names[0]).map(<[u32]>::to_vec)).transpose()?,
+            surface_class: file
+                .has(SURFACE_CLASS.names[0])
+                .then(|| file.uint(SURFACE_CLASS.names[0]).map(<[u32]>::to_vec))
+                .transpose()?,
             motion,
         })
     }

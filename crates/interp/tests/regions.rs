@@ -97,7 +97,9 @@ fn the_error_is_where_motion_does_not_carry_the_colour() {
         assert!(report.by_region.contains("| method | all pixels | reliable ("), "{}", report.by_region);
         let verdict = match task {
             Task::Extrapolate => "every method's error is concentrated there (PSNR reliable − unreliable: repeat ",
-            _ => "the error is NOT concentrated there (a gap under 1 dB) for blend (PSNR reliable − unreliable: blend -",
+            _ => {
+                "the error is NOT concentrated there (a gap under 1 dB) for blend (PSNR reliable − unreliable: blend -"
+            }
         };
         assert!(report.by_region.contains(verdict), "{}", report.by_region);
         println!("{}", report.by_region);
