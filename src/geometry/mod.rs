@@ -21,9 +21,23 @@ mod tessellate;
 
 use glam::DVec3;
 
+use crate::scene::Bounds;
+
 pub use bvh::{Bvh, Hit, RELATIVE_EPSILON};
 pub use enclosure::fibonacci_directions;
 pub use tessellate::{primitive_triangles, scene_triangles, sphere_center_radius, CIRCLE_SEGMENTS};
+
+/// Whether the segment from `a` to `b` passes through `bounds`: the cheap test before tracing
+/// against what lies inside them. Exact slab arithmetic, the BVH's own, so a segment that misses
+/// a box misses every surface a BVH inside it holds.
+pub fn segment_meets(bounds: &Bounds, a: DVec3, b: DVec3) -> bool {
+    ray::Ray::new(a, b - a).is_some_and(|ray| ray.enters(bounds, 0.0, 1.0).is_some())
+}
+
+/// Whether the ray from `origin` along `direction` passes through `bounds` (as [`segment_meets`]).
+pub fn ray_meets(bounds: &Bounds, origin: DVec3, direction: DVec3) -> bool {
+    ray::Ray::new(origin, direction).is_some_and(|ray| ray.enters(bounds, 0.0, f64::INFINITY).is_some())
+}
 
 /// A world-space triangle of one surface.
 #[derive(Debug, Clone, Copy, PartialEq)]

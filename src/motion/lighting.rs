@@ -12,8 +12,10 @@ use std::f64::consts::PI;
 
 use glam::{DMat3, DVec3};
 
-use crate::geometry::{fibonacci_directions, primitive_triangles, sphere_center_radius, Bvh, RELATIVE_EPSILON};
-use crate::scene::{Environment, PrimitiveKind, Scene, Shape, Texture};
+use crate::geometry::{
+    fibonacci_directions, primitive_triangles, ray_meets, segment_meets, sphere_center_radius, Bvh, RELATIVE_EPSILON,
+};
+use crate::scene::{Bounds, Environment, PrimitiveKind, Scene, Shape, Texture};
 
 /// Sample points per area emitter: enough that a shadow edge crossing a light changes the
 /// light in steps of 1/16, well under the 5 % that counts as a change when it crosses it all.
@@ -123,6 +125,14 @@ impl LightSample {
         }
     }
 
+    /// Whether the way from `origin` to the sample passes through `bounds` at all.
+    fn meets(&self, bounds: &Bounds, origin: DVec3) -> bool {
+        match self.source {
+            Source::Point { position, .. } => segment_meets(bounds, origin, position),
+            Source::Direction(direction) => ray_meets(bounds, origin, direction),
+        }
+    }
+
     /// Whether `bvh` has a surface between `origin` and the sample (surfaces within `epsilon`
     /// of either end do not count; towards the environment, any surface along the ray).
     fn shadowed_by(&self, bvh: &Bvh, origin: DVec3, epsilon: f64) -> bool {
@@ -140,6 +150,9 @@ impl LightSample {
 pub(crate) struct Occluders {
     still: Bvh,
     moving: Vec<Bvh>,
+    /// Bounds of the moving surfaces in every frame together: a shadow ray that misses them is
+    /// shadowed by no moving surface in any frame.
+    moving_bounds: Bounds,
     /// The tolerance of every shadow test, and the offset of a shadow ray's origin along the
     /// normal: a millionth of the largest frame's scene diagonal, as a BVH's own.
     pub epsilon: f64,
@@ -151,9 +164,20 @@ impl Occluders {
         let moves =
             |index: usize| scenes.iter().any(|s| s.primitives[index].to_world != scenes[0].primitives[index].to_world);
         let still = Bvh::for_surfaces(&scenes[0], |i| !moves(i));
-        let moving = scenes.iter().map(|scene| Bvh::for_surfaces(scene, moves)).collect();
+        let moving: Vec<Bvh> = scenes.iter().map(|scene| Bvh::for_surfaces(scene, moves)).collect();
+        let mut moving_bounds = Bounds::EMPTY;
+        for bounds in moving.iter().map(Bvh::bounds).filter(|b| !b.is_empty()) {
+            moving_bounds.include(bounds.min);
+            moving_bounds.include(bounds.max);
+        }
         let diagonal = scenes.iter().map(|s| s.bounds().diagonal()).fold(0.0, f64::max);
-        Occluders { still, moving, epsilon: RELATIVE_EPSILON * diagonal }
+        Occluders { still, moving, moving_bounds, epsilon: RELATIVE_EPSILON * diagonal }
+    }
+
+    /// Whether a moving surface, in any frame's pose, might shadow `sample` from `origin`:
+    /// false means none does in any frame.
+    pub fn moving_may_shadow(&self, sample: &LightSample, origin: DVec3) -> bool {
+        !self.moving_bounds.is_empty() && sample.meets(&self.moving_bounds, origin)
     }
 
     /// Whether a surface that never moves shadows `sample` from `origin`.

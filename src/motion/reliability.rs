@@ -74,19 +74,28 @@ struct Traced {
     still: Vec<Option<bool>>,
     /// Per sample: whether frame K's moving surfaces shadow it.
     moving_k: Vec<Option<bool>>,
+    /// Per sample: whether its shadow ray passes through the moving surfaces' bounds (in any
+    /// frame); when it does not, no moving surface shadows it in any frame.
+    near_moving: Vec<Option<bool>>,
     /// The point's light in frame K, traced in full (points that move).
     light: Option<Lit>,
 }
 
 impl Traced {
     fn new(samples: usize) -> Traced {
-        Traced { still: vec![None; samples], moving_k: vec![None; samples], light: None }
+        Traced {
+            still: vec![None; samples],
+            moving_k: vec![None; samples],
+            near_moving: vec![None; samples],
+            light: None,
+        }
     }
 
     /// Forgets everything, for the next pixel.
     fn clear(&mut self) {
         self.still.fill(None);
         self.moving_k.fill(None);
+        self.near_moving.fill(None);
         self.light = None;
     }
 }
@@ -215,6 +224,10 @@ impl VariantLight {
                 if light > 0.0 {
                     unshadowed_k += light;
                     unshadowed_j += light;
+                    if !*traced.near_moving[s].get_or_insert_with(|| self.occluders.moving_may_shadow(sample_k, origin))
+                    {
+                        continue;
+                    }
                     let shadowed_k =
                         *traced.moving_k[s].get_or_insert_with(|| self.occluders.moving_shadows(k, sample_k, origin));
                     if shadowed_k != self.occluders.moving_shadows(j, sample_k, origin)
