@@ -339,11 +339,8 @@ fn landing(seen: &Seen, from: &CheckedFrame, to: &CheckedFrame) -> Option<DVec2>
             DVec2::new(u, v)
         }
         Seen::Environment(direction) => {
-            let d = camera.world_to_camera.transform_vector3(direction);
-            if d.z <= 0.0 {
-                return None;
-            }
-            DVec2::new(camera.fx * d.x / d.z + camera.cx, camera.fy * d.y / d.z + camera.cy)
+            let (u, v, _) = camera.project_camera_space(camera.world_to_camera.transform_vector3(direction))?;
+            DVec2::new(u, v)
         }
     };
     let size = DVec2::new(f64::from(camera.width), f64::from(camera.height));

@@ -91,7 +91,11 @@ impl CameraModel {
     /// Continuous pixel coordinates and depth `(u, v, z)` of a world point; `None` when it is not
     /// in front of the camera (z ≤ 0).
     pub fn project(&self, world: DVec3) -> Option<(f64, f64, f64)> {
-        let p = self.world_to_camera.transform_point3(world);
+        self.project_camera_space(self.world_to_camera.transform_point3(world))
+    }
+
+    /// [`project`](Self::project) of a point (or a direction) already in camera space.
+    pub fn project_camera_space(&self, p: DVec3) -> Option<(f64, f64, f64)> {
         (p.z > 0.0).then(|| (self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy, p.z))
     }
 
