@@ -34,6 +34,17 @@ struct GenerateArgs {
     /// Samples per pixel of the colour pass [default: the recipe's].
     #[arg(long)]
     spp: Option<u32>,
+    /// Render each frame in rounds until its estimated error is at most E, instead of at a
+    /// fixed spp: E is a display-referred RMS error (ACES and sRGB, values 0–1; 0.01 is 40 dB
+    /// PSNR, 0.02 is 34 dB), estimated from two independent halves of the samples after
+    /// denoising. Each frame's spp and estimate go into sample.json [default: the recipe's
+    /// `target_error`, none]. Mitsuba only.
+    #[arg(long, value_name = "E")]
+    target_error: Option<f64>,
+    /// The most samples per pixel a frame takes with --target-error [default: the recipe's
+    /// `max_spp`, 1024].
+    #[arg(long)]
+    max_spp: Option<u32>,
     /// Master seed [default: the recipe's].
     #[arg(long)]
     seed: Option<u64>,
@@ -527,6 +538,8 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         resolution: args.resolution,
         spp: args.spp,
         seed: args.seed,
+        target_error: args.target_error,
+        max_spp: args.max_spp,
     };
     overrides.apply(&mut recipe, &std::env::current_dir()?)?;
     let options = quintet::generate::GenerateOptions {

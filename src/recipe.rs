@@ -39,6 +39,13 @@ pub struct Recipe {
     pub denoise_quality: String,
     /// Keep the raw colour as `noisy.R/G/B` when denoising.
     pub keep_noisy: bool,
+    /// Render each frame's colour in rounds until the estimated error of what is written
+    /// (denoised when `denoise`) is at most this, or `max_spp` is reached; `spp` is then unused.
+    /// A display-referred RMS error (ACES and sRGB, values 0–1: 0.01 is 40 dB PSNR); see
+    /// [`crate::render::targeted`]. `null`: every frame at `spp`.
+    pub target_error: Option<f64>,
+    /// The most samples per pixel a frame takes with `target_error`.
+    pub max_spp: u32,
     /// Master seed; a variant's seed derives from (seed, scene, variant index).
     pub seed: u64,
     pub camera: CameraRecipe,
@@ -166,6 +173,8 @@ impl Default for Recipe {
             denoise: true,
             denoise_quality: "high".into(),
             keep_noisy: false,
+            target_error: None,
+            max_spp: 1024,
             seed: 1,
             camera: CameraRecipe::default(),
             materials: MaterialRecipe::default(),
@@ -345,6 +354,17 @@ impl Recipe {
         if self.spp == 0 {
             bail!("`spp` must be at least 1");
         }
+        if let Some(error) = self.target_error {
+            if !(error > 0.0 && error < 1.0) {
+                bail!(
+                    "`target_error` = {error} must be above 0 and below 1: a display-referred RMS error \
+                     (0.01 is 40 dB PSNR, 0.02 is 34 dB); leave it out for a fixed `spp`"
+                );
+            }
+        }
+        if self.max_spp < 2 {
+            bail!("`max_spp` = {} must be at least 2 (a targeted frame is rendered as two halves)", self.max_spp);
+        }
         if !["fast", "balanced", "high"].contains(&self.denoise_quality.as_str()) {
             bail!("`denoise_quality` = {:?} must be fast, balanced or high", self.denoise_quality);
         }
@@ -396,5 +416,16 @@ mod tests {
             "{error}"
         );
         assert!(LoadedRecipe::load(None).is_ok());
+    }
+
+    #[test]
+    fn a_target_error_is_a_display_rms_error_and_the_cap_at_least_two() {
+        let check = |target_error, max_spp| Recipe { target_error, max_spp, ..Recipe::default() }.validate();
+        assert!(check(None, 2).is_ok() && check(Some(0.01), 1024).is_ok());
+        for bad in [0.0, -0.1, 1.0, f64::NAN, f64::INFINITY] {
+            let error = check(Some(bad), 1024).unwrap_err().to_string();
+            assert!(error.contains("`target_error`") && error.contains("40 dB"), "{bad}: {error}");
+        }
+        assert!(check(Some(0.01), 1).unwrap_err().to_string().contains("`max_spp` = 1"));
     }
 }

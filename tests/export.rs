@@ -109,6 +109,7 @@ fn sample_record(id: &str, split: &str, files: BTreeMap<String, FileEntry>) -> S
             renderer_messages: Vec::new(),
             seconds_per_frame: vec![0.0; FRAMES],
             spp: 1,
+            targeted: None,
             variant: "scalar_rgb".into(),
         },
         resolution: [1, 1],

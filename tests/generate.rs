@@ -530,3 +530,53 @@ fn black_frames_are_rejected() {
     assert!(rejected.iter().all(|r| r["reason"] == "black_frame"), "{rejected:?}");
     assert_eq!(json(&out.join("dataset.json"))["counts"]["rejected_by_reason"]["black_frame"], 2);
 }
+
+/// `--target-error`: every frame is rendered in rounds (8, 16, 32, … spp) until its estimate
+/// is at most the target or it reaches `--max-spp`, and `render.targeted` records each.
+#[test]
+fn targeted_sampling_records_each_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = recipe_file(dir.path(), 1, "");
+    let out = dir.path().join("out");
+    generate(&out, &recipe, &["--target-error", "0.05", "--max-spp", "64"]);
+    let samples = sample_dirs(&out);
+    assert!(!samples.is_empty(), "no sample was accepted");
+    for sample in samples {
+        let record = json(&sample.join("sample.json"));
+        let targeted = &record["render"]["targeted"];
+        assert_eq!(targeted["target_error"], 0.05);
+        assert_eq!(targeted["max_spp"], 64);
+        let frames = targeted["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), 5, "{targeted}");
+        let mut most = 0;
+        for frame in frames {
+            let (spp, rounds) = (frame["spp"].as_u64().unwrap(), frame["rounds"].as_u64().unwrap());
+            let estimate = frame["estimated_error"].as_f64().unwrap();
+            assert!([8, 16, 32, 64].contains(&spp) && spp == 8 << (rounds - 1), "{frame}");
+            assert!(estimate.is_finite() && estimate >= 0.0, "{frame}");
+            assert!(estimate <= 0.05 || spp == 64, "a frame stopped early: {frame}");
+            most = most.max(spp);
+        }
+        assert_eq!(record["render"]["spp"], most);
+        for k in 0..5 {
+            let frame = channels(&sample.join(format!("frame_{k}.exr")));
+            assert!(frame.contains_key("R") && frame.contains_key("Z"), "frame {k}: {:?}", frame.keys());
+        }
+    }
+}
+
+#[test]
+fn targeted_sampling_on_blender_is_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = recipe_file(dir.path(), 1, "");
+    let output = Command::new(env!("CARGO_BIN_EXE_quintet"))
+        .args(["generate", "--backend", "blender", "--target-error", "0.02", "--recipe"])
+        .arg(&recipe)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(stderr.contains("--target-error") && stderr.contains("use the Mitsuba backend"), "{stderr}");
+}

@@ -11,7 +11,8 @@ the Rust side can tell which job each message belongs to.
 A job may carry `"fault": "crash"|"hang"`, injected by the Rust side's tests of crash handling
 only. `render(job)` returns the reply's body, sent as `{"job": N, "ok": true, ...body}`; an
 exception in it is reported as `{"job": N, "ok": false, "error": ...}`; the Rust side decides
-what to do.
+what to do. A reply also carries `cpu_seconds`: the CPU time of the whole process, every
+thread of the renderer's pool included, over the job (what "core-seconds" count).
 """
 
 import ctypes
@@ -62,8 +63,9 @@ def serve(protocol, hello, render):
             os._exit(3)
         if fault == "hang":
             time.sleep(1e6)
+        cpu_start = time.process_time()
         try:
-            reply = {"job": job["job"], "ok": True, **render(job)}
+            reply = {"job": job["job"], "ok": True, **render(job), "cpu_seconds": time.process_time() - cpu_start}
         except Exception as error:
             reply = {"job": job.get("job"), "ok": False, "error": f"{type(error).__name__}: {error}"}
         _end_messages(job.get("job"))

@@ -5,15 +5,24 @@ Protocol (one JSON object per line):
   job        <- {"job": N, "scene": <load_dict dictionary>, "primitive_of_shape": {key: id},
                  "class_of_shape": {key: surface class code},
                  "camera": {"position": [x, y, z], "forward": [x, y, z]},
-                 "color": {"spp": S, "seed": K} or null, "aux": true|false,
+                 "color": {"spp": S, "seed": K, "halves": null or [K0, K1]} or null,
+                 "aux": true|false,
                  "denoise": {"quality": "high", "keep_noisy": false, "clean_guides": true} or null,
                  "out_dir": DIR}
-  reply      -> {"job": N, "ok": true, "seconds": {...}} or {"job": N, "ok": false, "error": ...}
+  denoising  <- {"job": N, "denoise_images": {"width": W, "height": H, "count": C,
+                 "quality": "high", "clean_guides": true}, "out_dir": DIR}
+  reply      -> {"job": N, "ok": true, "seconds": {...}, "cpu_seconds": ...}
+                or {"job": N, "ok": false, "error": ...}
 
 Buffers are written to DIR as raw little-endian arrays, row 0 at the top:
   color.f32 (H*W*3), albedo.f32 (H*W*3), normal.f32 (H*W*3), depth.f32 (H*W), id.u32 (H*W),
   class.u32 (H*W, the hit shape's surface class, 0 = environment where none), and noisy.f32
-  (H*W*3, the colour before denoising) when asked to keep it.
+  (H*W*3, the colour before denoising) when asked to keep it. With "halves" the colour is two
+  independent renders of S spp each (seeds K0 and K1), written as half_0.f32 and half_1.f32
+  (H*W*3 each) with their filtered denoising guides guides_0.f32 and guides_1.f32 (H*W*6:
+  albedo, normal): what the Rust side accumulates when it renders a frame to a target error.
+A denoising job denoises the C images input_I.f32 (H*W*3) guided by guides_I.f32 (H*W*6) that
+the Rust side wrote into DIR, into denoised_I.f32.
 Denoising (Intel Open Image Denoise through `pyoidn`) is guided by albedo and normal filtered
 like the colour: the Rust side wraps the integrator of a job that denoises in Mitsuba's `aov`
 integrator, so the rendered image carries them as its last six channels (the pixel-centre
@@ -108,6 +117,37 @@ def auxiliary_scalar(mi, dr, np, scene, shape_ids, shape_classes, camera, width,
     return albedo, normal, depth, ids, classes
 
 
+def oidn(np, pixels, guides, quality, clean_guides):
+    """OIDN on linear `pixels` (H, W, 3) guided by `guides` (H, W, 6: albedo, normal)."""
+    import pyoidn
+
+    clean = pyoidn.denoise(
+        np.nan_to_num(pixels, nan=0.0, posinf=65504.0, neginf=0.0).clip(0.0, None),
+        np.clip(np.nan_to_num(guides[:, :, :3]), 0.0, 1.0),
+        np.nan_to_num(guides[:, :, 3:]),
+        hdr=True,
+        clean_aux=clean_guides,
+        quality=quality,
+    )
+    return np.asarray(clean, dtype=np.float32)
+
+
+def denoise_images(np, job):
+    """A denoising job: the images the Rust side wrote into `out_dir`, each denoised."""
+    spec = job["denoise_images"]
+    width, height, out_dir = spec["width"], spec["height"], job["out_dir"]
+
+    def read(name, channels):
+        values = np.fromfile(os.path.join(out_dir, name), dtype=np.float32)
+        return values.reshape(height, width, channels)
+
+    start = time.perf_counter()
+    for i in range(spec["count"]):
+        clean = oidn(np, read(f"input_{i}.f32", 3), read(f"guides_{i}.f32", 6), spec["quality"], spec["clean_guides"])
+        clean.tofile(os.path.join(out_dir, f"denoised_{i}.f32"))
+    return {"seconds": {"load": 0.0, "denoise": time.perf_counter() - start}, "width": width, "height": height}
+
+
 def render(mi, dr, np, job):
     seconds = {}
     start = time.perf_counter()
@@ -118,7 +158,16 @@ def render(mi, dr, np, job):
     width, height = film.size()
     out_dir = job["out_dir"]
     color = job.get("color")
-    if color is not None:
+    if color is not None and color.get("halves") is not None:
+        start = time.perf_counter()
+        for half, seed in enumerate(color["halves"]):
+            channels = np.asarray(mi.render(scene, spp=color["spp"], seed=seed), dtype=np.float32)
+            pixels = np.ascontiguousarray(channels[:, :, :3])
+            non_finite += int(np.count_nonzero(~np.isfinite(pixels).all(axis=2)))
+            pixels.tofile(os.path.join(out_dir, f"half_{half}.f32"))
+            np.ascontiguousarray(channels[:, :, -6:]).tofile(os.path.join(out_dir, f"guides_{half}.f32"))
+        seconds["color"] = time.perf_counter() - start
+    elif color is not None:
         start = time.perf_counter()
         image = mi.render(scene, spp=color["spp"], seed=color["seed"])
         channels = np.asarray(image, dtype=np.float32)
@@ -139,22 +188,13 @@ def render(mi, dr, np, job):
         ids.tofile(os.path.join(out_dir, "id.u32"))
         classes.tofile(os.path.join(out_dir, "class.u32"))
         denoise = job.get("denoise")
-        if denoise is not None and color is not None:
-            import pyoidn
-
+        if denoise is not None and color is not None and color.get("halves") is None:
             start = time.perf_counter()
-            clean = pyoidn.denoise(
-                np.nan_to_num(pixels, nan=0.0, posinf=65504.0, neginf=0.0).clip(0.0, None),
-                np.clip(np.nan_to_num(channels[:, :, -6:-3]), 0.0, 1.0),
-                np.nan_to_num(channels[:, :, -3:]),
-                hdr=True,
-                clean_aux=denoise["clean_guides"],
-                quality=denoise["quality"],
-            )
+            clean = oidn(np, pixels, channels[:, :, -6:], denoise["quality"], denoise["clean_guides"])
             seconds["denoise"] = time.perf_counter() - start
             if denoise.get("keep_noisy"):
                 pixels.tofile(os.path.join(out_dir, "noisy.f32"))
-            np.asarray(clean, dtype=np.float32).tofile(os.path.join(out_dir, "color.f32"))
+            clean.tofile(os.path.join(out_dir, "color.f32"))
     return {
         "seconds": seconds,
         "width": width,
@@ -181,7 +221,7 @@ def main():
     difftrans.register(mi, dr)
     tungsten_bsdfs.register()
     hello = {"ready": True, "variant": variant, "mitsuba": mi.__version__}
-    serve(protocol, hello, lambda job: render(mi, dr, np, job))
+    serve(protocol, hello, lambda job: denoise_images(np, job) if "denoise_images" in job else render(mi, dr, np, job))
 
 
 if __name__ == "__main__":

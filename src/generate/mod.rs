@@ -121,6 +121,9 @@ impl Timing {
 /// disk for them.
 pub fn generate(recipe: &LoadedRecipe, options: &GenerateOptions) -> Result<Summary> {
     let (shard, shards) = options.shard;
+    if recipe.recipe.target_error.is_some() && options.backend == Backend::Blender {
+        bail!("--target-error (the recipe's `target_error`): {}", crate::render::blender::UNTARGETED);
+    }
     if shards == 0 || shard >= shards {
         bail!("--shard {shard}/{shards}: the index must be below the count (e.g. 0/4 … 3/4)");
     }

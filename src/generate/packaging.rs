@@ -119,7 +119,11 @@ fn sample_meta(origin: &SampleOrigin, filtered: &FilteredVariant) -> SampleRecor
                 .map(|(frame, message)| records::RendererMessage { frame: *frame, message: message.clone() })
                 .collect(),
             seconds_per_frame: rendered.seconds_per_frame.clone(),
-            spp: recipe.spp,
+            spp: match &rendered.sampling {
+                Some(targeted) => targeted.frames.iter().map(|f| f.spp).max().unwrap_or(0),
+                None => recipe.spp,
+            },
+            targeted: rendered.sampling.clone(),
             variant: renderer("variant"),
         },
         resolution: recipe.resolution,

@@ -144,6 +144,8 @@ pub struct Overrides {
     pub resolution: Option<(u32, u32)>,
     pub spp: Option<u32>,
     pub seed: Option<u64>,
+    pub target_error: Option<f64>,
+    pub max_spp: Option<u32>,
 }
 
 impl Overrides {
@@ -166,6 +168,12 @@ impl Overrides {
         }
         if let Some(seed) = self.seed {
             r.seed = seed;
+        }
+        if let Some(error) = self.target_error {
+            r.target_error = Some(error);
+        }
+        if let Some(max_spp) = self.max_spp {
+            r.max_spp = max_spp;
         }
         r.validate()
     }

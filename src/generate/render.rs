@@ -7,10 +7,12 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
+use quintet_contract::records::{FrameSampling, TargetedSampling};
 
 use super::plan::Planned;
 use crate::frame::FrameBuffers;
 use crate::recipe::Recipe;
+use crate::render::targeted::{self, Target};
 use crate::render::{Backend, ColorPass, Denoise, Fault, Renderer, Request};
 use crate::variant::{self, BaseScene, Rejection, Variant};
 
@@ -23,6 +25,8 @@ pub struct RenderedVariant {
     pub non_finite_pixels: u64,
     /// What the renderer printed, as (frame, line).
     pub renderer_messages: Vec<(usize, String)>,
+    /// How each frame was sampled, when rendered to a target error.
+    pub sampling: Option<TargetedSampling>,
 }
 
 /// How a variant's frames are rendered, beyond the recipe: the renderer to start (and restart
@@ -65,6 +69,7 @@ pub fn draw_and_render(
                     seconds_per_frame: frames.seconds,
                     non_finite_pixels: frames.non_finite_pixels,
                     renderer_messages: frames.messages,
+                    sampling: frames.sampling,
                 }))
             }
             Err(error) => {
@@ -83,6 +88,7 @@ struct Frames {
     non_finite_pixels: u64,
     /// What the renderer printed, as (frame, line).
     messages: Vec<(usize, String)>,
+    sampling: Option<TargetedSampling>,
 }
 
 fn render_frames(
@@ -96,20 +102,49 @@ fn render_frames(
     let denoise = recipe
         .denoise
         .then(|| Denoise { quality: quality_name(&recipe.denoise_quality), keep_noisy: recipe.keep_noisy });
-    let mut frames = Frames { buffers: Vec::new(), seconds: Vec::new(), non_finite_pixels: 0, messages: Vec::new() };
+    let target = recipe.target_error.map(|error| Target {
+        error,
+        max_spp: recipe.max_spp,
+        denoise: denoise.map(|d| d.quality),
+        keep_noisy: recipe.keep_noisy,
+    });
+    let mut frames = Frames {
+        buffers: Vec::new(),
+        seconds: Vec::new(),
+        non_finite_pixels: 0,
+        messages: Vec::new(),
+        sampling: target.map(|t| TargetedSampling { target_error: t.error, max_spp: t.max_spp, frames: Vec::new() }),
+    };
     for k in 0..variant.frames.len() {
         let start = Instant::now();
         let frame_seed = (planned.seed as u32).wrapping_add(k as u32 * 7919);
-        let request =
-            Request { color: Some(ColorPass { spp: recipe.spp, seed: frame_seed }), auxiliary: true, denoise, fault };
         renderer.set_label(format!("{} frame {k}", planned.id));
-        let rendered = renderer.render(&variant.frame_scene(k), request)?;
-        frames.non_finite_pixels += rendered.non_finite_pixels;
-        frames.messages.extend(rendered.messages.into_iter().map(|line| (k, line)));
-        let s = rendered.seconds;
+        let scene = variant.frame_scene(k);
+        let (buffers, seconds, non_finite_pixels, messages) = match &target {
+            None => {
+                let color = Some(ColorPass { spp: recipe.spp, seed: frame_seed });
+                let request = Request { color, auxiliary: true, denoise, fault, halves: None };
+                let r = renderer.render(&scene, request)?;
+                (r.buffers, r.seconds, r.non_finite_pixels, r.messages)
+            }
+            Some(target) => {
+                let t = targeted::render_to_target(renderer, &scene, target, frame_seed, &mut |_, _, _| Ok(()))?;
+                let last = t.last();
+                let sampling = FrameSampling {
+                    spp: last.spp,
+                    estimated_error: last.estimated_error,
+                    rounds: t.rounds.len() as u32,
+                };
+                frames.sampling.as_mut().expect("made with the target").frames.push(sampling);
+                (t.buffers, t.seconds, t.non_finite_pixels, t.messages)
+            }
+        };
+        frames.non_finite_pixels += non_finite_pixels;
+        frames.messages.extend(messages.into_iter().map(|line| (k, line)));
+        let s = seconds;
         *renderer_seconds.lock().expect("timing lock") +=
             s.load + s.color.unwrap_or(0.0) + s.auxiliary.unwrap_or(0.0) + s.denoise.unwrap_or(0.0);
-        frames.buffers.push(rendered.buffers);
+        frames.buffers.push(buffers);
         frames.seconds.push(start.elapsed().as_secs_f64());
     }
     Ok(frames)

@@ -5,11 +5,11 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use glam::DVec3;
 use serde_json::json;
 
-use super::{worker, Fault, PassSeconds, Rendered, Request};
+use super::{worker, Fault, Guided, PassSeconds, Rendered, Request};
 use crate::frame::FrameBuffers;
 use crate::scene::Scene;
 
@@ -20,7 +20,7 @@ pub const JOB_LOOP_SOURCE: &str = include_str!("../../python/quintet_worker/job_
 /// (`clean_aux`); below it OIDN prefilters them. On the study frame (living-room, 160×98, against
 /// a 1024-spp reference) treating them as clean cost 2.3 dB at 1 spp (23.73 against 26.02 dB)
 /// and gained 0.6 dB at 16 and 64 spp (31.67 against 31.10, 34.00 against 33.39 dB).
-const CLEAN_GUIDES_SPP: u32 = 16;
+pub const CLEAN_GUIDES_SPP: u32 = 16;
 
 /// Sends one job (the backend's scene description plus the request) to a worker and reads
 /// the buffers it wrote back; `seconds.total` counts from `start`.
@@ -39,7 +39,7 @@ pub fn run_job(
         "job": job_id,
         "scene": scene_description,
         "camera": {"position": camera.position.to_array(), "forward": forward.to_array()},
-        "color": request.color.map(|c| json!({"spp": c.spp, "seed": c.seed})),
+        "color": request.color.map(|c| json!({"spp": c.spp, "seed": c.seed, "halves": request.halves})),
         "aux": request.auxiliary || request.denoise.is_some(),
         "denoise": request.denoise.map(|d| json!({
             "quality": d.quality,
@@ -61,47 +61,126 @@ pub fn run_job(
         bail!("the worker rendered {}×{} instead of {width}×{height}", reply["width"], reply["height"]);
     }
     let buffers = read_raw(out_dir.path(), width, height, request)?;
-    let seconds = PassSeconds {
+    let halves = match request.halves {
+        Some(_) if request.color.is_some() => {
+            let half = |i: usize| -> Result<Guided> {
+                let raw = Raw { dir: out_dir.path(), width, height };
+                Ok(Guided {
+                    color: raw.rgb(&format!("half_{i}.f32"))?,
+                    guides: raw.guides(&format!("guides_{i}.f32"))?,
+                })
+            };
+            Some([half(0)?, half(1)?])
+        }
+        _ => None,
+    };
+    let seconds = pass_seconds(&reply, start);
+    let non_finite_pixels = reply["non_finite_pixels"].as_u64().unwrap_or(0);
+    let rendered = Rendered { buffers, seconds, non_finite_pixels, messages, halves };
+    Ok((rendered, out_dir))
+}
+
+/// Sends `images` to a worker to be denoised (`python/quintet_worker/mitsuba_worker.py`'s
+/// denoising job) and reads them back.
+pub fn run_denoise_job(
+    worker: &mut worker::Worker,
+    (job_id, timeout, start, label): (u64, Duration, Instant, &str),
+    (width, height): (u32, u32),
+    images: &[Guided],
+    (quality, clean_guides): (&'static str, bool),
+) -> Result<(Vec<Vec<[f32; 3]>>, PassSeconds)> {
+    let out_dir = tempfile::tempdir().context("cannot create a temporary directory for the images")?;
+    let n = width as usize * height as usize;
+    for (i, image) in images.iter().enumerate() {
+        ensure!(
+            image.color.len() == n && image.guides.len() == n,
+            "image {i} to denoise has {} pixels and {} guides, expected {n} for {width}×{height}",
+            image.color.len(),
+            image.guides.len()
+        );
+        let write = |name: String, values: &[f32]| -> Result<()> {
+            let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+            let path = out_dir.path().join(name);
+            std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))
+        };
+        write(format!("input_{i}.f32"), image.color.as_flattened())?;
+        write(format!("guides_{i}.f32"), image.guides.as_flattened())?;
+    }
+    let job = json!({
+        "job": job_id,
+        "denoise_images": {
+            "width": width, "height": height, "count": images.len(),
+            "quality": quality, "clean_guides": clean_guides,
+        },
+        "out_dir": out_dir.path(),
+    });
+    let reply = worker.request(&job, timeout, label)?.body;
+    let raw = Raw { dir: out_dir.path(), width, height };
+    let denoised = (0..images.len()).map(|i| raw.rgb(&format!("denoised_{i}.f32"))).collect::<Result<_>>()?;
+    Ok((denoised, pass_seconds(&reply, start)))
+}
+
+/// The seconds a worker's reply gives, `total` counting from `start`.
+fn pass_seconds(reply: &serde_json::Value, start: Instant) -> PassSeconds {
+    PassSeconds {
         load: reply["seconds"]["load"].as_f64().unwrap_or(0.0),
         color: reply["seconds"]["color"].as_f64(),
         auxiliary: reply["seconds"]["aux"].as_f64(),
         denoise: reply["seconds"]["denoise"].as_f64(),
         total: start.elapsed().as_secs_f64(),
-    };
-    let non_finite_pixels = reply["non_finite_pixels"].as_u64().unwrap_or(0);
-    let rendered = Rendered { buffers, seconds, non_finite_pixels, messages };
-    Ok((rendered, out_dir))
+        cpu: reply["cpu_seconds"].as_f64().unwrap_or(0.0),
+    }
 }
 
-/// Reads the raw little-endian arrays a worker wrote into `dir` for `request` (`id.u32` and
-/// `class.u32` as the bits they are).
-fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<FrameBuffers> {
-    let n = width as usize * height as usize;
-    let floats = |name: &str, per_pixel: usize| -> Result<Vec<f32>> {
-        let path = dir.join(name);
+/// The raw little-endian arrays of `width`×`height` pixels a worker wrote into `dir`.
+struct Raw<'a> {
+    dir: &'a Path,
+    width: u32,
+    height: u32,
+}
+
+impl Raw<'_> {
+    fn floats(&self, name: &str, per_pixel: usize) -> Result<Vec<f32>> {
+        let (width, height) = (self.width, self.height);
+        let expected = width as usize * height as usize * per_pixel * 4;
+        let path = self.dir.join(name);
         let bytes = std::fs::read(&path).with_context(|| format!("the worker wrote no {}", path.display()))?;
-        if bytes.len() != n * per_pixel * 4 {
-            bail!("{} has {} bytes, expected {} for {width}×{height}", path.display(), bytes.len(), n * per_pixel * 4);
+        if bytes.len() != expected {
+            bail!("{} has {} bytes, expected {expected} for {width}×{height}", path.display(), bytes.len());
         }
         Ok(bytes.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect())
-    };
-    let rgb = |name: &str| -> Result<Vec<[f32; 3]>> {
-        Ok(floats(name, 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
-    };
-    let uints = |name: &str| -> Result<Vec<u32>> { Ok(floats(name, 1)?.into_iter().map(f32::to_bits).collect()) };
-    let mut frame = FrameBuffers { width, height, ..FrameBuffers::default() };
-    if request.color.is_some() {
-        frame.color = Some(rgb("color.f32")?);
     }
-    if request.denoise.is_some_and(|d| d.keep_noisy) {
-        frame.noisy = Some(rgb("noisy.f32")?);
+
+    fn rgb(&self, name: &str) -> Result<Vec<[f32; 3]>> {
+        Ok(self.floats(name, 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    }
+
+    fn guides(&self, name: &str) -> Result<Vec<[f32; 6]>> {
+        Ok(self.floats(name, 6)?.chunks_exact(6).map(|c| c.try_into().expect("6 floats")).collect())
+    }
+
+    /// `id.u32` and `class.u32`, as the bits they are.
+    fn uints(&self, name: &str) -> Result<Vec<u32>> {
+        Ok(self.floats(name, 1)?.into_iter().map(f32::to_bits).collect())
+    }
+}
+
+/// Reads the buffers a worker wrote into `dir` for `request`.
+fn read_raw(dir: &Path, width: u32, height: u32, request: Request) -> Result<FrameBuffers> {
+    let raw = Raw { dir, width, height };
+    let mut frame = FrameBuffers { width, height, ..FrameBuffers::default() };
+    if request.color.is_some() && request.halves.is_none() {
+        frame.color = Some(raw.rgb("color.f32")?);
+        if request.denoise.is_some_and(|d| d.keep_noisy) {
+            frame.noisy = Some(raw.rgb("noisy.f32")?);
+        }
     }
     if request.auxiliary || request.denoise.is_some() {
-        frame.albedo = Some(rgb("albedo.f32")?);
-        frame.normal = Some(rgb("normal.f32")?);
-        frame.depth = Some(floats("depth.f32", 1)?);
-        frame.id = Some(uints("id.u32")?);
-        frame.surface_class = Some(uints("class.u32")?);
+        frame.albedo = Some(raw.rgb("albedo.f32")?);
+        frame.normal = Some(raw.rgb("normal.f32")?);
+        frame.depth = Some(raw.floats("depth.f32", 1)?);
+        frame.id = Some(raw.uints("id.u32")?);
+        frame.surface_class = Some(raw.uints("class.u32")?);
     }
     Ok(frame)
 }

@@ -14,6 +14,7 @@ pub mod mitsuba;
 pub mod placement;
 pub mod python_env;
 pub mod sky;
+pub mod targeted;
 pub mod worker;
 
 pub use blender::Blender;
@@ -38,6 +39,11 @@ pub struct Request {
     pub denoise: Option<Denoise>,
     /// Makes the worker crash or hang on this job: for testing crash handling only.
     pub fault: Option<Fault>,
+    /// Render the colour as two independent images of the pass's spp each, seeds
+    /// `halves[0]` and `halves[1]` (the pass's own seed unused), each with its filtered
+    /// denoising guides, in place of one colour: what [`targeted`] accumulates and compares.
+    /// `denoise` is then not applied (the caller denoises what it accumulated).
+    pub halves: Option<[u32; 2]>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,6 +76,9 @@ pub struct PassSeconds {
     pub denoise: Option<f64>,
     /// The whole request seen from Rust: translation, files, worker, reading buffers back.
     pub total: f64,
+    /// CPU seconds of the worker process over the job, every thread of the renderer's pool
+    /// counted: the job's core-seconds.
+    pub cpu: f64,
 }
 
 /// A rendered frame and how long each pass took.
@@ -81,6 +90,16 @@ pub struct Rendered {
     pub non_finite_pixels: u64,
     /// What the renderer printed while it worked on this frame (its warnings), line by line.
     pub messages: Vec<String>,
+    /// The two independent colour images a request with `halves` asked for.
+    pub halves: Option<[Guided; 2]>,
+}
+
+/// A linear colour image with its denoising guides, filtered like the colour: what OIDN takes.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Guided {
+    pub color: Vec<[f32; 3]>,
+    /// Albedo then normal, per pixel.
+    pub guides: Vec<[f32; 6]>,
 }
 
 /// Which renderer draws the frames.
@@ -155,4 +174,13 @@ pub trait Renderer: Send {
     fn version(&self) -> String;
     /// How it renders (Mitsuba's variant, Cycles' device) and why.
     fn configuration(&self) -> (String, String);
+    /// Denoises `images` (of `size` pixels each) with the backend's denoiser at `quality`,
+    /// treating their guides as noise-free when `clean_guides`; also returns the job's seconds.
+    fn denoise(
+        &mut self,
+        size: (u32, u32),
+        images: &[Guided],
+        quality: &'static str,
+        clean_guides: bool,
+    ) -> Result<(Vec<Vec<[f32; 3]>>, PassSeconds)>;
 }

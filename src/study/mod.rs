@@ -287,7 +287,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         progress.say(&format!("spp {spp}: colour, auxiliary buffers, denoising"));
         let color = ColorPass { spp, seed: index as u32 };
         let rendered =
-            renderer.render(&middle, Request { color: Some(color), auxiliary: true, denoise, fault: None })?;
+            renderer.render(&middle, Request { color: Some(color), auxiliary: true, denoise, ..Request::default() })?;
         let s = rendered.seconds;
         let (color_s, aux_s, denoise_s) =
             (s.color.unwrap_or(0.0), s.auxiliary.unwrap_or(0.0), s.denoise.unwrap_or(0.0));
@@ -325,7 +325,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         progress.say(&format!("resolution {rw}×{rh}: warm-up, then {} spp timed", options.sequence_spp));
         warm_up(renderer.as_mut(), &scene)?;
         let color = ColorPass { spp: options.sequence_spp, seed: 0 };
-        let request = Request { color: Some(color), auxiliary: true, denoise, fault: None };
+        let request = Request { color: Some(color), auxiliary: true, denoise, ..Request::default() };
         let s = renderer.render(&scene, request)?.seconds;
         resolution_rows.push(ResolutionRow {
             width: rw,
@@ -420,6 +420,7 @@ fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) 
         resolution: Some(options.resolution),
         spp: Some(options.sequence_spp),
         seed: Some(options.seed),
+        ..Overrides::default()
     };
     overrides.apply(&mut recipe, &std::env::current_dir()?)?;
     let (base, split) = generate::load_scenes(&recipe)?.into_iter().next().context("the recipe has no scene")?;
@@ -449,7 +450,7 @@ fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) 
 fn warm_up(renderer: &mut dyn Renderer, scene: &Scene) -> Result<()> {
     let denoise = Some(Denoise { quality: DENOISE_QUALITY, keep_noisy: true });
     let color = Some(ColorPass { spp: 1, seed: 0 });
-    renderer.render(scene, Request { color, auxiliary: true, denoise, fault: None })?;
+    renderer.render(scene, Request { color, auxiliary: true, denoise, ..Request::default() })?;
     renderer.render(scene, Request { auxiliary: true, ..Request::default() })?;
     Ok(())
 }

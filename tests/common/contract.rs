@@ -9,8 +9,8 @@ use quintet::scene::{self, MaterialSlot, PrimitiveKind, Scene};
 use quintet_contract::{SurfaceClass, NO_ID};
 
 pub const BOTH: Request =
-    Request { color: Some(ColorPass { spp: 4, seed: 0 }), auxiliary: true, denoise: None, fault: None };
-pub const AUX: Request = Request { color: None, auxiliary: true, denoise: None, fault: None };
+    Request { color: Some(ColorPass { spp: 4, seed: 0 }), auxiliary: true, denoise: None, fault: None, halves: None };
+pub const AUX: Request = Request { color: None, auxiliary: true, denoise: None, fault: None, halves: None };
 
 pub fn load(json: &str) -> Scene {
     let (_dir, path) = super::write_scene(json);

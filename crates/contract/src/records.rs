@@ -259,10 +259,37 @@ pub struct RenderRecord {
     pub renderer_messages: Vec<RendererMessage>,
     /// Wall seconds per frame (not deterministic).
     pub seconds_per_frame: Vec<f64>,
-    /// Samples per pixel of the colour pass.
+    /// Samples per pixel of the colour pass; with `targeted`, the most that a frame took.
     pub spp: u32,
+    /// How each frame's colour was rendered to a target error; absent for a fixed `spp`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub targeted: Option<TargetedSampling>,
     /// The backend's variant or configuration, e.g. `llvm_ad_rgb`.
     pub variant: String,
+}
+
+/// `sample.json`'s `render.targeted`: the colour rendered in rounds until the estimated error
+/// of each frame (from two independent halves of its samples, after denoising) was at most
+/// `target_error`, or `max_spp` was reached.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TargetedSampling {
+    /// The target: a display-referred RMS error (ACES and sRGB, values 0–1).
+    pub target_error: f64,
+    /// The most samples per pixel a frame could take.
+    pub max_spp: u32,
+    /// Per frame, frame 0 first.
+    pub frames: Vec<FrameSampling>,
+}
+
+/// How one frame was sampled to its target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FrameSampling {
+    /// Samples per pixel it took.
+    pub spp: u32,
+    /// The estimate of its remaining error when it stopped (the same units as the target).
+    pub estimated_error: f64,
+    /// Rounds rendered.
+    pub rounds: u32,
 }
 
 /// A line the renderer printed while rendering a frame.

@@ -8,14 +8,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use glam::DMat4;
 use serde_json::json;
 
 pub use translate::*;
 
 use super::job::{run_job, JOB_LOOP_SOURCE};
-use super::{python_env, worker, Backend, Rendered, Renderer, Request};
+use super::{python_env, worker, Backend, Guided, PassSeconds, Rendered, Renderer, Request};
 use crate::scene::Scene;
 
 const BLENDER_WORKER_SOURCE: &str = include_str!("../../../python/quintet_worker/blender_worker.py");
@@ -80,6 +80,9 @@ impl Blender {
         request: Request,
         motion: Option<(&[DMat4], &[DMat4])>,
     ) -> Result<(Rendered, Option<Vec<[f32; 4]>>)> {
+        if request.halves.is_some() {
+            bail!("{UNTARGETED}");
+        }
         let start = Instant::now();
         let translation = translate(scene, &self.asset_dir);
         for asset in &translation.assets {
@@ -147,7 +150,22 @@ impl Renderer for Blender {
             "Cycles on the GPU when one is present, else the CPU".into(),
         )
     }
+
+    fn denoise(
+        &mut self,
+        _: (u32, u32),
+        _: &[Guided],
+        _: &'static str,
+        _: bool,
+    ) -> Result<(Vec<Vec<[f32; 3]>>, PassSeconds)> {
+        bail!("{UNTARGETED}")
+    }
 }
+
+/// Why the Blender backend renders no colour to a target error.
+pub const UNTARGETED: &str =
+    "the Blender backend cannot denoise an accumulated image (its denoiser runs inside Cycles' \
+     render), so it renders no colour to a target error: use the Mitsuba backend, or a fixed `spp`";
 
 /// What this backend renders only approximately for `scene`, one line per object.
 pub fn approximations(scene: &Scene) -> Vec<String> {

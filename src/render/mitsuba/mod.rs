@@ -15,8 +15,8 @@ use serde_json::json;
 pub use translate::{add_denoising_guides, ply_bytes, sampler, translate, Translation};
 
 use self::mitsuba_variant::MitsubaVariant;
-use super::job::{run_job, JOB_LOOP_SOURCE};
-use super::{python_env, worker, Backend, Rendered, Renderer, Request};
+use super::job::{run_denoise_job, run_job, JOB_LOOP_SOURCE};
+use super::{python_env, worker, Backend, Guided, PassSeconds, Rendered, Renderer, Request};
 use crate::scene::Scene;
 
 const WORKER_SOURCE: &str = include_str!("../../../python/quintet_worker/mitsuba_worker.py");
@@ -77,7 +77,7 @@ impl Mitsuba {
     pub fn render(&mut self, scene: &Scene, request: Request) -> Result<Rendered> {
         let start = Instant::now();
         let mut translation = translate(scene, &self.asset_dir, &self.mitsuba_variant.name);
-        if request.denoise.is_some() && request.color.is_some() {
+        if (request.denoise.is_some() || request.halves.is_some()) && request.color.is_some() {
             add_denoising_guides(&mut translation.dict);
         }
         if let Some(color) = request.color {
@@ -127,6 +127,18 @@ impl Renderer for Mitsuba {
 
     fn configuration(&self) -> (String, String) {
         (self.mitsuba_variant.name.clone(), self.mitsuba_variant.note.clone())
+    }
+
+    fn denoise(
+        &mut self,
+        size: (u32, u32),
+        images: &[Guided],
+        quality: &'static str,
+        clean_guides: bool,
+    ) -> Result<(Vec<Vec<[f32; 3]>>, PassSeconds)> {
+        self.next_job += 1;
+        let job = (self.next_job, self.timeout, Instant::now(), self.label.as_str());
+        run_denoise_job(&mut self.worker, job, size, images, (quality, clean_guides))
     }
 }
 
