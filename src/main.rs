@@ -268,6 +268,19 @@ struct StudyArgs {
     /// Timed repeats of the auxiliary buffers alone; the median is reported.
     #[arg(long, default_value_t = 3)]
     aux_repeats: u32,
+    /// Targeted sampling (`generate --target-error`): the error each frame is rendered to, a
+    /// display-referred RMS error (0.02 is 34 dB PSNR). It is set against one spp for every
+    /// frame, at the same worst-case error, in core-seconds; and its estimate against the
+    /// true error at every round (targeted.csv, fixed.csv, estimate_vs_truth.png).
+    #[arg(long, value_name = "E", default_value_t = quintet::study::DEFAULT_TARGET_ERROR)]
+    target_error: f64,
+    /// The most spp of a targeted frame, and the top of the fixed-spp ladder.
+    #[arg(long, default_value_t = quintet::study::DEFAULT_REFERENCE_SPP / 4)]
+    max_spp: u32,
+    /// Frames of the targeted-sampling comparison: the middle frames of this many variants,
+    /// each with its own reference (most of their time); 0 leaves the comparison out.
+    #[arg(long, default_value_t = quintet::study::DEFAULT_TARGET_FRAMES)]
+    target_frames: u32,
     /// Master seed of the sequence (the variant drawn, as `quintet generate --seed`); the first
     /// variant that passes generate's filters is studied.
     #[arg(long, default_value_t = 1)]
@@ -523,6 +536,9 @@ fn study(args: StudyArgs) -> anyhow::Result<()> {
         seed: args.seed,
         keep_sequence: args.keep_sequence,
         backend: args.backend,
+        target_error: args.target_error,
+        target_max_spp: args.max_spp,
+        target_frames: args.target_frames,
         ..quintet::study::StudyOptions::new(args.scene, args.out.clone())
     };
     let study = quintet::study::run(&options, |line| eprintln!("{line}"))?;

@@ -30,11 +30,12 @@ fn a_tiny_study_writes_every_table_and_plot() {
         .arg(out.path())
         .args(["--resolution", "16x10", "--spp", "1,4", "--reference-spp", "16"])
         .args(["--resolutions", "16x10,24x15", "--sequence-spp", "4", "--aux-repeats", "1"])
+        .args(["--target-error", "0.05", "--max-spp", "32", "--target-frames", "2"])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "study failed:\n{stderr}");
-    assert!(stderr.contains("reference pass 1/1: 16 spp"), "progress on stderr:\n{stderr}");
+    assert!(stderr.contains("reference pass 1/2: 8 spp"), "progress on stderr:\n{stderr}");
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(stdout.contains("aux-mv") && stdout.contains("denoised"), "{stdout}");
 
@@ -63,12 +64,47 @@ fn a_tiny_study_writes_every_table_and_plot() {
     assert_eq!(study["spp_sweep"].as_array().unwrap().len(), 4);
     assert_eq!(study["interpolation"]["methods"].as_array().unwrap().len(), 4);
     assert!(study["auxiliary"]["seconds_median"].as_f64().unwrap() > 0.0);
-    for name in ["study.json", "spp.csv", "resolution.csv", "methods.csv"] {
+    // Targeted sampling: every frame's rounds with the estimate beside the truth, the fixed
+    // ladder, and the comparison.
+    let targeted = &study["targeted_sampling"];
+    assert_eq!(targeted["target_error"], 0.05);
+    let frames = targeted["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 2);
+    for frame in frames {
+        let rounds = frame["rounds"].as_array().unwrap();
+        assert!(!rounds.is_empty() && !frame["fixed"].as_array().unwrap().is_empty(), "{frame}");
+        for round in rounds {
+            for key in ["estimated_error", "true_error"] {
+                assert!(round[key].as_f64().is_some_and(|v| v.is_finite() && v >= 0.0), "{key}: {round}");
+            }
+        }
+        let last = rounds.last().unwrap();
+        assert!(last["estimated_error"].as_f64().unwrap() <= 0.05 || frame["spp"] == 32, "{frame}");
+        assert!(frame["core_seconds"].as_f64().unwrap() > 0.0, "{frame}");
+    }
+    assert!(targeted["targeted"]["worst_true_error"].as_f64().unwrap() > 0.0);
+    assert!(targeted["estimate_over_truth"]["median"].as_f64().unwrap() > 0.0);
+    // The ladder stops at the first spp as good as the targeted frames' worst, else at the cap.
+    match targeted["fixed_match"].as_object() {
+        Some(m) => assert!(m["worst_true_error"].as_f64() <= targeted["targeted"]["worst_true_error"].as_f64()),
+        None => assert!(frames.iter().all(|f| f["fixed"].as_array().unwrap().last().unwrap()["spp"] == 32)),
+    }
+    let rounds = csv(&dir.join("targeted.csv"));
+    assert_eq!(rounds.len() - 1, frames.iter().map(|f| f["rounds"].as_array().unwrap().len()).sum::<usize>());
+    let fixed = csv(&dir.join("fixed.csv"));
+    let (frame, sampling) = (column(&fixed, "frame"), column(&fixed, "sampling"));
+    assert!(fixed[1..].iter().any(|row| row[frame] == "1" && row[sampling] == "fixed"), "{fixed:?}");
+    for name in ["study.json", "spp.csv", "resolution.csv", "methods.csv", "targeted.csv", "fixed.csv"] {
         let text = read(&dir.join(name)).to_lowercase();
         assert!(!text.contains("nan"), "{name} holds a NaN");
     }
 
-    for (name, size) in [("error_vs_seconds.png", (1400, 560)), ("seconds_vs_resolution.png", (800, 560))] {
+    let plots = [
+        ("error_vs_seconds.png", (1400, 560)),
+        ("seconds_vs_resolution.png", (800, 560)),
+        ("estimate_vs_truth.png", (800, 640)),
+    ];
+    for (name, size) in plots {
         let image = image::open(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!((image.width(), image.height()), size, "{name}");
     }
@@ -95,8 +131,15 @@ fn a_reference_no_better_than_the_sweep_is_refused() {
 fn help_states_every_default() {
     let output = Command::new(env!("CARGO_BIN_EXE_quintet")).args(["study", "--help"]).output().unwrap();
     let help = String::from_utf8_lossy(&output.stdout);
-    for default in ["160x98", "1,4,16,64,256,1024", "[default: 4096]", "80x49,160x98,320x195,640x390", "[default: 16]"]
-    {
+    let defaults = [
+        "160x98",
+        "1,4,16,64,256,1024",
+        "[default: 4096]",
+        "80x49,160x98,320x195,640x390",
+        "[default: 16]",
+        "[default: 0.02]",
+    ];
+    for default in defaults {
         assert!(help.contains(default), "{default} in\n{help}");
     }
     let defaults = quintet::study::StudyOptions::new("s".into(), "o".into());

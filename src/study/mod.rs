@@ -25,6 +25,7 @@
 //! counted. Everything but the timings is deterministic.
 
 pub mod plot;
+pub mod targeted;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -42,6 +43,8 @@ use serde_json::{json, Value};
 use crate::generate::{self, FilteredVariant, Overrides, Planned, SampleOrigin};
 use crate::motion::{self, CameraModel, FrameGeometry};
 use crate::recipe::LoadedRecipe;
+use crate::recipe::Recipe;
+use crate::render::targeted::{self as targeted_render, Target};
 use crate::render::{Backend, ColorPass, Denoise, Renderer, Request};
 use crate::scene::Scene;
 use crate::variant::{self, BaseScene};
@@ -63,6 +66,11 @@ pub const REFERENCE_PASS_SPP: u32 = 1024;
 /// The frame that is studied and interpolated, and the key frames it is interpolated from.
 pub const MIDDLE: usize = 2;
 pub const KEYS: [usize; 2] = [0, 4];
+/// Default target of the targeted-sampling comparison: 34 dB, between the denoised 16 and 64 spp
+/// of the shipped study.
+pub const DEFAULT_TARGET_ERROR: f64 = 0.02;
+/// Default frames of the targeted-sampling comparison.
+pub const DEFAULT_TARGET_FRAMES: u32 = 4;
 /// Variants tried until one passes generate's filters.
 const VARIANT_TRIES: u32 = 8;
 /// The OIDN preset of every denoised render (the quick recipe's).
@@ -95,6 +103,12 @@ pub struct StudyOptions {
     pub keep_sequence: bool,
     /// The renderer of every frame.
     pub backend: Backend,
+    /// Targeted sampling's error (see [`targeted`]).
+    pub target_error: f64,
+    /// The most spp of a targeted frame, and the top of the fixed ladder.
+    pub target_max_spp: u32,
+    /// Frames (variants' middle frames) of the targeted-sampling comparison; 0 leaves it out.
+    pub target_frames: u32,
 }
 
 impl StudyOptions {
@@ -112,6 +126,9 @@ impl StudyOptions {
             seed: 1,
             keep_sequence: false,
             backend: Backend::Mitsuba,
+            target_error: DEFAULT_TARGET_ERROR,
+            target_max_spp: DEFAULT_REFERENCE_SPP / 4,
+            target_frames: DEFAULT_TARGET_FRAMES,
         }
     }
 
@@ -127,6 +144,20 @@ impl StudyOptions {
         );
         ensure!(self.sequence_spp > 0, "--sequence-spp must be at least 1");
         ensure!(self.aux_repeats > 0, "--aux-repeats must be at least 1");
+        ensure!(self.reference_spp >= 2, "--reference-spp must be at least 2 (it is rendered in two halves or more)");
+        if self.target_frames > 0 {
+            ensure!(
+                self.target_error > 0.0 && self.target_error < 1.0,
+                "--target-error {} must be above 0 and below 1 (a display-referred RMS error: 0.02 is 34 dB)",
+                self.target_error
+            );
+            ensure!(self.target_max_spp >= 2, "--max-spp must be at least 2");
+            ensure!(
+                self.backend != Backend::Blender,
+                "targeted sampling: {}; or leave it out with --target-frames 0",
+                crate::render::blender::UNTARGETED
+            );
+        }
         Ok(())
     }
 }
@@ -211,6 +242,8 @@ pub struct Study {
     pub methods: Vec<MethodRow>,
     /// Median seconds of the middle frame's auxiliary buffers alone.
     pub auxiliary_seconds: f64,
+    /// Targeted sampling against a fixed spp, unless left out.
+    pub targeted: Option<targeted::TargetedStudy>,
     pub wall_seconds: f64,
 }
 
@@ -261,25 +294,10 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     warm_up(renderer.as_mut(), &middle)?;
 
     // The reference.
-    let passes = options.reference_spp.div_ceil(REFERENCE_PASS_SPP);
-    let mut sum = vec![0.0f64; w as usize * h as usize * 3];
-    let mut reference_seconds = 0.0;
-    let mut done = 0;
-    for pass in 0..passes {
-        let spp = (options.reference_spp - done).min(REFERENCE_PASS_SPP);
-        progress.say(&format!("reference pass {}/{passes}: {spp} spp", pass + 1));
-        let color = ColorPass { spp, seed: REFERENCE_SEED + pass };
-        let rendered = renderer.render(&middle, Request { color: Some(color), ..Request::default() })?;
-        reference_seconds += rendered.seconds.color.unwrap_or(0.0);
-        let pixels = rendered.buffers.color.context("the worker returned no colour")?;
-        for (s, v) in sum.iter_mut().zip(pixels.iter().flatten()) {
-            *s += f64::from(*v) * f64::from(spp);
-        }
-        done += spp;
-    }
-    let reference_linear =
-        Image::from_vec(w as usize, h as usize, 3, sum.iter().map(|s| (s / f64::from(done)) as f32).collect())?;
-    let reference = aces_srgb(&reference_linear);
+    let reference = Reference::render(renderer.as_mut(), &middle, options.reference_spp, &mut progress)?;
+    let reference_display = display(&reference.linear, w, h)?;
+    let reference_seconds = reference.seconds;
+    let passes = reference.passes;
 
     // The spp sweep.
     let mut spp_rows = Vec::new();
@@ -294,7 +312,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         let noisy = rendered.buffers.noisy.as_deref().context("the worker returned no noisy colour")?;
         let clean = rendered.buffers.color.as_deref().context("the worker returned no denoised colour")?;
         for (denoised, pixels, seconds) in [(false, noisy, color_s), (true, clean, color_s + aux_s + denoise_s)] {
-            let metrics = score(&reference, &display(pixels, w, h)?)?;
+            let metrics = score(&reference_display, &display(pixels, w, h)?)?;
             spp_rows.push(SppRow {
                 spp,
                 denoised,
@@ -337,6 +355,33 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
             load_seconds: s.load,
         });
     }
+    // Targeted sampling against a fixed spp.
+    let targeted = if options.target_frames > 0 {
+        let mut frames =
+            vec![targeted::StudiedFrame { variant: sequence.variant, scene: middle.clone(), reference: &reference }];
+        let others = other_frames(options, &sequence, &mut progress)?;
+        let mut references = Vec::new();
+        for (variant, scene) in &others {
+            progress.say(&format!("reference of variant {variant}'s middle frame (targeted sampling)"));
+            references.push(Reference::render(renderer.as_mut(), scene, options.reference_spp, &mut progress)?);
+        }
+        frames.extend(
+            others.into_iter().zip(&references).map(|((variant, scene), reference)| targeted::StudiedFrame {
+                variant,
+                scene,
+                reference,
+            }),
+        );
+        let target = Target {
+            error: options.target_error,
+            max_spp: options.target_max_spp,
+            denoise: Some(DENOISE_QUALITY),
+            keep_noisy: false,
+        };
+        Some(targeted::run(renderer.as_mut(), &frames, target, &mut |line| progress.say(line))?)
+    } else {
+        None
+    };
     drop(renderer);
 
     // The interpolation methods on the sequence.
@@ -360,7 +405,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         };
         method_rows.push(MethodRow {
             method,
-            metrics: score(&reference, &result)?,
+            metrics: score(&reference_display, &result)?,
             metrics_vs_rendered: score(&rendered_middle, &result)?,
             method_seconds,
             auxiliary_seconds: auxiliary,
@@ -386,6 +431,7 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         resolutions: &resolution_rows,
         methods: &method_rows,
         sequence_seconds,
+        targeted: targeted.as_ref(),
         wall_seconds,
     });
     let study = Study {
@@ -394,17 +440,22 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
         resolutions: resolution_rows,
         methods: method_rows,
         auxiliary_seconds,
+        targeted,
         wall_seconds,
     };
     progress.say("writing study.json, spp.csv, resolution.csv, methods.csv and the plots");
-    write_outputs(&options.out, &study, &reference)?;
+    write_outputs(&options.out, &study, &reference_display)?;
     Ok(study)
 }
 
 /// The studied sequence: a variant that passed generate's filters, its frames with their
 /// exact flows, and the scene it was drawn from.
 struct Sequence {
+    /// The quick recipe with the study's scene, resolution, spp and seed.
+    recipe: Recipe,
     base: BaseScene,
+    /// The variant's index.
+    variant: u32,
     filtered: FilteredVariant,
 }
 
@@ -435,7 +486,7 @@ fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) 
                     let origin = SampleOrigin { recipe: &recipe, renderer: &renderer, base: &base, split };
                     generate::write_sample_to(&options.out.join("sequence"), &origin, &filtered)?;
                 }
-                return Ok(Sequence { base, filtered });
+                return Ok(Sequence { recipe, base, variant: v, filtered });
             }
             Err(rejection) => progress.say(&format!(
                 "variant {v} was rejected ({}: {}); trying the next",
@@ -444,6 +495,84 @@ fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) 
         }
     }
     bail!("none of {VARIANT_TRIES} variants of {} passed generate's filters; try another --seed", scene.display())
+}
+
+/// The middle frames of the variants after the sequence's that pass the pre-render filters,
+/// `target_frames − 1` of them (the sequence's own frame is the first of the comparison).
+fn other_frames(options: &StudyOptions, sequence: &Sequence, progress: &mut Progress) -> Result<Vec<(u32, Scene)>> {
+    let wanted = options.target_frames as usize - 1;
+    let name = &sequence.base.scene.name;
+    let mut frames = Vec::new();
+    for v in sequence.variant + 1..sequence.variant + 1 + wanted as u32 + VARIANT_TRIES {
+        if frames.len() == wanted {
+            break;
+        }
+        let planned = Planned::new(0, name, sequence.recipe.seed, v);
+        match variant::draw(&sequence.base, &sequence.recipe, planned.seed) {
+            Ok(drawn) => frames.push((v, drawn.frame_scene(MIDDLE))),
+            Err(rejection) => {
+                progress.say(&format!("variant {v} was rejected ({}); trying the next", rejection.reason))
+            }
+        }
+    }
+    ensure!(
+        frames.len() == wanted,
+        "only {} of {wanted} further variants of {name} passed the pre-render filters; lower --target-frames",
+        frames.len()
+    );
+    Ok(frames)
+}
+
+/// The high-spp reference of a frame: passes of at most [`REFERENCE_PASS_SPP`] spp, two at the
+/// least, averaged; the two halves of the passes compared give its own error.
+pub struct Reference {
+    /// Linear RGB.
+    pub linear: Vec<[f32; 3]>,
+    /// The estimated display RMS error of the reference itself ([`targeted_render::estimated_error`]).
+    pub own_error: Option<f64>,
+    pub seconds: f64,
+    pub passes: u32,
+}
+
+impl Reference {
+    fn render(renderer: &mut dyn Renderer, scene: &Scene, spp: u32, progress: &mut Progress) -> Result<Reference> {
+        let passes = spp.div_ceil(REFERENCE_PASS_SPP).max(2);
+        let n = scene.camera.resolution.0 as usize * scene.camera.resolution.1 as usize;
+        // The spp-weighted sums of the even and the odd passes.
+        let mut halves = [vec![0.0f64; n * 3], vec![0.0f64; n * 3]];
+        let (mut half_spp, mut seconds) = ([0u32; 2], 0.0);
+        for pass in 0..passes {
+            let pass_spp = spp / passes + u32::from(pass < spp % passes);
+            progress.say(&format!("reference pass {}/{passes}: {pass_spp} spp", pass + 1));
+            let color = ColorPass { spp: pass_spp, seed: REFERENCE_SEED + pass };
+            let rendered = renderer.render(scene, Request { color: Some(color), ..Request::default() })?;
+            seconds += rendered.seconds.color.unwrap_or(0.0);
+            let pixels = rendered.buffers.color.context("the worker returned no colour")?;
+            let half = pass as usize % 2;
+            for (s, v) in halves[half].iter_mut().zip(pixels.iter().flatten()) {
+                *s += f64::from(*v) * f64::from(pass_spp);
+            }
+            half_spp[half] += pass_spp;
+        }
+        let mean = |sums: &[f64], count: u32| -> Vec<[f32; 3]> {
+            let count = f64::from(count.max(1));
+            sums.chunks_exact(3)
+                .map(|c| [(c[0] / count) as f32, (c[1] / count) as f32, (c[2] / count) as f32])
+                .collect()
+        };
+        let both: Vec<f64> = halves[0].iter().zip(&halves[1]).map(|(a, b)| a + b).collect();
+        let own_error = (half_spp[1] > 0)
+            .then(|| targeted_render::estimated_error(&mean(&halves[0], half_spp[0]), &mean(&halves[1], half_spp[1])));
+        Ok(Reference { linear: mean(&both, spp), own_error, seconds, passes })
+    }
+
+    /// The display RMS error of `color` against the reference, the reference's own error taken
+    /// out in quadrature.
+    pub fn true_error(&self, color: &[[f32; 3]]) -> f64 {
+        let measured = targeted_render::rms_difference(color, &self.linear);
+        let own = self.own_error.unwrap_or(0.0);
+        (measured * measured - own * own).max(0.0).sqrt()
+    }
 }
 
 /// One untimed render of every pass, so that the timed ones find their kernels compiled.
@@ -476,7 +605,7 @@ fn time_motion(quintuplet: &Quintuplet, poses: &[variant::FramePose], (w, h): (u
 }
 
 /// Linear RGB pixels as a display image (the fixed tonemapping operator).
-fn display(pixels: &[[f32; 3]], w: u32, h: u32) -> Result<Image> {
+pub fn display(pixels: &[[f32; 3]], w: u32, h: u32) -> Result<Image> {
     let linear = Image::from_vec(w as usize, h as usize, 3, pixels.iter().flatten().copied().collect())?;
     Ok(aces_srgb(&linear))
 }
@@ -517,6 +646,7 @@ struct StudyJson<'a> {
     resolutions: &'a [ResolutionRow],
     methods: &'a [MethodRow],
     sequence_seconds: &'a [f64],
+    targeted: Option<&'a targeted::TargetedStudy>,
     wall_seconds: f64,
 }
 
@@ -618,6 +748,7 @@ fn study_json(s: StudyJson) -> Value {
                      plus the exact motion to the keys for aux-mv; the key frames are not counted",
             "methods": methods,
         },
+        "targeted_sampling": s.targeted.map(targeted::to_json),
     })
 }
 
@@ -682,6 +813,16 @@ fn write_outputs(out: &Path, study: &Study, reference: &Image) -> Result<()> {
         &[resolution_panel(study)],
         (800, 560),
     )?;
+    if let Some(t) = &study.targeted {
+        write("targeted.csv", targeted::rounds_csv(t))?;
+        write("fixed.csv", targeted::fixed_csv(t))?;
+        plot::write_png(
+            &out.join("estimate_vs_truth.png"),
+            "Targeted sampling: the estimated error against the true error",
+            &[targeted::estimate_panel(t)],
+            (800, 640),
+        )?;
+    }
     Ok(())
 }
 
@@ -873,6 +1014,9 @@ pub fn summary(study: &Study) -> String {
             format_psnr(m.metrics.psnr),
             m.metrics.flip
         );
+    }
+    if let Some(t) = &study.targeted {
+        text.push_str(&targeted::summary(t));
     }
     let _ = writeln!(text, "wall time {:.1} s", study.wall_seconds);
     text
