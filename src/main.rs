@@ -231,8 +231,9 @@ enum K8sCommand {
     Manifest(K8sManifestArgs),
 }
 
-/// Options of `quintet study`. With the defaults a study of a shipped scene takes about 3–5
-/// minutes on a 2-core machine, two thirds of it the reference (see docs/benchmarks.md).
+/// Options of `quintet study`. With the defaults a study of a shipped scene takes about 9
+/// minutes on a 2-core machine, three quarters of it the references of the four frames of the
+/// targeted-sampling comparison (`--target-frames 0`: about 2 minutes; see docs/benchmarks.md).
 #[derive(clap::Args)]
 struct StudyArgs {
     /// The scene file (Tungsten JSON), or a folder holding one.
@@ -269,7 +270,7 @@ struct StudyArgs {
     #[arg(long, default_value_t = 3)]
     aux_repeats: u32,
     /// Targeted sampling (`generate --target-error`): the error each frame is rendered to, a
-    /// display-referred RMS error (0.02 is 34 dB PSNR). It is set against one spp for every
+    /// display-referred RMS error (0.01 is 40 dB PSNR). It is set against one spp for every
     /// frame, at the same worst-case error, in core-seconds; and its estimate against the
     /// true error at every round (targeted.csv, fixed.csv, estimate_vs_truth.png).
     #[arg(long, value_name = "E", default_value_t = quintet::study::DEFAULT_TARGET_ERROR)]
@@ -281,6 +282,12 @@ struct StudyArgs {
     /// each with its own reference (most of their time); 0 leaves the comparison out.
     #[arg(long, default_value_t = quintet::study::DEFAULT_TARGET_FRAMES)]
     target_frames: u32,
+    /// A scene (file, or folder holding one) whose variants give the targeted-sampling
+    /// comparison's further frames, the scenes taken in turn; repeatable [default: the studied
+    /// scene's further variants]. Frames that differ in how many samples they need are what
+    /// targeting exploits.
+    #[arg(long = "target-scene")]
+    target_scenes: Vec<PathBuf>,
     /// Master seed of the sequence (the variant drawn, as `quintet generate --seed`); the first
     /// variant that passes generate's filters is studied.
     #[arg(long, default_value_t = 1)]
@@ -539,6 +546,7 @@ fn study(args: StudyArgs) -> anyhow::Result<()> {
         target_error: args.target_error,
         target_max_spp: args.max_spp,
         target_frames: args.target_frames,
+        target_scenes: args.target_scenes,
         ..quintet::study::StudyOptions::new(args.scene, args.out.clone())
     };
     let study = quintet::study::run(&options, |line| eprintln!("{line}"))?;

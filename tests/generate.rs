@@ -531,7 +531,7 @@ fn black_frames_are_rejected() {
     assert_eq!(json(&out.join("dataset.json"))["counts"]["rejected_by_reason"]["black_frame"], 2);
 }
 
-/// `--target-error`: every frame is rendered in rounds (8, 16, 32, … spp) until its estimate
+/// `--target-error`: every frame is rendered in rounds (up 8, 16, 32, … spp) until its estimate
 /// is at most the target or it reaches `--max-spp`, and `render.targeted` records each.
 #[test]
 fn targeted_sampling_records_each_frame() {
@@ -552,7 +552,8 @@ fn targeted_sampling_records_each_frame() {
         for frame in frames {
             let (spp, rounds) = (frame["spp"].as_u64().unwrap(), frame["rounds"].as_u64().unwrap());
             let estimate = frame["estimated_error"].as_f64().unwrap();
-            assert!([8, 16, 32, 64].contains(&spp) && spp == 8 << (rounds - 1), "{frame}");
+            // A round may skip rungs of the ladder that noise alone could not have reached.
+            assert!([8, 16, 32, 64].contains(&spp) && rounds >= 1 && 8 << (rounds - 1) <= spp, "{frame}");
             assert!(estimate.is_finite() && estimate >= 0.0, "{frame}");
             assert!(estimate <= 0.05 || spp == 64, "a frame stopped early: {frame}");
             most = most.max(spp);

@@ -30,7 +30,8 @@ fn a_tiny_study_writes_every_table_and_plot() {
         .arg(out.path())
         .args(["--resolution", "16x10", "--spp", "1,4", "--reference-spp", "16"])
         .args(["--resolutions", "16x10,24x15", "--sequence-spp", "4", "--aux-repeats", "1"])
-        .args(["--target-error", "0.05", "--max-spp", "32", "--target-frames", "2"])
+        .args(["--target-error", "0.05", "--max-spp", "32", "--target-frames", "2", "--target-scene"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/kitchen"))
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -70,6 +71,7 @@ fn a_tiny_study_writes_every_table_and_plot() {
     assert_eq!(targeted["target_error"], 0.05);
     let frames = targeted["frames"].as_array().unwrap();
     assert_eq!(frames.len(), 2);
+    assert_eq!((&frames[0]["scene"], &frames[1]["scene"]), (&"living-room".into(), &"kitchen".into()));
     for frame in frames {
         let rounds = frame["rounds"].as_array().unwrap();
         assert!(!rounds.is_empty() && !frame["fixed"].as_array().unwrap().is_empty(), "{frame}");
@@ -137,7 +139,7 @@ fn help_states_every_default() {
         "[default: 4096]",
         "80x49,160x98,320x195,640x390",
         "[default: 16]",
-        "[default: 0.02]",
+        "[default: 0.01]",
     ];
     for default in defaults {
         assert!(help.contains(default), "{default} in\n{help}");

@@ -221,7 +221,11 @@ def main():
     difftrans.register(mi, dr)
     tungsten_bsdfs.register()
     hello = {"ready": True, "variant": variant, "mitsuba": mi.__version__}
-    serve(protocol, hello, lambda job: denoise_images(np, job) if "denoise_images" in job else render(mi, dr, np, job))
+
+    def answer(job):
+        return denoise_images(np, job) if "denoise_images" in job else render(mi, dr, np, job)
+
+    serve(protocol, hello, answer)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,10 @@
 //! A frame's colour rendered to a target error instead of at a fixed spp.
 //!
-//! The colour is rendered in rounds, each adding as many samples as the frame already has
-//! ([`FIRST_HALF_SPP`] twice in the first), split over two independent halves with their own
-//! seeds. After each round both halves are denoised (when the colour is) and compared in
+//! The colour is rendered in rounds on a doubling ladder of spp (8, 16, 32, …: the first round
+//! [`FIRST_HALF_SPP`] twice), each round's samples split over two independent halves with their
+//! own seeds. A round goes straight to the lowest rung that could meet the target if the error
+//! fell as fast as noise does (as 1/√spp): the denoised error falls no faster, so a rung it
+//! skips would not have stopped the frame (but for the estimate's own noise). After each round both halves are denoised (when the colour is) and compared in
 //! display space, with the tonemapping every metric uses (ACES, sRGB, values 0–1). For two
 //! independent estimates of one image the mean squared difference is twice the variance of
 //! each, and the whole (both halves: twice the samples) has about half that variance. So half
@@ -185,10 +187,10 @@ pub fn render_to_target(
     let mut rounds = Vec::new();
     let mut seconds = PassSeconds::default();
     let (mut aux, mut non_finite_pixels, mut messages) = (None, 0, Vec::new());
+    let seed = |pass: u32| frame_seed.wrapping_add((pass + 1).wrapping_mul(PASS_SEED_STRIDE));
     let mut half_spp = FIRST_HALF_SPP.min(target.max_spp / 2);
     while half_spp > 0 {
         let pass = 2 * rounds.len() as u32;
-        let seed = |p: u32| frame_seed.wrapping_add((p + 1).wrapping_mul(PASS_SEED_STRIDE));
         let request = Request {
             color: Some(ColorPass { spp: half_spp, seed: seed(pass) }),
             auxiliary: aux.is_none(),
@@ -210,7 +212,7 @@ pub fn render_to_target(
         if estimated_error <= target.error {
             break;
         }
-        half_spp = accumulation.spp().min(target.max_spp - accumulation.spp()) / 2;
+        half_spp = (next_rung(accumulation.spp(), estimated_error, target) - accumulation.spp()) / 2;
     }
     let finished = accumulation.finished(renderer, target.denoise)?;
     add_seconds(&mut seconds, &finished.seconds);
@@ -218,6 +220,17 @@ pub fn render_to_target(
     buffers.color = Some(finished.color);
     buffers.noisy = finished.noisy.filter(|_| target.keep_noisy);
     Ok(Targeted { buffers, rounds, seconds, non_finite_pixels, messages })
+}
+
+/// The spp of the next round's end: the lowest rung above `spp` on its doubling ladder from
+/// which an error falling as 1/√spp from `estimated_error` would meet the target, or the cap.
+fn next_rung(spp: u32, estimated_error: f64, target: &Target) -> u32 {
+    let needed = f64::from(spp) * (estimated_error / target.error).powi(2);
+    let mut rung = u64::from(spp) * 2;
+    while (rung as f64) < needed && rung < u64::from(target.max_spp) {
+        rung *= 2;
+    }
+    rung.min(u64::from(target.max_spp)) as u32
 }
 
 /// The estimate of the whole accumulation's error: its halves compared after denoising (when
@@ -274,6 +287,17 @@ mod tests {
         assert!((acc.halves[0].color[0][0] - 3.0).abs() < 1e-6);
         assert!((acc.whole().color[1][2] - 1.5).abs() < 1e-6);
         assert!((acc.whole().guides[0][5] - 1.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_round_skips_the_rungs_that_noise_alone_could_not_reach() {
+        let target = Target { error: 0.01, max_spp: 1024, denoise: None, keep_noisy: false };
+        assert_eq!(next_rung(8, 0.0101, &target), 16, "just above: the next rung");
+        assert_eq!(next_rung(8, 0.0148, &target), 32, "needs 17.5 spp at least");
+        assert_eq!(next_rung(8, 0.2, &target), 1024, "capped");
+        assert_eq!(next_rung(768, 0.02, &target), 1024, "capped off the ladder");
+        assert_eq!(next_rung(1024, 0.02, &target), 1024, "at the cap: no further round");
+        assert_eq!(next_rung(8, f64::INFINITY, &target), 1024);
     }
 
     #[test]

@@ -8,11 +8,13 @@
 //! * at each spp of the sweep, noisy and OIDN-denoised, scored against the reference;
 //! * as its auxiliary buffers alone, against the full render;
 //! * at a range of resolutions, colour, auxiliary buffers and denoising timed apart;
+//! * with the middle frames of further variants, rendered to a target error and at one spp
+//!   for all ([`targeted`]);
 //!
 //! and every interpolation method rebuilds it from frames 0 and 4 of the sequence, scored
 //! against the same reference, so that a method's error can be set against what the same
 //! seconds of rendering buy. Results go to `study.json`, `spp.csv`, `resolution.csv`,
-//! `methods.csv` and two plots.
+//! `methods.csv`, `targeted.csv`, `fixed.csv` and three plots.
 //!
 //! The sequence is made by `quintet generate`'s own stages in memory
 //! ([`generate::make_variant`]: drawing, rendering, the filters and the exact flows), and its
@@ -66,9 +68,10 @@ pub const REFERENCE_PASS_SPP: u32 = 1024;
 /// The frame that is studied and interpolated, and the key frames it is interpolated from.
 pub const MIDDLE: usize = 2;
 pub const KEYS: [usize; 2] = [0, 4];
-/// Default target of the targeted-sampling comparison: 34 dB, between the denoised 16 and 64 spp
-/// of the shipped study.
-pub const DEFAULT_TARGET_ERROR: f64 = 0.02;
+/// Default target of the targeted-sampling comparison: 40 dB, about the denoised 1024 spp of
+/// the shipped study's frame (by the true error; the estimate, blind to the denoiser's blur,
+/// reaches it sooner).
+pub const DEFAULT_TARGET_ERROR: f64 = 0.01;
 /// Default frames of the targeted-sampling comparison.
 pub const DEFAULT_TARGET_FRAMES: u32 = 4;
 /// Variants tried until one passes generate's filters.
@@ -109,6 +112,9 @@ pub struct StudyOptions {
     pub target_max_spp: u32,
     /// Frames (variants' middle frames) of the targeted-sampling comparison; 0 leaves it out.
     pub target_frames: u32,
+    /// Scenes whose variants give the comparison's further frames, in turn; empty: the
+    /// studied scene's further variants.
+    pub target_scenes: Vec<PathBuf>,
 }
 
 impl StudyOptions {
@@ -129,6 +135,7 @@ impl StudyOptions {
             target_error: DEFAULT_TARGET_ERROR,
             target_max_spp: DEFAULT_REFERENCE_SPP / 4,
             target_frames: DEFAULT_TARGET_FRAMES,
+            target_scenes: Vec::new(),
         }
     }
 
@@ -357,21 +364,25 @@ pub fn run(options: &StudyOptions, mut progress: impl FnMut(&str)) -> Result<Stu
     }
     // Targeted sampling against a fixed spp.
     let targeted = if options.target_frames > 0 {
-        let mut frames =
-            vec![targeted::StudiedFrame { variant: sequence.variant, scene: middle.clone(), reference: &reference }];
+        let mut frames = vec![targeted::StudiedFrame {
+            scene_name: scene_name.clone(),
+            variant: sequence.variant,
+            scene: middle.clone(),
+            reference: &reference,
+        }];
         let others = other_frames(options, &sequence, &mut progress)?;
         let mut references = Vec::new();
-        for (variant, scene) in &others {
-            progress.say(&format!("reference of variant {variant}'s middle frame (targeted sampling)"));
+        for (name, variant, scene) in &others {
+            progress.say(&format!("reference of {name} variant {variant}'s middle frame (targeted sampling)"));
             references.push(Reference::render(renderer.as_mut(), scene, options.reference_spp, &mut progress)?);
         }
-        frames.extend(
-            others.into_iter().zip(&references).map(|((variant, scene), reference)| targeted::StudiedFrame {
-                variant,
-                scene,
-                reference,
-            }),
-        );
+        let studied = others.into_iter().zip(&references);
+        frames.extend(studied.map(|((scene_name, variant, scene), reference)| targeted::StudiedFrame {
+            scene_name,
+            variant,
+            scene,
+            reference,
+        }));
         let target = Target {
             error: options.target_error,
             max_spp: options.target_max_spp,
@@ -454,6 +465,8 @@ struct Sequence {
     /// The quick recipe with the study's scene, resolution, spp and seed.
     recipe: Recipe,
     base: BaseScene,
+    /// `--target-scene`'s scenes, loaded as the recipe loads its scenes.
+    target_scenes: Vec<BaseScene>,
     /// The variant's index.
     variant: u32,
     filtered: FilteredVariant,
@@ -465,8 +478,15 @@ struct Sequence {
 /// sample into `out/sequence`.
 fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) -> Result<Sequence> {
     let mut recipe = LoadedRecipe::load(None)?;
+    let mut scenes = vec![scene.to_path_buf()];
+    for path in &options.target_scenes {
+        let file = crate::recipe::scene_file(path)?;
+        if !scenes.contains(&file) {
+            scenes.push(file);
+        }
+    }
     let overrides = Overrides {
-        scenes: vec![scene.to_path_buf()],
+        scenes,
         variants: Some(VARIANT_TRIES),
         resolution: Some(options.resolution),
         spp: Some(options.sequence_spp),
@@ -474,7 +494,9 @@ fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) 
         ..Overrides::default()
     };
     overrides.apply(&mut recipe, &std::env::current_dir()?)?;
-    let (base, split) = generate::load_scenes(&recipe)?.into_iter().next().context("the recipe has no scene")?;
+    let mut loaded = generate::load_scenes(&recipe)?.into_iter();
+    let (base, split) = loaded.next().context("the recipe has no scene")?;
+    let target_scenes = loaded.map(|(scene, _)| scene).collect();
     let recipe = recipe.recipe;
     let mut worker = None;
     for v in 0..VARIANT_TRIES {
@@ -486,7 +508,7 @@ fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) 
                     let origin = SampleOrigin { recipe: &recipe, renderer: &renderer, base: &base, split };
                     generate::write_sample_to(&options.out.join("sequence"), &origin, &filtered)?;
                 }
-                return Ok(Sequence { recipe, base, variant: v, filtered });
+                return Ok(Sequence { recipe, base, target_scenes, variant: v, filtered });
             }
             Err(rejection) => progress.say(&format!(
                 "variant {v} was rejected ({}: {}); trying the next",
@@ -497,29 +519,43 @@ fn make_sequence(options: &StudyOptions, scene: &Path, progress: &mut Progress) 
     bail!("none of {VARIANT_TRIES} variants of {} passed generate's filters; try another --seed", scene.display())
 }
 
-/// The middle frames of the variants after the sequence's that pass the pre-render filters,
-/// `target_frames − 1` of them (the sequence's own frame is the first of the comparison).
-fn other_frames(options: &StudyOptions, sequence: &Sequence, progress: &mut Progress) -> Result<Vec<(u32, Scene)>> {
+/// The further frames of the targeted-sampling comparison, `target_frames − 1` of them (the
+/// sequence's own frame is the first): the middle frames of `--target-scene`'s scenes in turn,
+/// else of the studied scene's variants after the sequence's, each scene's variants in order,
+/// those that fail the pre-render filters skipped. Each comes with its scene's name and variant.
+fn other_frames(
+    options: &StudyOptions,
+    sequence: &Sequence,
+    progress: &mut Progress,
+) -> Result<Vec<(String, u32, Scene)>> {
     let wanted = options.target_frames as usize - 1;
-    let name = &sequence.base.scene.name;
+    let mut sources: Vec<(&BaseScene, u32)> = if sequence.target_scenes.is_empty() {
+        vec![(&sequence.base, sequence.variant + 1)]
+    } else {
+        sequence.target_scenes.iter().map(|base| (base, 0)).collect()
+    };
+    let (count, most_tries) = (sources.len(), wanted + VARIANT_TRIES as usize * sources.len());
     let mut frames = Vec::new();
-    for v in sequence.variant + 1..sequence.variant + 1 + wanted as u32 + VARIANT_TRIES {
+    for tries in 0.. {
         if frames.len() == wanted {
             break;
         }
+        ensure!(
+            tries < most_tries,
+            "only {} of {wanted} further variants passed the pre-render filters; lower --target-frames",
+            frames.len()
+        );
+        let (base, next) = &mut sources[tries % count];
+        let (name, v) = (&base.scene.name, *next);
+        *next += 1;
         let planned = Planned::new(0, name, sequence.recipe.seed, v);
-        match variant::draw(&sequence.base, &sequence.recipe, planned.seed) {
-            Ok(drawn) => frames.push((v, drawn.frame_scene(MIDDLE))),
+        match variant::draw(base, &sequence.recipe, planned.seed) {
+            Ok(drawn) => frames.push((name.clone(), v, drawn.frame_scene(MIDDLE))),
             Err(rejection) => {
-                progress.say(&format!("variant {v} was rejected ({}); trying the next", rejection.reason))
+                progress.say(&format!("{name} variant {v} was rejected ({}); trying the next", rejection.reason))
             }
         }
     }
-    ensure!(
-        frames.len() == wanted,
-        "only {} of {wanted} further variants of {name} passed the pre-render filters; lower --target-frames",
-        frames.len()
-    );
     Ok(frames)
 }
 

@@ -39,7 +39,8 @@ const TARGETED_SEED: u32 = 3_000_000;
 /// One studied frame.
 #[derive(Debug, Clone)]
 pub struct FrameStudy {
-    /// The variant it is the middle frame of.
+    /// The scene and variant it is the middle frame of.
+    pub scene: String,
     pub variant: u32,
     /// Its reference's own estimated error.
     pub reference_error: Option<f64>,
@@ -122,8 +123,9 @@ impl TargetedStudy {
     }
 }
 
-/// The frames to study, each with its reference and the variant it comes from.
+/// The frames to study, each with its reference and the scene and variant it comes from.
 pub struct StudiedFrame<'a> {
+    pub scene_name: String,
     pub variant: u32,
     pub scene: Scene,
     pub reference: &'a Reference,
@@ -136,16 +138,18 @@ pub fn run(
     target: Target,
     progress: &mut dyn FnMut(&str),
 ) -> Result<TargetedStudy> {
-    let mut warm = Warmed { inner: renderer, seen: BTreeSet::new() };
+    let mut warm = Warmed { inner: renderer, frame: 0, seen: BTreeSet::new() };
     let mut studies = Vec::new();
     for (f, frame) in frames.iter().enumerate() {
         progress(&format!(
-            "targeted sampling, frame {}/{} (variant {}): rounds to error {}",
+            "targeted sampling, frame {}/{} ({} variant {}): rounds to error {}",
             f + 1,
             frames.len(),
+            frame.scene_name,
             frame.variant,
             target.error
         ));
+        warm.frame = f;
         let mut rounds = Vec::new();
         let reference = &frame.reference;
         let mut score = |renderer: &mut dyn Renderer, round: &targeted::Round, acc: &targeted::Accumulation| {
@@ -158,6 +162,7 @@ pub fn run(
         let rendered = targeted::render_to_target(&mut warm, &frame.scene, &target, seed, &mut score)?;
         let s = rendered.seconds;
         studies.push(FrameStudy {
+            scene: frame.scene_name.clone(),
             variant: frame.variant,
             reference_error: reference.own_error,
             rounds,
@@ -176,7 +181,8 @@ pub fn run(
         }
         progress(&format!("fixed {spp} spp for every frame (until the worst is at most {worst:.5})"));
         let mut ladder_worst = 0.0f64;
-        for (frame, frame_study) in frames.iter().zip(&mut study.frames) {
+        for (f, (frame, frame_study)) in frames.iter().zip(&mut study.frames).enumerate() {
+            warm.frame = f;
             let color = Some(ColorPass { spp, seed: FIXED_SEED + step });
             let rendered =
                 warm.render(&frame.scene, Request { color, auxiliary: true, denoise, ..Request::default() })?;
@@ -198,11 +204,14 @@ fn busy_seconds(s: &PassSeconds) -> f64 {
     s.load + s.color.unwrap_or(0.0) + s.auxiliary.unwrap_or(0.0) + s.denoise.unwrap_or(0.0)
 }
 
-/// A renderer that renders every new kind of request (size, spp, halves, passes) once untimed
-/// before the one it returns, so that kernel compilation is never in a timing.
+/// A renderer that renders every new kind of request (frame, spp, halves, passes) once
+/// untimed before the one it returns, so that kernel compilation is never in a timing: the
+/// kernels differ between frames (their materials) and between spp.
 struct Warmed<'a> {
     inner: &'a mut dyn Renderer,
-    seen: BTreeSet<(u32, u32, u32, bool, bool, bool)>,
+    /// The frame of the requests to come, set by the caller.
+    frame: usize,
+    seen: BTreeSet<(usize, u32, bool, bool, bool)>,
 }
 
 impl Renderer for Warmed<'_> {
@@ -211,9 +220,8 @@ impl Renderer for Warmed<'_> {
     }
 
     fn render(&mut self, scene: &Scene, request: Request) -> Result<Rendered> {
-        let (w, h) = scene.camera.resolution;
         let spp = request.color.map_or(0, |c| c.spp);
-        let key = (w, h, spp, request.halves.is_some(), request.auxiliary, request.denoise.is_some());
+        let key = (self.frame, spp, request.halves.is_some(), request.auxiliary, request.denoise.is_some());
         if self.seen.insert(key) {
             self.inner.render(scene, request)?;
         }
@@ -254,6 +262,7 @@ pub fn to_json(study: &TargetedStudy) -> Value {
         .iter()
         .map(|f| {
             json!({
+                "scene": f.scene,
                 "variant": f.variant,
                 "reference_error": f.reference_error,
                 "spp": f.spp(),
@@ -307,12 +316,13 @@ pub fn estimate_over_truth(study: &TargetedStudy) -> Value {
 
 /// `targeted.csv`: one row per round of each frame.
 pub fn rounds_csv(study: &TargetedStudy) -> String {
-    let mut text = String::from("frame,variant,round,spp,estimated_error,true_error\n");
+    let mut text = String::from("frame,scene,variant,round,spp,estimated_error,true_error\n");
     for (f, frame) in study.frames.iter().enumerate() {
         for (r, round) in frame.rounds.iter().enumerate() {
             let _ = writeln!(
                 text,
-                "{f},{},{r},{},{},{}",
+                "{f},{},{},{r},{},{},{}",
+                frame.scene,
                 frame.variant,
                 round.spp,
                 cell(round.estimated_error),
@@ -325,11 +335,12 @@ pub fn rounds_csv(study: &TargetedStudy) -> String {
 
 /// `fixed.csv`: one row per frame and spp of the ladder, then the targeted renders as `targeted`.
 pub fn fixed_csv(study: &TargetedStudy) -> String {
-    let mut text = String::from("frame,variant,sampling,spp,true_error,core_seconds,seconds\n");
+    let mut text = String::from("frame,scene,variant,sampling,spp,true_error,core_seconds,seconds\n");
     for (f, frame) in study.frames.iter().enumerate() {
         let _ = writeln!(
             text,
-            "{f},{},targeted,{},{},{},{}",
+            "{f},{},{},targeted,{},{},{},{}",
+            frame.scene,
             frame.variant,
             frame.spp(),
             cell(frame.true_error()),
@@ -339,7 +350,8 @@ pub fn fixed_csv(study: &TargetedStudy) -> String {
         for row in &frame.fixed {
             let _ = writeln!(
                 text,
-                "{f},{},fixed,{},{},{},{}",
+                "{f},{},{},fixed,{},{},{},{}",
+                frame.scene,
                 frame.variant,
                 row.spp,
                 cell(row.true_error),
@@ -379,6 +391,13 @@ pub fn summary(study: &TargetedStudy) -> String {
             let _ = writeln!(text, "  fixed:    no spp up to {} reaches the targeted worst case", study.target.max_spp);
         }
     }
+    if let Some((spp, worst, core)) = study.fixed_below_match() {
+        let _ = writeln!(
+            text,
+            "            {spp} spp, the rung below, falls short: worst true error {worst:.5}; {core:.2} core-s ({:.2}×)",
+            core / study.targeted_core_seconds().max(1e-12)
+        );
+    }
     if let Some(ratio) = estimate_over_truth(study).get("median").and_then(Value::as_f64) {
         let _ = writeln!(text, "  estimate / true error over all rounds: median {ratio:.2}");
     }
@@ -392,7 +411,7 @@ pub fn estimate_panel(study: &TargetedStudy) -> plot::Panel {
         .frames
         .iter()
         .map(|f| plot::Curve {
-            label: format!("variant {} (label: spp)", f.variant),
+            label: format!("{} {} (label: spp)", f.scene, f.variant),
             points: f.rounds.iter().map(|r| (r.true_error, r.estimated_error)).collect(),
             point_labels: f.rounds.iter().map(|r| r.spp.to_string()).collect(),
         })
