@@ -8,44 +8,50 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use quintet_contract::channels::{quintuplet, Frames};
+
 use crate::recipe::Recipe;
 
-/// Colour pass, core-seconds per sample per pixel: `docs/benchmarks.md`, "The auxiliary pass
-/// against the colour pass at 1024 spp": median of the three shipped scenes 53.124 s wall at
-/// 320×195 and 1024 spp on the 2-core machine (`llvm_ad_rgb`, both cores busy: 192 % CPU in
-/// the quick-dataset run), so 2 × 53.124 / (1024 × 62 400).
-pub const COLOUR_CORE_SECONDS_PER_SPP_PIXEL: f64 = 2.0 * 53.124 / (1024.0 * 62_400.0);
+/// Colour pass, core-seconds per sample per pixel: `docs/benchmarks.md`, "Disk and CPU time per
+/// frame" (P1): the quick recipe's first variants (15 frames of 320×195) took 399.99 core-s at
+/// 64 spp and 123.31 at 16 spp (user + sys, the worker included), so the 48 spp between cost
+/// (399.99 − 123.31) / (48 × 15 × 62 400).
+pub const COLOUR_CORE_SECONDS_PER_SPP_PIXEL: f64 = (399.99 - 123.31) / (48.0 * 15.0 * 62_400.0);
 
-/// Everything else per frame, core-seconds per pixel: the quick dataset's steady-state wall
-/// time (`docs/benchmarks.md`, "Generating the quick dataset": 50.5 s for 7 kept samples, 35
-/// frames, 320×195, 16 spp) less its colour pass (median 0.876 s per frame at 16 spp, "Rendering
-/// the shipped scenes"), on both cores: scene build, auxiliary buffers, denoising, flows,
-/// packaging and drawing variants, 2 × (50.5 / 35 − 0.876) / 62 400.
-pub const OTHER_CORE_SECONDS_PER_PIXEL: f64 = 2.0 * (50.5 / 35.0 - 0.876) / 62_400.0;
+/// Everything else per frame, core-seconds per pixel: the same 16-spp run's core-seconds per
+/// frame less its colour at that rate (scene build, auxiliary buffers, denoising, flows, masks,
+/// self-check, packaging, drawing variants), per pixel.
+pub const OTHER_CORE_SECONDS_PER_PIXEL: f64 =
+    (123.31 / 15.0 - 16.0 * COLOUR_CORE_SECONDS_PER_SPP_PIXEL * 62_400.0) / 62_400.0;
 
 /// The paper's Tungsten frame: 178 CPU-core minutes at 1280×780 and 1024 spp (supplementary
 /// document), for comparison.
 pub const TUNGSTEN_CORE_MINUTES_PER_PAPER_FRAME: f64 = 178.0;
 
-/// Share of the raw channel bytes that ZIP-compressed EXR frames take on disk: the quick
-/// dataset's 30 frames took 67 568 016 bytes for 30 × 66 × 320 × 195 raw (`docs/benchmarks.md`,
-/// "Disk and CPU time per frame").
-pub const ZIP_RATIO: f64 = 67_568_016.0 / (30.0 * 66.0 * 320.0 * 195.0);
+/// Share of the raw channel bytes that ZIP-compressed EXR frames take on disk: the same 16-spp
+/// run's 15 frames took 35 904 876 bytes for 15 × 78 × 320 × 195 raw (P1).
+pub const ZIP_RATIO: f64 = 35_904_876.0 / (15.0 * 78.0 * 320.0 * 195.0);
 
 /// The preview PNG per sample (its tiles are at most 256 pixels wide whatever the resolution):
-/// the quick dataset's mean.
-pub const PREVIEW_BYTES_PER_SAMPLE: f64 = 275_205.0;
+/// the same run's mean.
+pub const PREVIEW_BYTES_PER_SAMPLE: f64 = 825_417.0 / 3.0;
 
-/// Share of planned variants kept in the same quick dataset run (6 of 9).
-pub const QUICK_ACCEPTANCE: f64 = 6.0 / 9.0;
+/// Share of planned variants kept by the whole quick recipe: all of them (G1: 9 of 9).
+pub const QUICK_ACCEPTANCE: f64 = 1.0;
 
-/// Raw bytes per pixel of one frame of `recipe` per the data contract: colour, albedo and
-/// normal as half (2 bytes × 3 each), noisy colour as half when kept, `Z` float, `id` and
-/// `surface_class` uint, and to each other frame a flow (X, Y float) with its visibility (V half).
+/// Raw bytes per pixel of one frame of `recipe`: every channel group of the data contract's
+/// frame ([`quintet_contract::channels::quintuplet::TABLE`]) at its type's size, the per-flow
+/// ones once for each other frame, `noisy.*` only where the recipe keeps it.
 pub fn raw_bytes_per_pixel(recipe: &Recipe) -> u64 {
-    let halves = 9 + if recipe.keep_noisy && recipe.denoise { 3 } else { 0 };
     let others = u64::from(recipe.frames.saturating_sub(1));
-    2 * halves + 4 + 4 + 4 + others * (4 + 4 + 2)
+    quintuplet::TABLE
+        .iter()
+        .filter(|group| group.key != quintuplet::NOISY.key || (recipe.keep_noisy && recipe.denoise))
+        .map(|group| {
+            let copies = if group.frames == Frames::EveryOther { others } else { 1 };
+            group.pixel.bytes() * group.names.len() as u64 * copies
+        })
+        .sum()
 }
 
 /// What `plan` estimates.
@@ -203,10 +209,11 @@ mod tests {
     #[test]
     fn bytes_per_pixel_follow_the_contract() {
         let recipe = Recipe::default();
-        // 9 halves (colour, albedo, normal), Z, id, surface_class, 4 flows of X, Y float and V half.
-        assert_eq!(raw_bytes_per_pixel(&recipe), 18 + 4 + 4 + 4 + 4 * 10);
+        // 9 halves (colour, albedo, normal), Z, id, surface_class, and to each of the 4 other
+        // frames a flow (X, Y float) with its visibility and reliability (half).
+        assert_eq!(raw_bytes_per_pixel(&recipe), 18 + 4 + 4 + 4 + 4 * 12);
         let noisy = Recipe { keep_noisy: true, ..Recipe::default() };
-        assert_eq!(raw_bytes_per_pixel(&noisy), 70 + 6);
+        assert_eq!(raw_bytes_per_pixel(&noisy), 78 + 6);
     }
 
     #[test]

@@ -18,6 +18,14 @@ pub enum PixelType {
 }
 
 impl PixelType {
+    /// Bytes per sample, uncompressed.
+    pub fn bytes(self) -> u64 {
+        match self {
+            PixelType::Half => 2,
+            PixelType::Float | PixelType::Uint => 4,
+        }
+    }
+
     /// The name the doc and the JSON use.
     pub fn name(self) -> &'static str {
         match self {
