@@ -108,13 +108,9 @@ fn render_frames(
         denoise: denoise.map(|d| d.quality),
         keep_noisy: recipe.keep_noisy,
     });
-    let mut frames = Frames {
-        buffers: Vec::new(),
-        seconds: Vec::new(),
-        non_finite_pixels: 0,
-        messages: Vec::new(),
-        sampling: target.map(|t| TargetedSampling { target_error: t.error, max_spp: t.max_spp, frames: Vec::new() }),
-    };
+    let mut frames =
+        Frames { buffers: Vec::new(), seconds: Vec::new(), non_finite_pixels: 0, messages: Vec::new(), sampling: None };
+    let mut sampled = Vec::new();
     for k in 0..variant.frames.len() {
         let start = Instant::now();
         let frame_seed = (planned.seed as u32).wrapping_add(k as u32 * 7919);
@@ -135,18 +131,17 @@ fn render_frames(
                     estimated_error: last.estimated_error,
                     rounds: t.rounds.len() as u32,
                 };
-                frames.sampling.as_mut().expect("made with the target").frames.push(sampling);
+                sampled.push(sampling);
                 (t.buffers, t.seconds, t.non_finite_pixels, t.messages)
             }
         };
         frames.non_finite_pixels += non_finite_pixels;
         frames.messages.extend(messages.into_iter().map(|line| (k, line)));
-        let s = seconds;
-        *renderer_seconds.lock().expect("timing lock") +=
-            s.load + s.color.unwrap_or(0.0) + s.auxiliary.unwrap_or(0.0) + s.denoise.unwrap_or(0.0);
+        *renderer_seconds.lock().expect("timing lock") += seconds.busy();
         frames.buffers.push(buffers);
         frames.seconds.push(start.elapsed().as_secs_f64());
     }
+    frames.sampling = target.map(|t| TargetedSampling { target_error: t.error, max_spp: t.max_spp, frames: sampled });
     Ok(frames)
 }
 

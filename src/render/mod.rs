@@ -81,6 +81,28 @@ pub struct PassSeconds {
     pub cpu: f64,
 }
 
+impl PassSeconds {
+    /// The seconds the worker was busy on the job: its passes (scene build, colour, auxiliary
+    /// buffers, denoising).
+    pub fn busy(&self) -> f64 {
+        self.load + self.color.unwrap_or(0.0) + self.auxiliary.unwrap_or(0.0) + self.denoise.unwrap_or(0.0)
+    }
+
+    /// Adds another job's seconds, pass by pass (a pass neither job had stays `None`).
+    pub fn add(&mut self, other: &PassSeconds) {
+        let plus = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (None, None) => None,
+            _ => Some(a.unwrap_or(0.0) + b.unwrap_or(0.0)),
+        };
+        self.load += other.load;
+        self.color = plus(self.color, other.color);
+        self.auxiliary = plus(self.auxiliary, other.auxiliary);
+        self.denoise = plus(self.denoise, other.denoise);
+        self.total += other.total;
+        self.cpu += other.cpu;
+    }
+}
+
 /// A rendered frame and how long each pass took.
 #[derive(Debug, Clone)]
 pub struct Rendered {

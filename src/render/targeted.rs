@@ -198,7 +198,7 @@ pub fn render_to_target(
             ..Request::default()
         };
         let rendered = renderer.render(scene, request)?;
-        add_seconds(&mut seconds, &rendered.seconds);
+        seconds.add(&rendered.seconds);
         messages.extend(rendered.messages);
         if aux.is_none() {
             aux = Some(rendered.buffers);
@@ -215,7 +215,7 @@ pub fn render_to_target(
         half_spp = (next_rung(accumulation.spp(), estimated_error, target) - accumulation.spp()) / 2;
     }
     let finished = accumulation.finished(renderer, target.denoise)?;
-    add_seconds(&mut seconds, &finished.seconds);
+    seconds.add(&finished.seconds);
     let mut buffers = aux.context("no round was rendered")?;
     buffers.color = Some(finished.color);
     buffers.noisy = finished.noisy.filter(|_| target.keep_noisy);
@@ -247,26 +247,9 @@ fn estimate(
     };
     let clean = accumulation.spp[0].min(accumulation.spp[1]) >= CLEAN_GUIDES_SPP;
     let (denoised, s) = renderer.denoise(accumulation.size, &accumulation.halves, quality, clean)?;
-    add_seconds(seconds, &s);
+    seconds.add(&s);
     let [da, db] = denoised.as_slice() else { anyhow::bail!("the denoiser returned {} images, not 2", denoised.len()) };
     Ok(estimated_error(da, db))
-}
-
-/// `sum += add`, pass by pass.
-pub fn add_seconds(sum: &mut PassSeconds, add: &PassSeconds) {
-    let plus = |a: Option<f64>, b: Option<f64>| {
-        if a.is_none() && b.is_none() {
-            None
-        } else {
-            Some(a.unwrap_or(0.0) + b.unwrap_or(0.0))
-        }
-    };
-    sum.load += add.load;
-    sum.color = plus(sum.color, add.color);
-    sum.auxiliary = plus(sum.auxiliary, add.auxiliary);
-    sum.denoise = plus(sum.denoise, add.denoise);
-    sum.total += add.total;
-    sum.cpu += add.cpu;
 }
 
 #[cfg(test)]

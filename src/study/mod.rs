@@ -641,7 +641,7 @@ fn time_motion(quintuplet: &Quintuplet, poses: &[variant::FramePose], (w, h): (u
 }
 
 /// Linear RGB pixels as a display image (the fixed tonemapping operator).
-pub fn display(pixels: &[[f32; 3]], w: u32, h: u32) -> Result<Image> {
+fn display(pixels: &[[f32; 3]], w: u32, h: u32) -> Result<Image> {
     let linear = Image::from_vec(w as usize, h as usize, 3, pixels.iter().flatten().copied().collect())?;
     Ok(aces_srgb(&linear))
 }

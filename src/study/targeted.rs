@@ -167,7 +167,7 @@ pub fn run(
             reference_error: reference.own_error,
             rounds,
             core_seconds: s.cpu,
-            seconds: busy_seconds(&s),
+            seconds: s.busy(),
             fixed: Vec::new(),
         });
     }
@@ -189,7 +189,7 @@ pub fn run(
             let true_error = frame.reference.true_error(rendered.buffers.color.as_deref().unwrap_or_default());
             ladder_worst = ladder_worst.max(true_error);
             let s = rendered.seconds;
-            frame_study.fixed.push(FixedRow { spp, true_error, core_seconds: s.cpu, seconds: busy_seconds(&s) });
+            frame_study.fixed.push(FixedRow { spp, true_error, core_seconds: s.cpu, seconds: s.busy() });
         }
         if ladder_worst <= worst {
             break;
@@ -197,11 +197,6 @@ pub fn run(
         spp *= 2;
     }
     Ok(study)
-}
-
-/// The seconds the worker was busy on a job: its passes.
-fn busy_seconds(s: &PassSeconds) -> f64 {
-    s.load + s.color.unwrap_or(0.0) + s.auxiliary.unwrap_or(0.0) + s.denoise.unwrap_or(0.0)
 }
 
 /// A renderer that renders every new kind of request (frame, spp, halves, passes) once
